@@ -1,0 +1,8 @@
+//! Incompressible Navier–Stokes on the MAC grid: the projection step, the
+//! fast direct elliptic solvers it rests on, and the advection term.
+
+pub mod advection;
+pub mod fast_solver;
+pub mod step;
+
+pub use step::{FluidParams, FluidSolver, FluidState};
