@@ -1,7 +1,13 @@
 //! rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.
 //!
-//! Modules follow the model (see `../shared/spec/MODEL.md`): [`grid`] and
-//! fields, [`fluid`] (projection step, fast solvers), and the layers above.
+//! Modules follow the model (see `../shared/spec/MODEL.md`), bottom to top:
+//! [`grid`] and fields, [`config`], [`fluid`] (projection step, fast solvers),
+//! [`presets`], [`io`], [`simulation`] (the coupled time loop), [`cli`].
 
+pub mod cli;
+pub mod config;
 pub mod fluid;
 pub mod grid;
+pub mod io;
+pub mod presets;
+pub mod simulation;

@@ -1,0 +1,370 @@
+//! The command line: `run`, `presets`, `bench`, ... Exit codes: 0 done,
+//! 2 bad input (nothing was run), 3 the run diverged (outputs kept),
+//! 130 interrupted (outputs kept), 1 any other failure.
+
+use crate::config::{Config, ConfigError};
+use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::grid::Grid;
+use crate::io::{Recorder, atomic_write, ensure_dir, write_json, write_profile};
+use crate::presets;
+use crate::simulation::{RunStatus, SimError, Simulation};
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.
+#[derive(Parser, Debug)]
+#[command(name = "rbcflow", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a case: a CONFIG file, a --preset, or the embedded default.
+    Run {
+        /// TOML config file.
+        config: Option<PathBuf>,
+        /// A built-in case (see `rbcflow presets`).
+        #[arg(long)]
+        preset: Option<String>,
+        /// Output folder (default ./out/<case>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Override a key: --set time.end_ms=0.5 (dotted path, TOML value).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Print the resolved config and the checks, run nothing.
+        #[arg(long)]
+        check: bool,
+    },
+    /// List the built-in cases.
+    Presets {
+        /// Print this preset's full config instead.
+        name: Option<String>,
+    },
+    /// Time the fluid step against the FFT transform floor.
+    Bench {
+        /// Cells along x.
+        #[arg(long, default_value_t = 640)]
+        nx: usize,
+        /// Cells along y.
+        #[arg(long, default_value_t = 64)]
+        ny: usize,
+        /// Timed steps per repetition.
+        #[arg(long, default_value_t = 50)]
+        steps: usize,
+        /// Repetitions (the median is reported).
+        #[arg(long, default_value_t = 15)]
+        reps: usize,
+        /// Worker threads.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// An error that maps to an exit code.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Bad input: exit code 2.
+    #[error("{0}")]
+    Input(String),
+}
+
+/// Entry point used by the binary; returns the process exit code.
+pub fn main_with_args(args: Vec<String>) -> i32 {
+    let cli = match Cli::try_parse_from(args) {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    match dispatch(cli) {
+        Ok(code) => code,
+        Err(e) => {
+            if let Some(CliError::Input(msg)) = e.downcast_ref::<CliError>() {
+                eprintln!("error: {msg}");
+                2
+            } else if let Some(ce) = e.downcast_ref::<ConfigError>() {
+                eprintln!("error: {ce}");
+                2
+            } else {
+                eprintln!("error: {e:#}");
+                1
+            }
+        }
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<i32> {
+    match cli.command {
+        Command::Run {
+            config,
+            preset,
+            out,
+            sets,
+            threads,
+            check,
+        } => run(config, preset, out, sets, threads, check),
+        Command::Presets { name } => {
+            match name {
+                Some(n) => {
+                    let c = presets::get(&n).ok_or_else(|| unknown_preset(&n))?;
+                    print!("{}", c.to_toml());
+                }
+                None => {
+                    for (name, what, _) in presets::all() {
+                        println!("{name:32} {what}");
+                    }
+                }
+            }
+            Ok(0)
+        }
+        Command::Bench {
+            nx,
+            ny,
+            steps,
+            reps,
+            threads,
+            json,
+        } => bench(nx, ny, steps, reps, threads, json),
+    }
+}
+
+fn unknown_preset(n: &str) -> anyhow::Error {
+    CliError::Input(format!(
+        "unknown preset `{n}`; `rbcflow presets` lists them: {}",
+        presets::names().join(", ")
+    ))
+    .into()
+}
+
+fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    if threads == Some(0) {
+        return Err(CliError::Input("`--threads` must be at least 1".into()).into());
+    }
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(t) = threads {
+        b = b.num_threads(t);
+    }
+    b.build().context("cannot start the worker threads")
+}
+
+/// Load the config text: a file, a preset, or the embedded default.
+fn load_config(
+    config: Option<PathBuf>,
+    preset: Option<String>,
+    sets: &[String],
+) -> Result<Config> {
+    let text = match (&config, &preset) {
+        (Some(_), Some(_)) => {
+            return Err(CliError::Input("give a CONFIG file or --preset, not both".into()).into());
+        }
+        (Some(path), None) => std::fs::read_to_string(path)
+            .map_err(|e| CliError::Input(format!("cannot read {}: {e}", path.display())))?,
+        (None, Some(p)) => presets::get(p).ok_or_else(|| unknown_preset(p))?.to_toml(),
+        (None, None) => presets::default_config().to_toml(),
+    };
+    Ok(Config::from_toml_with_overrides(&text, sets)?)
+}
+
+fn run(
+    config: Option<PathBuf>,
+    preset: Option<String>,
+    out: Option<PathBuf>,
+    sets: Vec<String>,
+    threads: Option<usize>,
+    check: bool,
+) -> Result<i32> {
+    let cfg = load_config(config, preset, &sets)?;
+    let pool = thread_pool(threads)?;
+    pool.install(|| run_in_pool(cfg, out, check))
+}
+
+fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
+    let mut sim = match Simulation::new(cfg) {
+        Ok(s) => s,
+        Err(SimError::Config(e)) => return Err(e.into()),
+        Err(e) => return Err(e.into()),
+    };
+    let d = &sim.derived;
+    eprintln!(
+        "case {}: {} x {} grid, h = {:.4} um, Re = {:.4}, u_max = {:.4} m/s, dt = {:.4e} ms",
+        sim.config.case.name,
+        d.nx,
+        d.ny,
+        d.h * 1e6,
+        d.reynolds,
+        d.u_max,
+        sim.dt * 1e3
+    );
+    for (name, v) in &sim.dt_limits {
+        eprintln!("  dt limit {name}: {:.4e} ms", v * 1e3);
+    }
+    for line in sim.describe_bodies() {
+        eprintln!("  {line}");
+    }
+    if check {
+        print!("{}", sim.config.to_toml());
+        return Ok(0);
+    }
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&sim.config.case.name));
+    ensure_dir(&dir)?;
+    atomic_write(&dir.join("config.toml"), sim.config.to_toml().as_bytes())?;
+    let mut rec = Recorder::new(&dir, sim.has_bodies());
+
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second handler cannot be installed (tests call this twice): ignore that.
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
+    }
+    let end = sim.config.time.end_ms;
+    let tty = std::io::stderr().is_terminal();
+    let bar = if tty {
+        let b = indicatif::ProgressBar::new(1000);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]",
+            )
+            .expect("valid template"),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let start = Instant::now();
+    let mut last_log = 0.0;
+    let mut progress = |t: f64, steps: u64| {
+        let ms = t * 1e3;
+        let frac = (ms / end).min(1.0);
+        if let Some(b) = &bar {
+            b.set_position((frac * 1000.0) as u64);
+            b.set_message(format!("t = {ms:.3} ms"));
+        } else if frac - last_log >= 0.1 || frac >= 1.0 {
+            last_log = frac;
+            eprintln!(
+                "  t = {ms:.4} / {end} ms ({:.0}%), {steps} steps, {:.1} s",
+                frac * 100.0,
+                start.elapsed().as_secs_f64()
+            );
+        }
+    };
+    let (status, message) = sim.run(&mut rec, &stop, &mut progress)?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall = start.elapsed().as_secs_f64();
+    write_profile(&dir, sim.grid.h, &sim.profile())?;
+    let summary = sim.summary(status, message.clone(), wall);
+    write_json(&dir.join("summary.json"), &summary)?;
+    eprintln!(
+        "{}: {} at t = {:.4} ms after {} steps in {:.1} s ({:.2} s per simulated ms); u_max = {:.5} m/s; output in {}",
+        summary.case,
+        match status {
+            RunStatus::Completed => "completed",
+            RunStatus::Diverged => "DIVERGED",
+            RunStatus::Interrupted => "interrupted",
+        },
+        summary.time_ms,
+        summary.steps,
+        wall,
+        summary.wall_seconds_per_ms,
+        summary.max_velocity_m_s,
+        dir.display()
+    );
+    if let Some(m) = message {
+        eprintln!("  {m}");
+    }
+    Ok(match status {
+        RunStatus::Completed => 0,
+        RunStatus::Diverged => 3,
+        RunStatus::Interrupted => 130,
+    })
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn bench(nx: usize, ny: usize, steps: usize, reps: usize, threads: usize, json: bool) -> Result<i32> {
+    if nx < 8 || nx % 2 != 0 || ny < 8 {
+        return Err(CliError::Input(format!(
+            "--nx must be even and >= 8, --ny >= 8 (got {nx} x {ny})"
+        ))
+        .into());
+    }
+    if steps == 0 || reps == 0 {
+        return Err(CliError::Input("--steps and --reps must be at least 1".into()).into());
+    }
+    let pool = thread_pool(Some(threads))?;
+    let (ms_step, ms_floor) = pool.install(|| {
+        let h = 1e-5 / ny as f64;
+        let grid = Grid::new(nx, ny, h, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 1e-6,
+            body_force_x: 7.2e6,
+            wall_bottom: 0.0,
+            wall_top: 0.0,
+            advection: true,
+        };
+        let mut solver = FluidSolver::new(&grid, params);
+        let mut state = FluidState::at_rest(&grid);
+        for _ in 0..20 {
+            solver.step(&mut state, None);
+        }
+        let mut t_step = vec![];
+        let mut t_floor = vec![];
+        let mut scratch = state.clone();
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                solver.step(&mut state, None);
+            }
+            t_step.push(t0.elapsed().as_secs_f64() * 1e3 / steps as f64);
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                solver.transform_floor(&mut scratch);
+            }
+            t_floor.push(t0.elapsed().as_secs_f64() * 1e3 / steps as f64);
+        }
+        (median(&mut t_step), median(&mut t_floor))
+    });
+    let ratio = ms_step / ms_floor;
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "nx": nx, "ny": ny, "threads": threads, "steps": steps, "reps": reps,
+                "ms_per_step": ms_step, "fft_floor_ms": ms_floor, "ratio_to_floor": ratio,
+            })
+        );
+    } else {
+        println!(
+            "fluid step {nx} x {ny}, {threads} thread(s): {ms_step:.4} ms/step (median of {reps} x {steps}); \
+             FFT floor (4 batched real FFTs) {ms_floor:.4} ms; ratio {ratio:.2}"
+        );
+    }
+    Ok(0)
+}

@@ -1,0 +1,570 @@
+//! Typed run configuration (TOML), units in the key names, validation with
+//! errors that name the key and the allowed range.
+//!
+//! A config is read as a TOML table, `--set a.b.c=VALUE` overrides are applied
+//! to the table (VALUE is a TOML value; a bare word is taken as a string), and
+//! the result is deserialised with unknown keys rejected. [`Config::resolve`]
+//! then checks every value and fills in what was left to the code (the time
+//! step), giving the fully resolved config that is written next to the output.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// A configuration error: the offending key (dotted path) and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct ConfigError {
+    /// Dotted key path, e.g. `time.dt_ms` (empty when the whole file is at fault).
+    pub key: String,
+    /// What is wrong and what is allowed.
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "config error: {}", self.message)
+        } else {
+            write!(f, "config error in `{}`: {}", self.key, self.message)
+        }
+    }
+}
+
+fn err(key: impl Into<String>, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+/// `[case]`: a name for the run (used for the default output folder).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSection {
+    /// Case name.
+    #[serde(default = "default_case_name")]
+    pub name: String,
+}
+
+fn default_case_name() -> String {
+    "custom".into()
+}
+
+impl Default for CaseSection {
+    fn default() -> Self {
+        Self {
+            name: default_case_name(),
+        }
+    }
+}
+
+/// `[channel]`: the periodic channel and its grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Channel {
+    /// Period along x (um).
+    pub length_um: f64,
+    /// Distance between the walls (um).
+    pub height_um: f64,
+    /// Grid cells per um (the paper: 6.4, i.e. 64 points per 10 um).
+    pub cells_per_um: f64,
+}
+
+/// `[fluid]`: plasma properties and the drive (exactly one of the three drive keys).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Fluid {
+    /// Density (kg/m^3).
+    #[serde(default = "default_density")]
+    pub density_kg_m3: f64,
+    /// Dynamic viscosity (Pa s).
+    #[serde(default = "default_viscosity")]
+    pub viscosity_pa_s: f64,
+    /// Drive by Reynolds number `rho U_mean H / mu`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reynolds: Option<f64>,
+    /// Drive by the Poiseuille centreline velocity (m/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_velocity_m_s: Option<f64>,
+    /// Drive by the pressure gradient `-dp/dx` applied as a body force (Pa/m = N/m^3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_gradient_pa_m: Option<f64>,
+    /// Tangential velocity of the top wall (m/s).
+    #[serde(default)]
+    pub top_wall_velocity_m_s: f64,
+    /// Tangential velocity of the bottom wall (m/s).
+    #[serde(default)]
+    pub bottom_wall_velocity_m_s: f64,
+    /// Include the nonlinear advection term (off: unsteady Stokes).
+    #[serde(default = "yes")]
+    pub advection: bool,
+}
+
+fn default_density() -> f64 {
+    1000.0
+}
+fn default_viscosity() -> f64 {
+    1.2e-3
+}
+fn yes() -> bool {
+    true
+}
+
+/// `[time]`: step, end and output cadence.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Time {
+    /// Time step (ms); left out, the code chooses the largest stable one (see the run log).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_ms: Option<f64>,
+    /// Simulated end time (ms).
+    pub end_ms: f64,
+    /// Interval between history rows and snapshots (ms).
+    pub output_every_ms: f64,
+    /// Safety factor on the stability limits when dt is chosen automatically, in (0, 1].
+    #[serde(default = "default_safety")]
+    pub safety: f64,
+}
+
+fn default_safety() -> f64 {
+    0.8
+}
+
+/// `[ib]`: immersed boundary options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IbSection {
+    /// Regularised delta kernel: "cosine4" (Peskin's 4-point cosine) or "standard4".
+    #[serde(default = "default_kernel")]
+    pub kernel: String,
+}
+
+fn default_kernel() -> String {
+    "cosine4".into()
+}
+
+impl Default for IbSection {
+    fn default() -> Self {
+        Self {
+            kernel: default_kernel(),
+        }
+    }
+}
+
+/// `[output]`: what is written besides the histories.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Interval between membrane / outline snapshots in `shapes.csv` (ms); default: every output step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shapes_every_ms: Option<f64>,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        Self {
+            shapes_every_ms: None,
+        }
+    }
+}
+
+/// One `[[cell]]`: a red blood cell (spring membrane, immersed boundary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellConfig {
+    /// Initial mass centre (um).
+    pub center_um: [f64; 2],
+    /// Initial inclination of the long axis (degrees).
+    #[serde(default)]
+    pub angle_deg: f64,
+    /// Swelling ratio s* = s_e / (pi R0^2), in (0, 1].
+    #[serde(default = "default_swelling")]
+    pub swelling_ratio: f64,
+    /// Bending constant as a multiple of k_b.
+    #[serde(default = "one")]
+    pub bending_multiple: f64,
+    /// Membrane nodes.
+    #[serde(default = "default_nodes")]
+    pub nodes: usize,
+    /// Radius of the circle before deflation, R0 (um).
+    #[serde(default = "default_r0")]
+    pub radius_um: f64,
+    /// Spring constant k_l (J/m, energy per unit depth).
+    #[serde(default = "default_kl")]
+    pub k_l: f64,
+    /// Bending constant k_b (J/m), before `bending_multiple`.
+    #[serde(default = "default_kb")]
+    pub k_b: f64,
+    /// Area penalty k_s (J/m).
+    #[serde(default = "default_ks")]
+    pub k_s: f64,
+}
+
+fn default_swelling() -> f64 {
+    0.481
+}
+fn one() -> f64 {
+    1.0
+}
+fn default_nodes() -> usize {
+    76
+}
+fn default_r0() -> f64 {
+    2.8
+}
+fn default_kl() -> f64 {
+    5e-8
+}
+fn default_kb() -> f64 {
+    5e-10
+}
+fn default_ks() -> f64 {
+    1e-5
+}
+
+/// One `[[particle]]`: a rigid, neutrally buoyant particle (fictitious domain).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleConfig {
+    /// "disk", "ellipse" or "cell-rest" (a cell's resting shape taken rigid).
+    pub shape: String,
+    /// Disk radius (um).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_um: Option<f64>,
+    /// Ellipse semi-axes [a, b] (um), a along the body's long axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub semi_axes_um: Option<[f64; 2]>,
+    /// For "cell-rest": swelling ratio of the resting shape (0.481 biconcave, 0.9 elliptic).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swelling_ratio: Option<f64>,
+    /// Initial mass centre (um).
+    pub center_um: [f64; 2],
+    /// Initial inclination (degrees).
+    #[serde(default)]
+    pub angle_deg: f64,
+    /// "free" or "horizontal" (x-translation and rotation only).
+    #[serde(default = "default_motion")]
+    pub motion: String,
+}
+
+fn default_motion() -> String {
+    "free".into()
+}
+
+/// The whole run configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// `[case]`.
+    #[serde(default)]
+    pub case: CaseSection,
+    /// `[channel]`.
+    pub channel: Channel,
+    /// `[fluid]`.
+    pub fluid: Fluid,
+    /// `[time]`.
+    pub time: Time,
+    /// `[ib]`.
+    #[serde(default)]
+    pub ib: IbSection,
+    /// `[output]`.
+    #[serde(default)]
+    pub output: OutputSection,
+    /// `[[cell]]` tables.
+    #[serde(default, rename = "cell", skip_serializing_if = "Vec::is_empty")]
+    pub cells: Vec<CellConfig>,
+    /// `[[particle]]` tables.
+    #[serde(default, rename = "particle", skip_serializing_if = "Vec::is_empty")]
+    pub particles: Vec<ParticleConfig>,
+}
+
+/// Derived numbers of a validated config (SI).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Derived {
+    /// Cells along x.
+    pub nx: usize,
+    /// Cells along y.
+    pub ny: usize,
+    /// Cell side (m).
+    pub h: f64,
+    /// Channel height (m).
+    pub height: f64,
+    /// Driving body force (N/m^3).
+    pub body_force: f64,
+    /// Poiseuille centreline velocity of the drive alone (m/s).
+    pub u_max: f64,
+    /// Nominal Reynolds number rho U_mean H / mu of the drive.
+    pub reynolds: f64,
+    /// Wall shear rate of the Poiseuille flow, 4 u_max / H (1/s).
+    pub wall_shear_rate: f64,
+    /// Velocity scale for the advective limit (m/s).
+    pub velocity_scale: f64,
+    /// Advective limit on dt, h / velocity_scale (s); infinite at rest.
+    pub dt_advective: f64,
+}
+
+impl Config {
+    /// Parse TOML text with `--set` overrides, rejecting unknown keys.
+    pub fn from_toml_with_overrides(text: &str, sets: &[String]) -> Result<Self, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| err("", format!("not valid TOML: {e}")))?;
+        for s in sets {
+            apply_override(&mut table, s)?;
+        }
+        let text = toml::to_string(&table).map_err(|e| err("", e.to_string()))?;
+        toml::from_str::<Config>(&text).map_err(|e| {
+            let msg = e.message().to_string();
+            err(key_hint(&msg), msg)
+        })
+    }
+
+    /// The config as TOML text (rerunnable as is).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a Config always serialises")
+    }
+
+    /// Check every value; return the derived numbers. Does not choose dt.
+    pub fn derive(&self) -> Result<Derived, ConfigError> {
+        let c = &self.channel;
+        positive("channel.length_um", c.length_um)?;
+        positive("channel.height_um", c.height_um)?;
+        positive("channel.cells_per_um", c.cells_per_um)?;
+        let nx = whole_cells("channel.length_um", c.length_um * c.cells_per_um)?;
+        let ny = whole_cells("channel.height_um", c.height_um * c.cells_per_um)?;
+        if nx % 2 != 0 {
+            return Err(err(
+                "channel.length_um",
+                format!("gives {nx} cells along x; the FFT layout needs an even number"),
+            ));
+        }
+        if nx < 8 || ny < 8 {
+            return Err(err(
+                "channel.cells_per_um",
+                format!("gives a {nx} x {ny} grid; at least 8 cells each way are needed"),
+            ));
+        }
+        let h = 1e-6 / c.cells_per_um;
+        let height = c.height_um * 1e-6;
+        let f = &self.fluid;
+        positive("fluid.density_kg_m3", f.density_kg_m3)?;
+        positive("fluid.viscosity_pa_s", f.viscosity_pa_s)?;
+        finite("fluid.top_wall_velocity_m_s", f.top_wall_velocity_m_s)?;
+        finite("fluid.bottom_wall_velocity_m_s", f.bottom_wall_velocity_m_s)?;
+        let drives = [
+            ("fluid.reynolds", f.reynolds),
+            ("fluid.max_velocity_m_s", f.max_velocity_m_s),
+            ("fluid.pressure_gradient_pa_m", f.pressure_gradient_pa_m),
+        ];
+        let set: Vec<&str> = drives
+            .iter()
+            .filter(|d| d.1.is_some())
+            .map(|d| d.0)
+            .collect();
+        if set.len() != 1 {
+            let what = if set.is_empty() {
+                "no drive is given".to_string()
+            } else {
+                format!("conflicting drives {}", set.join(", "))
+            };
+            return Err(err(
+                "fluid",
+                format!(
+                    "{what}: give exactly one of `fluid.reynolds`, `fluid.max_velocity_m_s`, \
+                     `fluid.pressure_gradient_pa_m` (0 for a flow driven by the walls alone)"
+                ),
+            ));
+        }
+        let (mu, rho) = (f.viscosity_pa_s, f.density_kg_m3);
+        let body_force = if let Some(re) = f.reynolds {
+            finite("fluid.reynolds", re)?;
+            let u_mean = re * mu / (rho * height);
+            12.0 * mu * u_mean / (height * height)
+        } else if let Some(um) = f.max_velocity_m_s {
+            finite("fluid.max_velocity_m_s", um)?;
+            8.0 * mu * um / (height * height)
+        } else {
+            let g = f.pressure_gradient_pa_m.unwrap_or(0.0);
+            finite("fluid.pressure_gradient_pa_m", g)?;
+            g
+        };
+        let u_max = body_force * height * height / (8.0 * mu);
+        let reynolds = rho * (u_max / 1.5) * height / mu;
+        let velocity_scale = u_max
+            .abs()
+            .max(f.top_wall_velocity_m_s.abs())
+            .max(f.bottom_wall_velocity_m_s.abs());
+        let dt_advective = if velocity_scale > 0.0 {
+            h / velocity_scale
+        } else {
+            f64::INFINITY
+        };
+        let t = &self.time;
+        positive("time.end_ms", t.end_ms)?;
+        positive("time.output_every_ms", t.output_every_ms)?;
+        if !(t.safety > 0.0 && t.safety <= 1.0) {
+            return Err(err(
+                "time.safety",
+                format!("= {}: allowed range (0, 1]", t.safety),
+            ));
+        }
+        if let Some(dt) = t.dt_ms {
+            positive("time.dt_ms", dt)?;
+            if dt * 1e-3 > dt_advective {
+                return Err(err(
+                    "time.dt_ms",
+                    format!(
+                        "= {dt} ms is beyond the explicit advection limit h / u_max = {:.4e} ms \
+                         (u_max = {velocity_scale:.4} m/s, h = {:.4e} um); allowed range (0, {:.4e}] \
+                         (or leave it out to have it chosen)",
+                        dt_advective * 1e3,
+                        h * 1e6,
+                        dt_advective * 1e3
+                    ),
+                ));
+            }
+            if dt > t.end_ms {
+                return Err(err(
+                    "time.dt_ms",
+                    format!("= {dt} ms exceeds time.end_ms = {} ms", t.end_ms),
+                ));
+            }
+        }
+        if !matches!(self.ib.kernel.as_str(), "cosine4" | "standard4") {
+            return Err(err(
+                "ib.kernel",
+                format!(
+                    "= {:?}: allowed values \"cosine4\", \"standard4\"",
+                    self.ib.kernel
+                ),
+            ));
+        }
+        if let Some(s) = self.output.shapes_every_ms {
+            positive("output.shapes_every_ms", s)?;
+        }
+        Ok(Derived {
+            nx,
+            ny,
+            h,
+            height,
+            body_force,
+            u_max,
+            reynolds,
+            wall_shear_rate: 4.0 * u_max / height,
+            velocity_scale,
+            dt_advective,
+        })
+    }
+}
+
+/// `value` must be finite and > 0.
+pub fn positive(key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(err(key, format!("= {value}: must be positive and finite")))
+    }
+}
+
+/// `value` must be finite.
+pub fn finite(key: &str, value: f64) -> Result<(), ConfigError> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(err(key, format!("= {value}: must be finite")))
+    }
+}
+
+/// `value` must be in `[lo, hi]`.
+pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(err(key, format!("= {value}: allowed range [{lo}, {hi}]")))
+    }
+}
+
+/// A configuration error for `key` (for the layers that check bodies).
+pub fn config_error(key: impl Into<String>, message: impl Into<String>) -> ConfigError {
+    err(key, message)
+}
+
+fn whole_cells(key: &str, cells: f64) -> Result<usize, ConfigError> {
+    let n = cells.round();
+    if (cells - n).abs() > 1e-6 * cells.max(1.0) || n < 1.0 {
+        return Err(err(
+            key,
+            format!(
+                "times channel.cells_per_um gives {cells} cells: the grid must divide the channel \
+                 into a whole number of cells"
+            ),
+        ));
+    }
+    Ok(n as usize)
+}
+
+/// Find the key that a serde message names (`unknown field `x``, `missing field `y``).
+fn key_hint(msg: &str) -> String {
+    let mut parts = msg.split('`');
+    parts.next();
+    parts.next().unwrap_or("").to_string()
+}
+
+/// Apply one `a.b.c=VALUE` override to a TOML table. Numeric segments index arrays
+/// of tables (`cell.0.bending_multiple=10`).
+pub fn apply_override(table: &mut toml::Table, spec: &str) -> Result<(), ConfigError> {
+    let (path, raw) = spec.split_once('=').ok_or_else(|| {
+        err(
+            "--set",
+            format!("`{spec}` is not KEY=VALUE (e.g. --set time.end_ms=0.5)"),
+        )
+    })?;
+    let path = path.trim();
+    let raw = raw.trim();
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {raw}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.to_string()),
+    };
+    let segs: Vec<&str> = path.split('.').collect();
+    if segs.iter().any(|s| s.is_empty()) {
+        return Err(err(path, "empty segment in the key path"));
+    }
+    let mut root = toml::Value::Table(std::mem::take(table));
+    let res = set_path(&mut root, &segs, value, path);
+    if let toml::Value::Table(t) = root {
+        *table = t;
+    }
+    res
+}
+
+fn set_path(
+    cur: &mut toml::Value,
+    segs: &[&str],
+    value: toml::Value,
+    path: &str,
+) -> Result<(), ConfigError> {
+    let (seg, rest) = (segs[0], &segs[1..]);
+    let slot = match cur {
+        toml::Value::Table(t) => t
+            .entry(seg.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new())),
+        toml::Value::Array(a) => {
+            let i: usize = seg
+                .parse()
+                .map_err(|_| err(path, format!("`{seg}` must be an index into the array")))?;
+            let len = a.len();
+            a.get_mut(i)
+                .ok_or_else(|| err(path, format!("index {i} is out of range (the array has {len})")))?
+        }
+        _ => {
+            return Err(err(
+                path,
+                format!("`{seg}` is inside a value that is not a table"),
+            ));
+        }
+    };
+    if rest.is_empty() {
+        *slot = value;
+        Ok(())
+    } else {
+        set_path(slot, rest, value, path)
+    }
+}

@@ -1,0 +1,178 @@
+//! The paper's cases (and a few validation flows) as built-in configs.
+
+use crate::config::{
+    CaseSection, CellConfig, Channel, Config, Fluid, IbSection, OutputSection, ParticleConfig,
+    Time,
+};
+
+/// The paper's channel: 100 x `height_um` um, 64 points per 10 um, plasma.
+fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) -> Config {
+    Config {
+        case: CaseSection { name: name.into() },
+        channel: Channel {
+            length_um: 100.0,
+            height_um,
+            cells_per_um: 6.4,
+        },
+        fluid: Fluid {
+            density_kg_m3: 1000.0,
+            viscosity_pa_s: 1.2e-3,
+            reynolds: None,
+            max_velocity_m_s: Some(0.075),
+            pressure_gradient_pa_m: None,
+            top_wall_velocity_m_s: 0.0,
+            bottom_wall_velocity_m_s: 0.0,
+            advection: true,
+        },
+        time: Time {
+            dt_ms: None,
+            end_ms,
+            output_every_ms,
+            safety: 0.8,
+        },
+        ib: IbSection::default(),
+        output: OutputSection::default(),
+        cells: vec![],
+        particles: vec![],
+    }
+}
+
+/// A paper cell.
+pub fn paper_cell(center_um: [f64; 2], angle_deg: f64, s: f64, kb: f64) -> CellConfig {
+    CellConfig {
+        center_um,
+        angle_deg,
+        swelling_ratio: s,
+        bending_multiple: kb,
+        nodes: 76,
+        radius_um: 2.8,
+        k_l: 5e-8,
+        k_b: 5e-10,
+        k_s: 1e-5,
+    }
+}
+
+/// A paper particle: a cell's resting shape taken rigid.
+pub fn paper_particle(center_um: [f64; 2], angle_deg: f64, s: f64, motion: &str) -> ParticleConfig {
+    ParticleConfig {
+        shape: "cell-rest".into(),
+        radius_um: None,
+        semi_axes_um: None,
+        swelling_ratio: Some(s),
+        center_um,
+        angle_deg,
+        motion: motion.into(),
+    }
+}
+
+fn kb_name(kb: f64) -> String {
+    if kb < 1.0 {
+        format!("{kb}")
+    } else {
+        format!("{}", kb as u64)
+    }
+}
+
+/// Every preset: name, one-line description, config.
+pub fn all() -> Vec<(String, String, Config)> {
+    let mut v = vec![];
+    let mut c = paper_channel("channel-poiseuille", 10.0, 1.0, 0.1);
+    c.fluid.max_velocity_m_s = None;
+    c.fluid.reynolds = Some(0.4167);
+    v.push((
+        "channel-poiseuille".into(),
+        "the paper's 100 x 10 um channel at Re = 0.4167, no body, from rest for 1 ms".into(),
+        c,
+    ));
+    let mut c = paper_channel("couette", 10.0, 1.0, 0.1);
+    c.fluid.max_velocity_m_s = None;
+    c.fluid.pressure_gradient_pa_m = Some(0.0);
+    c.fluid.top_wall_velocity_m_s = 0.075;
+    v.push((
+        "couette".into(),
+        "simple shear: top wall at 0.075 m/s, no pressure gradient, 1 ms".into(),
+        c,
+    ));
+    for s in [0.481, 0.9] {
+        for kb in [0.1, 1.0, 10.0, 100.0] {
+            let name = format!("rbc-center-s{s}-kb{}", kb_name(kb));
+            let mut c = paper_channel(&name, 10.0, 30.0, 0.05);
+            c.cells.push(paper_cell([5.0, 5.0], 45.0, s, kb));
+            v.push((
+                name,
+                format!("RBC s* = {s}, {} k_b, 100 x 10 um, start (5, 5) um at 45 deg", kb_name(kb)),
+                c,
+            ));
+        }
+    }
+    for s in [0.481, 0.9] {
+        for kb in [0.1, 1.0, 10.0, 100.0] {
+            let name = format!("rbc-offcenter-s{s}-kb{}", kb_name(kb));
+            let mut c = paper_channel(&name, 10.0, 30.0, 0.05);
+            c.cells.push(paper_cell([5.0, 3.0], 0.0, s, kb));
+            v.push((
+                name,
+                format!("RBC s* = {s}, {} k_b, 100 x 10 um, start (5, 3) um at 0 deg", kb_name(kb)),
+                c,
+            ));
+        }
+    }
+    for s in [0.481, 0.9] {
+        let name = format!("rbc-wide-s{s}-kb100");
+        let mut c = paper_channel(&name, 20.0, 30.0, 0.05);
+        c.cells.push(paper_cell([5.0, 10.0], 45.0, s, 100.0));
+        v.push((
+            name,
+            format!("RBC s* = {s}, 100 k_b, 100 x 20 um, start (5, 10) um at 45 deg"),
+            c,
+        ));
+    }
+    for (shape, s) in [("biconcave", 0.481), ("elliptic", 0.9)] {
+        let cases: [(&str, f64, [f64; 2], &str, &str); 4] = [
+            ("center", 10.0, [5.0, 5.0], "free", "centreline (5, 5) um"),
+            ("wide", 20.0, [5.0, 10.0], "free", "20 um channel, (5, 10) um"),
+            (
+                "offcenter",
+                10.0,
+                [5.0, 3.5],
+                "free",
+                "off the centreline (5, 3.5) um (the paper gives no point)",
+            ),
+            (
+                "constrained",
+                10.0,
+                [5.0, 5.0],
+                "horizontal",
+                "centreline, x-translation and rotation only",
+            ),
+        ];
+        for (kind, height, center, motion, what) in cases {
+            let name = format!("particle-{kind}-{shape}");
+            let mut c = paper_channel(&name, height, 1500.0, 0.5);
+            c.particles.push(paper_particle(center, 45.0, s, motion));
+            v.push((
+                name,
+                format!("rigid {shape} particle (s* = {s}), {what}, 45 deg, 1500 ms"),
+                c,
+            ));
+        }
+    }
+    v
+}
+
+/// The preset called `name`.
+pub fn get(name: &str) -> Option<Config> {
+    all().into_iter().find(|p| p.0 == name).map(|p| p.2)
+}
+
+/// Names of the body-free presets that exist today (all others need bodies).
+pub fn names() -> Vec<String> {
+    all().into_iter().map(|p| p.0).collect()
+}
+
+/// The embedded default of `rbcflow run`: the paper's channel flow.
+pub fn default_config() -> Config {
+    let mut c = get("channel-poiseuille").expect("preset exists");
+    c.case.name = "default".into();
+    c
+}
