@@ -164,11 +164,7 @@ fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 }
 
 /// Load the config text: a file, a preset, or the embedded default.
-fn load_config(
-    config: Option<PathBuf>,
-    preset: Option<String>,
-    sets: &[String],
-) -> Result<Config> {
+fn load_config(config: Option<PathBuf>, preset: Option<String>, sets: &[String]) -> Result<Config> {
     let text = match (&config, &preset) {
         (Some(_), Some(_)) => {
             return Err(CliError::Input("give a CONFIG file or --preset, not both".into()).into());
@@ -306,7 +302,14 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-fn bench(nx: usize, ny: usize, steps: usize, reps: usize, threads: usize, json: bool) -> Result<i32> {
+fn bench(
+    nx: usize,
+    ny: usize,
+    steps: usize,
+    reps: usize,
+    threads: usize,
+    json: bool,
+) -> Result<i32> {
     if nx < 8 || nx % 2 != 0 || ny < 8 {
         return Err(CliError::Input(format!(
             "--nx must be even and >= 8, --ny >= 8 (got {nx} x {ny})"

@@ -551,8 +551,12 @@ fn set_path(
                 .parse()
                 .map_err(|_| err(path, format!("`{seg}` must be an index into the array")))?;
             let len = a.len();
-            a.get_mut(i)
-                .ok_or_else(|| err(path, format!("index {i} is out of range (the array has {len})")))?
+            a.get_mut(i).ok_or_else(|| {
+                err(
+                    path,
+                    format!("index {i} is out of range (the array has {len})"),
+                )
+            })?
         }
         _ => {
             return Err(err(

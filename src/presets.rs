@@ -1,8 +1,7 @@
 //! The paper's cases (and a few validation flows) as built-in configs.
 
 use crate::config::{
-    CaseSection, CellConfig, Channel, Config, Fluid, IbSection, OutputSection, ParticleConfig,
-    Time,
+    CaseSection, CellConfig, Channel, Config, Fluid, IbSection, OutputSection, ParticleConfig, Time,
 };
 
 /// The paper's channel: 100 x `height_um` um, 64 points per 10 um, plasma.
@@ -100,7 +99,10 @@ pub fn all() -> Vec<(String, String, Config)> {
             c.cells.push(paper_cell([5.0, 5.0], 45.0, s, kb));
             v.push((
                 name,
-                format!("RBC s* = {s}, {} k_b, 100 x 10 um, start (5, 5) um at 45 deg", kb_name(kb)),
+                format!(
+                    "RBC s* = {s}, {} k_b, 100 x 10 um, start (5, 5) um at 45 deg",
+                    kb_name(kb)
+                ),
                 c,
             ));
         }
@@ -112,7 +114,10 @@ pub fn all() -> Vec<(String, String, Config)> {
             c.cells.push(paper_cell([5.0, 3.0], 0.0, s, kb));
             v.push((
                 name,
-                format!("RBC s* = {s}, {} k_b, 100 x 10 um, start (5, 3) um at 0 deg", kb_name(kb)),
+                format!(
+                    "RBC s* = {s}, {} k_b, 100 x 10 um, start (5, 3) um at 0 deg",
+                    kb_name(kb)
+                ),
                 c,
             ));
         }
@@ -130,7 +135,13 @@ pub fn all() -> Vec<(String, String, Config)> {
     for (shape, s) in [("biconcave", 0.481), ("elliptic", 0.9)] {
         let cases: [(&str, f64, [f64; 2], &str, &str); 4] = [
             ("center", 10.0, [5.0, 5.0], "free", "centreline (5, 5) um"),
-            ("wide", 20.0, [5.0, 10.0], "free", "20 um channel, (5, 10) um"),
+            (
+                "wide",
+                20.0,
+                [5.0, 10.0],
+                "free",
+                "20 um channel, (5, 10) um",
+            ),
             (
                 "offcenter",
                 10.0,

@@ -233,7 +233,10 @@ impl Simulation {
         while step < total_steps {
             if stop.load(Ordering::Relaxed) {
                 rec.flush(true)?;
-                return Ok((RunStatus::Interrupted, Some("interrupted by the user".into())));
+                return Ok((
+                    RunStatus::Interrupted,
+                    Some("interrupted by the user".into()),
+                ));
             }
             self.step();
             step += 1;

@@ -14,7 +14,7 @@
 //! pressure lives in Fourier space for good. That is the transform floor of
 //! any FFT-based step.
 
-use super::advection::{advect_u_at, advect_v_at};
+use super::advection::{RhsCoef, UStencil, VStencil, rhs_u_row, rhs_v_row};
 use super::fast_solver::{
     GhostY, RowBuffers, RowFft, YBoundary, YSolver, fill_ghosts, forward_field, inverse_field,
 };
@@ -239,6 +239,19 @@ impl FluidSolver {
         let fft = &self.fft;
 
         // 1. Right-hand side of u, assembled row by row and transformed at once.
+        let ud = &u.data;
+        let vd = &v.data;
+        let row = |_: &[f64], j: usize| j * stride..(j + 1) * stride;
+        let coef = RhsCoef {
+            a,
+            hm,
+            inv_h,
+            inv_h2,
+            rho,
+            w_new,
+            w_old,
+            adv,
+        };
         {
             let nprev = &mut nu_prev.data[stride..(ny + 1) * stride];
             self.buf_u
@@ -246,30 +259,22 @@ impl FluidSolver {
                 .zip(self.su.par_chunks_mut(nk))
                 .zip(nprev.par_chunks_mut(stride))
                 .for_each(|(((j, (work, scratch)), out), np)| {
-                    let fu = force.map(|f| f.0.row(j));
-                    for i in 0..nx {
-                        let c = (j + 1) * stride + i + 1;
-                        let d = &u.data;
-                        let lap = (d[c + 1] + d[c - 1] + d[c + stride] + d[c - stride]
-                            - 4.0 * d[c])
-                            * inv_h2;
-                        let mut r = a * d[c] + hm * lap + fx;
-                        if adv {
-                            let n = advect_u_at(u, v, c, stride, inv_h);
-                            r -= rho * (w_new * n - w_old * np[i + 1]);
-                            np[i + 1] = n;
-                        }
-                        if let Some(fu) = fu {
-                            r += fu[i];
-                        }
-                        work[i] = r;
-                    }
+                    // Padded rows: u_{j-1}, u_j, u_{j+1}, v_j, v_{j+1}.
+                    let rows = UStencil {
+                        um: &ud[row(ud, j)],
+                        uc: &ud[row(ud, j + 1)],
+                        up: &ud[row(ud, j + 2)],
+                        vs: &vd[row(vd, j + 1)],
+                        vn: &vd[row(vd, j + 2)],
+                    };
+                    let mut extra = fx;
                     if j == 0 {
-                        work.iter_mut().for_each(|x| *x += bc_bottom);
+                        extra += bc_bottom;
                     }
                     if j == ny - 1 {
-                        work.iter_mut().for_each(|x| *x += bc_top);
+                        extra += bc_top;
                     }
+                    rhs_u_row(&rows, &coef, extra, force.map(|f| f.0.row(j)), np, work);
                     fft.forward_row(work, out, scratch);
                 });
         }
@@ -282,24 +287,15 @@ impl FluidSolver {
                 .zip(nprev.par_chunks_mut(stride))
                 .for_each(|(((r0, (work, scratch)), out), np)| {
                     let j = v0 + r0;
-                    let fv = force.map(|f| f.1.row(j));
-                    for i in 0..nx {
-                        let c = (j + 1) * stride + i + 1;
-                        let d = &v.data;
-                        let lap = (d[c + 1] + d[c - 1] + d[c + stride] + d[c - stride]
-                            - 4.0 * d[c])
-                            * inv_h2;
-                        let mut r = a * d[c] + hm * lap;
-                        if adv {
-                            let n = advect_v_at(u, v, c, stride, inv_h);
-                            r -= rho * (w_new * n - w_old * np[i + 1]);
-                            np[i + 1] = n;
-                        }
-                        if let Some(fv) = fv {
-                            r += fv[i];
-                        }
-                        work[i] = r;
-                    }
+                    // Padded rows: v_{j-1}, v_j, v_{j+1}, u_{j-1}, u_j.
+                    let rows = VStencil {
+                        vm: &vd[row(vd, j)],
+                        vc: &vd[row(vd, j + 1)],
+                        vp: &vd[row(vd, j + 2)],
+                        us: &ud[row(ud, j)],
+                        un: &ud[row(ud, j + 1)],
+                    };
+                    rhs_v_row(&rows, &coef, force.map(|f| f.1.row(j)), np, work);
                     fft.forward_row(work, out, scratch);
                 });
         }
@@ -314,15 +310,23 @@ impl FluidSolver {
             .par_chunks_mut(nk)
             .zip(p_hat.par_chunks(nk))
             .for_each(|(s, ph)| {
-                for k in 0..nk {
-                    s[k] -= dxm[k] * ph[k];
+                for ((s, ph), d) in s.iter_mut().zip(ph).zip(dxm) {
+                    *s -= d * ph;
                 }
             });
-        for j in v0..v0 + vn {
-            let jm = if j == 0 { ny - 1 } else { j - 1 };
-            for k in 0..nk {
-                self.sv[j * nk + k] -= (p_hat[j * nk + k] - p_hat[jm * nk + k]) * inv_h;
-            }
+        {
+            let ph = &*p_hat;
+            self.sv[v0 * nk..(v0 + vn) * nk]
+                .par_chunks_mut(nk)
+                .enumerate()
+                .for_each(|(r, s)| {
+                    let j = v0 + r;
+                    let jm = if j == 0 { ny - 1 } else { j - 1 };
+                    let (pc, pm) = (&ph[j * nk..(j + 1) * nk], &ph[jm * nk..(jm + 1) * nk]);
+                    for ((s, pc), pm) in s.iter_mut().zip(pc).zip(pm) {
+                        *s -= (pc - pm) * inv_h;
+                    }
+                });
         }
 
         // 4. Helmholtz solves for u* and v* (independent: in parallel).
@@ -344,42 +348,55 @@ impl FluidSolver {
                 .enumerate()
                 .for_each(|(j, (dv, ph))| {
                     let jp = if j + 1 == vrows { 0 } else { j + 1 };
-                    for k in 0..nk {
-                        let d =
-                            dxp[k] * su[j * nk + k] + (sv[jp * nk + k] - sv[j * nk + k]) * inv_h;
-                        dv[k] = d;
-                        ph[k] = d * a;
+                    let uc = &su[j * nk..(j + 1) * nk];
+                    let vc = &sv[j * nk..(j + 1) * nk];
+                    let vp = &sv[jp * nk..(jp + 1) * nk];
+                    for (((((dv, ph), uc), vc), vp), dx) in dv
+                        .iter_mut()
+                        .zip(ph.iter_mut())
+                        .zip(uc)
+                        .zip(vc)
+                        .zip(vp)
+                        .zip(dxp)
+                    {
+                        let d = dx * uc + (vp - vc) * inv_h;
+                        *dv = d;
+                        *ph = d * a;
                     }
                 });
         }
         self.ys_p.solve(&mut self.sphi);
 
-        // 6. Projection and pressure update.
+        // 6. Projection and pressure update, one pass over the rows.
         let c = p.dt / p.density;
-        let sphi = &self.sphi;
-        self.su
-            .par_chunks_mut(nk)
-            .zip(sphi.par_chunks(nk))
-            .for_each(|(s, ph)| {
-                for k in 0..nk {
-                    s[k] -= dxm[k] * ph[k] * c;
+        {
+            let sphi = &self.sphi;
+            let sv_rows = self.sv[v0 * nk..(v0 + vn) * nk].par_chunks_mut(nk);
+            // u and p on every row; v on its unknown rows (row j of v pairs with phi rows j, j-1).
+            self.su
+                .par_chunks_mut(nk)
+                .zip(p_hat.par_chunks_mut(nk))
+                .zip(self.sdiv.par_chunks(nk))
+                .enumerate()
+                .for_each(|(j, ((s, pp), dv))| {
+                    let ph = &sphi[j * nk..(j + 1) * nk];
+                    for ((((s, pp), dv), ph), d) in
+                        s.iter_mut().zip(pp.iter_mut()).zip(dv).zip(ph).zip(dxm)
+                    {
+                        *s -= d * ph * c;
+                        *pp += ph - dv * hm;
+                    }
+                });
+            sv_rows.enumerate().for_each(|(r, s)| {
+                let j = v0 + r;
+                let jm = if j == 0 { ny - 1 } else { j - 1 };
+                let (pc, pm) = (&sphi[j * nk..(j + 1) * nk], &sphi[jm * nk..(jm + 1) * nk]);
+                let ch = c * inv_h;
+                for ((s, pc), pm) in s.iter_mut().zip(pc).zip(pm) {
+                    *s -= (pc - pm) * ch;
                 }
             });
-        for j in v0..v0 + vn {
-            let jm = if j == 0 { ny - 1 } else { j - 1 };
-            for k in 0..nk {
-                self.sv[j * nk + k] -= (sphi[j * nk + k] - sphi[jm * nk + k]) * (c * inv_h);
-            }
         }
-        p_hat
-            .par_chunks_mut(nk)
-            .zip(sphi.par_chunks(nk))
-            .zip(self.sdiv.par_chunks(nk))
-            .for_each(|((pp, ph), dv)| {
-                for k in 0..nk {
-                    pp[k] += ph[k] - dv[k] * hm;
-                }
-            });
 
         // 7. Back to physical space.
         let scale = 1.0 / nx as f64;
