@@ -310,7 +310,7 @@ fn bench(
     threads: usize,
     json: bool,
 ) -> Result<i32> {
-    if nx < 8 || nx % 2 != 0 || ny < 8 {
+    if nx < 8 || !nx.is_multiple_of(2) || ny < 8 {
         return Err(CliError::Input(format!(
             "--nx must be even and >= 8, --ny >= 8 (got {nx} x {ny})"
         ))

@@ -123,6 +123,10 @@ pub struct Time {
     /// Safety factor on the stability limits when dt is chosen automatically, in (0, 1].
     #[serde(default = "default_safety")]
     pub safety: f64,
+    /// Accept a given `dt_ms` beyond the estimated stability limits of the
+    /// immersed-boundary coupling (a warning is printed; for experiments).
+    #[serde(default)]
+    pub skip_stability_check: bool,
 }
 
 fn default_safety() -> f64 {
@@ -151,7 +155,7 @@ impl Default for IbSection {
 }
 
 /// `[output]`: what is written besides the histories.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
     /// Interval between membrane / outline snapshots in `shapes.csv` (ms); default: every output step.
@@ -159,13 +163,6 @@ pub struct OutputSection {
     pub shapes_every_ms: Option<f64>,
 }
 
-impl Default for OutputSection {
-    fn default() -> Self {
-        Self {
-            shapes_every_ms: None,
-        }
-    }
-}
 
 /// One `[[cell]]`: a red blood cell (spring membrane, immersed boundary).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -197,6 +194,14 @@ pub struct CellConfig {
     /// Area penalty k_s (J/m).
     #[serde(default = "default_ks")]
     pub k_s: f64,
+    /// Start shape: "rest" (the deflated resting shape, made by energy
+    /// minimisation) or "circle" (radius R0, to deflate in the fluid).
+    #[serde(default = "default_initial_shape")]
+    pub initial_shape: String,
+}
+
+fn default_initial_shape() -> String {
+    "rest".into()
 }
 
 fn default_swelling() -> f64 {
@@ -330,7 +335,7 @@ impl Config {
         positive("channel.cells_per_um", c.cells_per_um)?;
         let nx = whole_cells("channel.length_um", c.length_um * c.cells_per_um)?;
         let ny = whole_cells("channel.height_um", c.height_um * c.cells_per_um)?;
-        if nx % 2 != 0 {
+        if !nx.is_multiple_of(2) {
             return Err(err(
                 "channel.length_um",
                 format!("gives {nx} cells along x; the FFT layout needs an even number"),

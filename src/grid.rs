@@ -31,7 +31,10 @@ impl Grid {
     /// A grid of `nx x ny` square cells of side `h` (m).
     pub fn new(nx: usize, ny: usize, h: f64, periodic_y: bool) -> Self {
         assert!(nx >= 4 && ny >= 4, "grid needs at least 4 x 4 cells");
-        assert!(nx % 2 == 0, "nx must be even for the real FFT layout");
+        assert!(
+            nx.is_multiple_of(2),
+            "nx must be even for the real FFT layout"
+        );
         assert!(h > 0.0);
         Self {
             nx,

@@ -6,8 +6,12 @@
 
 pub mod cli;
 pub mod config;
+pub mod diagnostics;
 pub mod fluid;
 pub mod grid;
+pub mod ib;
 pub mod io;
+pub mod membrane;
 pub mod presets;
+pub mod rigid;
 pub mod simulation;

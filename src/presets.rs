@@ -28,6 +28,7 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
             end_ms,
             output_every_ms,
             safety: 0.8,
+            skip_stability_check: false,
         },
         ib: IbSection::default(),
         output: OutputSection::default(),
@@ -48,6 +49,7 @@ pub fn paper_cell(center_um: [f64; 2], angle_deg: f64, s: f64, kb: f64) -> CellC
         k_l: 5e-8,
         k_b: 5e-10,
         k_s: 1e-5,
+        initial_shape: "rest".into(),
     }
 }
 

@@ -5,11 +5,17 @@
 //! back (cells: interpolate and move the nodes; particles: the rigid
 //! projection of the fictitious-domain method, then their motion).
 
-use crate::config::{Config, ConfigError, Derived};
+use crate::config::{CellConfig, Config, ConfigError, Derived, ParticleConfig, config_error};
+use crate::diagnostics::{cell_row, particle_outline, particle_row};
 use crate::fluid::step::{divergence_max, mean_profile};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::{Field, Grid};
-use crate::io::{HistoryRow, IoError, Recorder};
+use crate::ib::{KernelKind, min_wall_distance};
+use crate::io::{IoError, Recorder};
+use crate::membrane::cell::Cell;
+use crate::membrane::coupling::explicit_stable_dt;
+use crate::membrane::{MembraneParams, capillary_number, geometry, rest_shape};
+use crate::rigid::{Motion, Particle, Shape};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -90,6 +96,9 @@ pub struct Summary {
     pub dt_limits_ms: Vec<(String, f64)>,
     /// Bodies.
     pub bodies: Vec<BodySummary>,
+    /// Set when a cell's kernel support reached a wall.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wall_note: Option<String>,
 }
 
 /// A resolved, ready-to-run simulation.
@@ -110,6 +119,12 @@ pub struct Simulation {
     pub time: f64,
     /// Time-step limits considered (name, s).
     pub dt_limits: Vec<(String, f64)>,
+    /// Red blood cells.
+    pub cells: Vec<Cell>,
+    /// Rigid particles.
+    pub particles: Vec<Particle>,
+    /// A note on the walls, once, if a cell's kernel support reached one.
+    pub wall_note: Option<String>,
     force_u: Field,
     force_v: Field,
 }
@@ -119,16 +134,64 @@ impl Simulation {
     pub fn new(mut config: Config) -> Result<Self, SimError> {
         let derived = config.derive()?;
         let grid = Grid::new(derived.nx, derived.ny, derived.h, false);
+        let kernel = KernelKind::parse(&config.ib.kernel)
+            .map_err(|e| config_error("ib.kernel", e.to_string()))?;
+        let cells = config
+            .cells
+            .iter()
+            .enumerate()
+            .map(|(i, c)| build_cell(i, c, &grid, kernel))
+            .collect::<Result<Vec<_>, _>>()?;
+        let particles = config
+            .particles
+            .iter()
+            .enumerate()
+            .map(|(i, p)| build_particle(i, p, &grid))
+            .collect::<Result<Vec<_>, _>>()?;
+        let (rho, mu) = (config.fluid.density_kg_m3, config.fluid.viscosity_pa_s);
+        let safety = config.time.safety;
         let mut dt_limits = vec![("advective h/u_max".to_string(), derived.dt_advective)];
-        // A body-free flow can take a step of a fraction of the viscous time at rest.
-        let viscous_time = config.fluid.density_kg_m3 * derived.height * derived.height
-            / config.fluid.viscosity_pa_s;
-        dt_limits.push(("accuracy: viscous time / 200".into(), viscous_time / 200.0));
+        if cells.is_empty() && particles.is_empty() {
+            // A body-free flow: keep the step a fraction of the viscous time.
+            let viscous_time = rho * derived.height * derived.height / mu;
+            dt_limits.push(("accuracy: viscous time / 200".into(), viscous_time / 200.0));
+        }
+        let start = (safety * derived.dt_advective).min(1e-4);
+        for c in &cells {
+            let lim = explicit_stable_dt(
+                &grid,
+                rho,
+                mu,
+                c,
+                config.time.dt_ms.map_or(start, |d| d * 1e-3),
+            );
+            dt_limits.push((format!("explicit IB coupling ({})", c.name), lim));
+        }
         let limit = dt_limits.iter().map(|l| l.1).fold(f64::INFINITY, f64::min);
         let dt = match config.time.dt_ms {
-            Some(ms) => ms * 1e-3,
+            Some(ms) => {
+                let dt = ms * 1e-3;
+                let ib_only = |n: &str| n.starts_with("explicit IB");
+                if let Some((name, lim)) = dt_limits
+                    .iter()
+                    .find(|l| dt > l.1 && !(config.time.skip_stability_check && ib_only(&l.0)))
+                {
+                    return Err(config_error(
+                        "time.dt_ms",
+                        format!(
+                            "= {ms} ms is beyond the {name} stability limit {:.4e} ms; allowed range (0, {:.4e}] \
+                             (leave time.dt_ms out to have {:.4e} ms chosen)",
+                            lim * 1e3,
+                            lim * 1e3,
+                            safety * limit * 1e3
+                        ),
+                    )
+                    .into());
+                }
+                dt
+            }
             None => {
-                let dt = config.time.safety * limit;
+                let dt = safety * limit;
                 // Land exactly on the output times.
                 let out = config.time.output_every_ms * 1e-3;
                 let n = (out / dt).ceil().max(1.0);
@@ -138,8 +201,8 @@ impl Simulation {
             }
         };
         let params = FluidParams {
-            density: config.fluid.density_kg_m3,
-            viscosity: config.fluid.viscosity_pa_s,
+            density: rho,
+            viscosity: mu,
             dt,
             body_force_x: derived.body_force,
             wall_bottom: config.fluid.bottom_wall_velocity_m_s,
@@ -159,33 +222,123 @@ impl Simulation {
             dt,
             time: 0.0,
             dt_limits,
+            cells,
+            particles,
+            wall_note: None,
         })
+    }
+
+    /// Capillary number `mu G_r R0^3 / B` of a cell, `G_r = 4 u_max / H`, `B = k_b l0 / 4`.
+    pub fn capillary_number(&self, cell: &Cell) -> f64 {
+        capillary_number(
+            self.config.fluid.viscosity_pa_s,
+            self.derived.wall_shear_rate,
+            cell.params.r0,
+            cell.params.bending_rigidity(),
+        )
     }
 
     /// One line per body for the run log.
     pub fn describe_bodies(&self) -> Vec<String> {
-        vec![]
+        let mut v = vec![];
+        for c in &self.cells {
+            let m = c.measures();
+            let (long, short) = geometry::axis_lengths(&c.nodes);
+            v.push(format!(
+                "{}: {} nodes, area {:.4} um^2, long axis {:.3} um, short {:.3} um, Ca = {:.4}",
+                c.name,
+                c.nodes.len(),
+                m.area * 1e12,
+                long * 1e6,
+                short * 1e6,
+                self.capillary_number(c)
+            ));
+        }
+        for (i, p) in self.particles.iter().enumerate() {
+            v.push(format!(
+                "particle{i}: area {:.4} um^2, long axis {:.3} um, {:?} motion",
+                p.shape.area() * 1e12,
+                p.shape.long_axis() * 1e6,
+                p.motion
+            ));
+        }
+        v
     }
 
     /// Whether the run has immersed bodies (and so writes histories).
     pub fn has_bodies(&self) -> bool {
-        false
+        !self.cells.is_empty() || !self.particles.is_empty()
     }
 
-    /// One coupled step.
-    pub fn step(&mut self) {
-        let _ = (&mut self.force_u, &mut self.force_v);
-        self.solver.step(&mut self.state, None);
+    /// One coupled step; an error means the bodies can no longer be moved.
+    pub fn step(&mut self) -> Result<(), String> {
+        let g = &self.grid;
+        if self.cells.is_empty() {
+            self.solver.step(&mut self.state, None);
+        } else {
+            self.force_u.fill_zero();
+            self.force_v.fill_zero();
+            for c in &mut self.cells {
+                c.compute_forces()
+                    .and_then(|_| c.spread_forces(g, &mut self.force_u, &mut self.force_v))
+                    .map_err(|e| format!("{}: {e}", c.name))?;
+            }
+            self.solver
+                .step(&mut self.state, Some((&self.force_u, &self.force_v)));
+            for c in &mut self.cells {
+                c.interpolate_velocity(g, &self.state.u, &self.state.v)
+                    .map_err(|e| format!("{}: {e}", c.name))?;
+                c.advance(self.dt);
+                if self.wall_note.is_none() && min_wall_distance(g, &c.nodes) < 2.0 * g.h {
+                    self.wall_note = Some(format!(
+                        "{} came within the kernel support (2h) of a wall at t = {:.4} ms; \
+                         kernel points beyond the walls are dropped there (see ib::transfer)",
+                        c.name,
+                        (self.time + self.dt) * 1e3
+                    ));
+                }
+            }
+        }
+        let rho = self.config.fluid.density_kg_m3;
+        for (i, p) in self.particles.iter_mut().enumerate() {
+            p.constrain(g, &mut self.state.u, &mut self.state.v, rho, self.dt)
+                .and_then(|_| p.advance(g, self.dt))
+                .map_err(|e| format!("particle{i}: {e}"))?;
+        }
         self.time += self.dt;
+        Ok(())
     }
 
     /// Record the bodies' diagnostics at the current time.
-    pub fn record(&mut self, _rec: &mut Recorder, _with_shapes: bool) {
-        let _ = HistoryRow::default();
+    pub fn record(&mut self, rec: &mut Recorder, with_shapes: bool) {
+        let t = self.time * 1e3;
+        for c in &self.cells {
+            rec.history(&cell_row(t, c));
+            if with_shapes {
+                rec.shape(t, &c.name, &c.nodes);
+            }
+        }
+        for (i, p) in self.particles.iter().enumerate() {
+            let name = format!("particle{i}");
+            rec.history(&particle_row(t, &name, p));
+            if with_shapes {
+                rec.shape(t, &name, &particle_outline(p));
+            }
+        }
     }
 
     /// A short reason if the state is no longer sound, else `None`.
     pub fn health(&self) -> Option<String> {
+        for c in &self.cells {
+            let a = geometry::area(&c.nodes);
+            if !a.is_finite() || a <= 0.0 {
+                return Some(format!(
+                    "{}: the membrane folded or blew up (area {a:e}) at t = {:.6} ms",
+                    c.name,
+                    self.time * 1e3
+                ));
+            }
+        }
         if !self.state.u.all_finite() || !self.state.v.all_finite() {
             return Some(format!(
                 "non-finite velocity at t = {:.6} ms",
@@ -238,15 +391,18 @@ impl Simulation {
                     Some("interrupted by the user".into()),
                 ));
             }
-            self.step();
+            if let Err(msg) = self.step() {
+                rec.flush(true)?;
+                return Ok((RunStatus::Diverged, Some(msg)));
+            }
             step += 1;
             let tol = 1e-9 * self.dt;
             let at_out = self.time + tol >= next_out || step == total_steps;
-            if at_out || step % check_every == 0 {
-                if let Some(msg) = self.health() {
-                    rec.flush(true)?;
-                    return Ok((RunStatus::Diverged, Some(msg)));
-                }
+            if (at_out || step.is_multiple_of(check_every))
+                && let Some(msg) = self.health()
+            {
+                rec.flush(true)?;
+                return Ok((RunStatus::Diverged, Some(msg)));
             }
             if at_out {
                 let shapes = self.time + tol >= next_shape;
@@ -298,7 +454,174 @@ impl Simulation {
                 .iter()
                 .map(|(n, v)| (n.clone(), v * 1e3))
                 .collect(),
-            bodies: vec![],
+            bodies: self
+                .cells
+                .iter()
+                .map(|c| {
+                    let m = c.measures();
+                    BodySummary {
+                        body: c.name.clone(),
+                        capillary_number: Some(self.capillary_number(c)),
+                        final_center_um: [m.centroid[0] * 1e6, m.centroid[1] * 1e6],
+                        final_angle_deg: m.angle_deg,
+                    }
+                })
+                .chain(self.particles.iter().enumerate().map(|(i, p)| BodySummary {
+                    body: format!("particle{i}"),
+                    capillary_number: None,
+                    final_center_um: [p.x_unwrapped * 1e6, p.center[1] * 1e6],
+                    final_angle_deg: p.angle.to_degrees(),
+                }))
+                .collect(),
+            wall_note: self.wall_note.clone(),
         }
     }
+}
+
+/// Membrane constants of a `[[cell]]` table, with errors naming its keys.
+pub fn cell_params(i: usize, c: &CellConfig) -> Result<MembraneParams, ConfigError> {
+    let key = |k: &str| format!("cell[{i}].{k}");
+    crate::config::in_range(&key("swelling_ratio"), c.swelling_ratio, 0.05, 1.0)?;
+    crate::config::positive(&key("radius_um"), c.radius_um)?;
+    crate::config::positive(&key("k_l"), c.k_l)?;
+    crate::config::positive(&key("k_s"), c.k_s)?;
+    crate::config::in_range(&key("k_b"), c.k_b, 0.0, f64::MAX)?;
+    crate::config::in_range(&key("bending_multiple"), c.bending_multiple, 0.0, 1e6)?;
+    if !(8..=4096).contains(&c.nodes) {
+        return Err(config_error(
+            key("nodes"),
+            format!("= {}: allowed range [8, 4096]", c.nodes),
+        ));
+    }
+    MembraneParams::new(
+        c.radius_um * 1e-6,
+        c.nodes,
+        c.swelling_ratio,
+        c.k_l,
+        c.k_b * c.bending_multiple,
+        c.k_s,
+    )
+    .map_err(|e| config_error(format!("cell[{i}]"), e.to_string()))
+}
+
+fn build_cell(
+    i: usize,
+    c: &CellConfig,
+    grid: &Grid,
+    kernel: KernelKind,
+) -> Result<Cell, ConfigError> {
+    let key = |k: &str| format!("cell[{i}].{k}");
+    let params = cell_params(i, c)?;
+    crate::config::finite(&key("angle_deg"), c.angle_deg)?;
+    let shape = match c.initial_shape.as_str() {
+        "rest" => {
+            rest_shape(&params)
+                .map_err(|e| config_error(key("swelling_ratio"), format!("no resting shape: {e}")))?
+                .nodes
+        }
+        "circle" => (0..c.nodes)
+            .map(|k| {
+                let t = 2.0 * std::f64::consts::PI * k as f64 / c.nodes as f64;
+                [params.r0 * t.cos(), params.r0 * t.sin()]
+            })
+            .collect(),
+        other => {
+            return Err(config_error(
+                key("initial_shape"),
+                format!("= {other:?}: allowed values \"rest\", \"circle\""),
+            ));
+        }
+    };
+    let center = [c.center_um[0] * 1e-6, c.center_um[1] * 1e-6];
+    if !(center[0].is_finite() && center[1].is_finite()) {
+        return Err(config_error(key("center_um"), "must be finite"));
+    }
+    let cell = Cell::new(
+        format!("cell{i}"),
+        params,
+        kernel,
+        &shape,
+        center,
+        c.angle_deg.to_radians(),
+    )
+    .map_err(|e| config_error(format!("cell[{i}]"), e.to_string()))?;
+    let gap = min_wall_distance(grid, &cell.nodes);
+    let need = 2.0 * grid.h;
+    if gap < need {
+        return Err(config_error(
+            key("center_um"),
+            format!(
+                "= [{}, {}]: the cell comes {:.3} um from a wall, but the delta kernel needs {:.3} um (2h); \
+                 its y must keep the outline within [{:.3}, {:.3}] um",
+                c.center_um[0],
+                c.center_um[1],
+                gap * 1e6,
+                need * 1e6,
+                need * 1e6,
+                (grid.ly() - need) * 1e6
+            ),
+        ));
+    }
+    Ok(cell)
+}
+
+/// The rigid shape of a `[[particle]]` table.
+pub fn particle_shape(i: usize, p: &ParticleConfig) -> Result<Shape, ConfigError> {
+    let key = |k: &str| format!("particle[{i}].{k}");
+    let bad = |k: &str, e: crate::rigid::RigidError| config_error(key(k), e.to_string());
+    match p.shape.as_str() {
+        "disk" => {
+            let r = p.radius_um.ok_or_else(|| {
+                config_error(key("radius_um"), "is required for shape = \"disk\"")
+            })?;
+            Shape::disk(r * 1e-6).map_err(|e| bad("radius_um", e))
+        }
+        "ellipse" => {
+            let [a, b] = p.semi_axes_um.ok_or_else(|| {
+                config_error(
+                    key("semi_axes_um"),
+                    "is required for shape = \"ellipse\" ([a, b] in um)",
+                )
+            })?;
+            Shape::ellipse(a * 1e-6, b * 1e-6).map_err(|e| bad("semi_axes_um", e))
+        }
+        "cell-rest" => {
+            let s = p.swelling_ratio.ok_or_else(|| {
+                config_error(
+                    key("swelling_ratio"),
+                    "is required for shape = \"cell-rest\" (0.481: biconcave, 0.9: elliptic)",
+                )
+            })?;
+            crate::config::in_range(&key("swelling_ratio"), s, 0.05, 1.0)?;
+            let params = MembraneParams::paper(crate::membrane::model::N_PAPER, s, 1.0)
+                .map_err(|e| config_error(key("swelling_ratio"), e.to_string()))?;
+            let rest = rest_shape(&params).map_err(|e| {
+                config_error(key("swelling_ratio"), format!("no resting shape: {e}"))
+            })?;
+            Shape::polygon(rest.nodes).map_err(|e| bad("swelling_ratio", e))
+        }
+        other => Err(config_error(
+            key("shape"),
+            format!("= {other:?}: allowed values \"disk\", \"ellipse\", \"cell-rest\""),
+        )),
+    }
+}
+
+fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Particle, ConfigError> {
+    let key = |k: &str| format!("particle[{i}].{k}");
+    let shape = particle_shape(i, p)?;
+    let motion = match p.motion.as_str() {
+        "free" => Motion::Free,
+        "horizontal" => Motion::Horizontal,
+        other => {
+            return Err(config_error(
+                key("motion"),
+                format!("= {other:?}: allowed values \"free\", \"horizontal\""),
+            ));
+        }
+    };
+    crate::config::finite(&key("angle_deg"), p.angle_deg)?;
+    let center = [p.center_um[0] * 1e-6, p.center_um[1] * 1e-6];
+    Particle::new(shape, center, p.angle_deg.to_radians(), motion, grid)
+        .map_err(|e| config_error(key("center_um"), e.to_string()))
 }

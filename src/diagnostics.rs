@@ -1,0 +1,69 @@
+//! Per-body diagnostics: the rows of `history.csv` and the outlines of
+//! `shapes.csv`, in output units (um, ms, degrees).
+
+use crate::io::HistoryRow;
+use crate::membrane::cell::Cell;
+use crate::membrane::geometry;
+use crate::rigid::Particle;
+
+/// Outline points written for a smooth rigid shape (disk, ellipse).
+pub const OUTLINE_POINTS: usize = 72;
+
+/// The history row of a cell at `time_ms`.
+pub fn cell_row(time_ms: f64, cell: &Cell) -> HistoryRow {
+    let m = cell.measures();
+    HistoryRow {
+        time_ms,
+        body: cell.name.clone(),
+        x_um: m.centroid[0] * 1e6,
+        y_um: m.centroid[1] * 1e6,
+        angle_deg: m.angle_deg,
+        area_um2: m.area * 1e12,
+        perimeter_um: m.perimeter * 1e6,
+        stretch_energy: Some(cell.energies.stretch),
+        bending_energy: Some(cell.energies.bending),
+        area_energy: Some(cell.energies.area),
+        vx_m_s: m.velocity[0],
+        vy_m_s: m.velocity[1],
+        angular_velocity_rad_s: m.angular_velocity,
+        force_x: None,
+        force_y: None,
+        torque: None,
+    }
+}
+
+/// The outline of a particle in world coordinates (m), x unwrapped like its centre.
+pub fn particle_outline(p: &Particle) -> Vec<[f64; 2]> {
+    let n = match &p.shape {
+        crate::rigid::Shape::Polygon { points } => points.len(),
+        _ => OUTLINE_POINTS,
+    };
+    let shift = p.x_unwrapped - p.center[0];
+    p.outline_world(n)
+        .into_iter()
+        .map(|q| [q[0] + shift, q[1]])
+        .collect()
+}
+
+/// The history row of a particle at `time_ms`: unwrapped x and angle.
+pub fn particle_row(time_ms: f64, name: &str, p: &Particle) -> HistoryRow {
+    let outline = particle_outline(p);
+    HistoryRow {
+        time_ms,
+        body: name.to_string(),
+        x_um: p.x_unwrapped * 1e6,
+        y_um: p.center[1] * 1e6,
+        angle_deg: p.angle.to_degrees(),
+        area_um2: p.shape.area() * 1e12,
+        perimeter_um: geometry::perimeter(&outline) * 1e6,
+        stretch_energy: None,
+        bending_energy: None,
+        area_energy: None,
+        vx_m_s: p.velocity[0],
+        vy_m_s: p.velocity[1],
+        angular_velocity_rad_s: p.omega,
+        force_x: Some(p.force[0]),
+        force_y: Some(p.force[1]),
+        torque: Some(p.torque),
+    }
+}

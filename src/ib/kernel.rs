@@ -1,0 +1,225 @@
+//! Regularised one-dimensional delta kernels of support `|r| < 2` (grid units)
+//! and the two-dimensional tensor-product delta function.
+//!
+//! Moment properties (sums over the integer points `i`, any real offset `r`):
+//!
+//! * both kernels: `sum_i phi(r - i) = 1` exactly (partition of unity);
+//! * [`KernelKind::Standard4`] (Peskin's 4-point kernel): also
+//!   `sum_i (r - i) phi(r - i) = 0` exactly, so interpolation reproduces
+//!   linear fields and spreading conserves torque on the grid;
+//! * [`KernelKind::Cosine4`]: the first moment is **not** zero. With
+//!   `f = r - floor(r)` it equals `m1(f) = f - 1/2 + (cos(pi f/2) - sin(pi f/2))/2`,
+//!   which vanishes at `f = 0, 1/2, 1` and has `|m1| <= COSINE4_FIRST_MOMENT_BOUND`
+//!   (≈ 0.021088 grid cells, attained at `f ≈ 0.2133` and `f ≈ 0.7867`).
+
+use super::IbError;
+use std::f64::consts::PI;
+use std::fmt;
+use std::str::FromStr;
+
+/// Largest absolute first moment `|sum_i (r - i) phi(r - i)|` of the cosine
+/// kernel, in grid units (see the module docs; computed numerically).
+pub const COSINE4_FIRST_MOMENT_BOUND: f64 = 0.021_09;
+
+/// Which regularised delta kernel to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KernelKind {
+    /// `phi(r) = (1 + cos(pi r / 2)) / 4` for `|r| < 2`.
+    Cosine4,
+    /// Peskin's standard 4-point kernel.
+    Standard4,
+}
+
+impl KernelKind {
+    /// Parse `"cosine4"` or `"standard4"` (case-insensitive, surrounding blanks ignored).
+    pub fn parse(s: &str) -> Result<Self, IbError> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "cosine4" => Ok(Self::Cosine4),
+            "standard4" => Ok(Self::Standard4),
+            _ => Err(IbError::UnknownKernel(s.to_string())),
+        }
+    }
+
+    /// The name accepted by [`KernelKind::parse`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cosine4 => "cosine4",
+            Self::Standard4 => "standard4",
+        }
+    }
+}
+
+impl FromStr for KernelKind {
+    type Err = IbError;
+    fn from_str(s: &str) -> Result<Self, IbError> {
+        Self::parse(s)
+    }
+}
+
+impl fmt::Display for KernelKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Cosine kernel `phi(r) = (1 + cos(pi r / 2)) / 4` for `|r| < 2`, else 0.
+/// `r` in grid units (dimensionless); the value is dimensionless.
+#[inline]
+pub fn phi_cosine4(r: f64) -> f64 {
+    let a = r.abs();
+    if a < 2.0 {
+        0.25 * (1.0 + (0.5 * PI * a).cos())
+    } else {
+        0.0
+    }
+}
+
+/// Peskin's 4-point kernel, `r` in grid units, dimensionless value:
+/// `(3 - 2|r| + sqrt(1 + 4|r| - 4 r^2)) / 8` for `|r| <= 1`,
+/// `(5 - 2|r| - sqrt(-7 + 12|r| - 4 r^2)) / 8` for `1 < |r| < 2`, else 0.
+#[inline]
+pub fn phi_standard4(r: f64) -> f64 {
+    let a = r.abs();
+    if a <= 1.0 {
+        (3.0 - 2.0 * a + (1.0 + 4.0 * a - 4.0 * a * a).max(0.0).sqrt()) * 0.125
+    } else if a < 2.0 {
+        (5.0 - 2.0 * a - (-7.0 + 12.0 * a - 4.0 * a * a).max(0.0).sqrt()) * 0.125
+    } else {
+        0.0
+    }
+}
+
+/// One-dimensional kernel `phi(kind, r)`, `r` in grid units, support `|r| < 2`.
+#[inline]
+pub fn phi(kind: KernelKind, r: f64) -> f64 {
+    match kind {
+        KernelKind::Cosine4 => phi_cosine4(r),
+        KernelKind::Standard4 => phi_standard4(r),
+    }
+}
+
+/// Two-dimensional regularised delta `delta_h(x, y) = phi(x/h) phi(y/h) / h^2`
+/// (1/m^2) for offsets `x`, `y` (m) and grid spacing `h` (m).
+#[inline]
+pub fn delta_h(kind: KernelKind, x: f64, y: f64, h: f64) -> f64 {
+    phi(kind, x / h) * phi(kind, y / h) / (h * h)
+}
+
+/// The four kernel weights for a point at coordinate `s` (grid units, relative
+/// to the lattice whose point `i` sits at `s = i`): returns the first lattice
+/// index `i0 = floor(s) - 1` and `w[m] = phi(s - (i0 + m))`, `m in 0..4`.
+/// These four points cover the whole support `|s - i| < 2`.
+#[inline]
+pub fn weights(kind: KernelKind, s: f64) -> (i64, [f64; 4]) {
+    let fl = s.floor();
+    let f = s - fl; // in [0, 1)
+    let w = [
+        phi(kind, f + 1.0),
+        phi(kind, f),
+        phi(kind, f - 1.0),
+        phi(kind, f - 2.0),
+    ];
+    (fl as i64 - 1, w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn moments(kind: KernelKind, r: f64) -> (f64, f64) {
+        let base = r.floor() as i64;
+        let (mut m0, mut m1) = (0.0, 0.0);
+        for i in base - 3..=base + 3 {
+            let d = r - i as f64;
+            m0 += phi(kind, d);
+            m1 += d * phi(kind, d);
+        }
+        (m0, m1)
+    }
+
+    #[test]
+    fn parse_and_name_round_trip() {
+        for k in [KernelKind::Cosine4, KernelKind::Standard4] {
+            assert_eq!(KernelKind::parse(k.name()), Ok(k));
+            assert_eq!(k.to_string().parse::<KernelKind>(), Ok(k));
+        }
+        assert_eq!(KernelKind::parse(" Standard4 "), Ok(KernelKind::Standard4));
+        assert!(matches!(
+            KernelKind::parse("gauss"),
+            Err(IbError::UnknownKernel(_))
+        ));
+    }
+
+    #[test]
+    fn kernels_are_continuous_and_compact() {
+        for k in [KernelKind::Cosine4, KernelKind::Standard4] {
+            assert!((phi(k, 1.0 - 1e-12) - phi(k, 1.0 + 1e-12)).abs() < 1e-10);
+            assert!(phi(k, 2.0 - 1e-12).abs() < 1e-5);
+            assert_eq!(phi(k, 2.0), 0.0);
+            assert_eq!(phi(k, -2.5), 0.0);
+            assert_eq!(phi(k, 0.3), phi(k, -0.3));
+        }
+        assert_eq!(phi_standard4(0.0), 0.5);
+        assert_eq!(phi_cosine4(0.0), 0.5);
+        assert_eq!(phi_standard4(1.0), 0.25);
+    }
+
+    #[test]
+    fn partition_of_unity_and_first_moment() {
+        let mut rng = Lcg(12345);
+        let mut worst_cos = 0.0_f64;
+        for _ in 0..20000 {
+            let r = (rng.next() - 0.5) * 40.0;
+            let (m0, m1) = moments(KernelKind::Standard4, r);
+            assert!((m0 - 1.0).abs() < 1e-14, "standard4 m0 {m0} at {r}");
+            assert!(m1.abs() < 1e-14, "standard4 m1 {m1} at {r}");
+            let (c0, c1) = moments(KernelKind::Cosine4, r);
+            assert!((c0 - 1.0).abs() < 1e-14, "cosine4 m0 {c0} at {r}");
+            // Closed form of the cosine kernel's first moment.
+            let f = r - r.floor();
+            let exact = f - 0.5 + 0.5 * ((0.5 * PI * f).cos() - (0.5 * PI * f).sin());
+            assert!((c1 - exact).abs() < 1e-12, "cosine4 m1 {c1} vs {exact}");
+            assert!(c1.abs() <= COSINE4_FIRST_MOMENT_BOUND);
+            worst_cos = worst_cos.max(c1.abs());
+        }
+        // The bound is sharp: random sampling gets close to it.
+        assert!(worst_cos > 0.0210, "{worst_cos}");
+        // And the maximum sits where d m1/df = 1 - pi/4 (sin + cos) = 0.
+        let f = (2.0 / PI) * ((4.0 / PI / 2f64.sqrt()).asin() - PI / 4.0);
+        let m = f - 0.5 + 0.5 * ((0.5 * PI * f).cos() - (0.5 * PI * f).sin());
+        assert!((m - 0.021_088).abs() < 1e-6, "{m} at {f}");
+    }
+
+    #[test]
+    fn weights_match_phi() {
+        let mut rng = Lcg(7);
+        for _ in 0..1000 {
+            let s = (rng.next() - 0.5) * 20.0;
+            for k in [KernelKind::Cosine4, KernelKind::Standard4] {
+                let (i0, w) = weights(k, s);
+                let sum: f64 = w.iter().sum();
+                assert!((sum - 1.0).abs() < 1e-14);
+                for (m, wm) in w.iter().enumerate() {
+                    assert!((*wm - phi(k, s - (i0 + m as i64) as f64)).abs() < 1e-13);
+                }
+                // Points outside the four carry no weight.
+                assert_eq!(phi(k, s - (i0 - 1) as f64), 0.0);
+                assert_eq!(phi(k, s - (i0 + 4) as f64), 0.0);
+            }
+        }
+        let h = 0.1;
+        let d = delta_h(KernelKind::Standard4, 0.0, 0.0, h);
+        assert!((d - 25.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,142 @@
+//! The fluid's linear response to membrane forces, and the time-step limit of
+//! the explicit immersed-boundary coupling that follows from it.
+//!
+//! The step mobility `M = J B S` maps node forces (N/m) to the node
+//! velocities (m/s) after one fluid step from rest with advection, drive and
+//! wall motion off: `S` spreads, `B` is the linear fluid step (Helmholtz
+//! solves and projection), `J` interpolates. Linearising the explicit
+//! coupling about a state, a node perturbation evolves as
+//! `dX^{n+1} = (I + dt M K) dX^n` with `K = dF/dX` the membrane stiffness;
+//! `M K` has (nearly) real non-positive eigenvalues, so the explicit step is
+//! stable while `dt |lambda_max(M K)| < 2`. `M` itself depends on dt
+//! (unsteady Stokes: a short step lets the fluid respond less), so the limit
+//! is the fixed point `dt = 2 / |lambda_max(M(dt) K)|`, found by a few power
+//! iterations at each trial dt.
+
+use super::cell::Cell;
+use super::model::stiffness;
+use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::grid::Grid;
+use crate::ib::{interpolate, spread};
+
+/// Applies the step mobility `M(dt)` of one cell's node configuration.
+pub struct StepMobility {
+    solver: FluidSolver,
+    state: FluidState,
+    fu: crate::grid::Field,
+    fv: crate::grid::Field,
+}
+
+impl StepMobility {
+    /// For a fluid of density `rho` (kg/m^3) and viscosity `mu` (Pa s) on `grid`, step `dt` (s).
+    pub fn new(grid: &Grid, rho: f64, mu: f64, dt: f64) -> Self {
+        let params = FluidParams {
+            density: rho,
+            viscosity: mu,
+            dt,
+            body_force_x: 0.0,
+            wall_bottom: 0.0,
+            wall_top: 0.0,
+            advection: false,
+        };
+        Self {
+            solver: FluidSolver::new(grid, params),
+            state: FluidState::at_rest(grid),
+            fu: grid.new_u(),
+            fv: grid.new_v(),
+        }
+    }
+
+    /// `out = M f`: node velocities after one step from rest under node forces `f`.
+    pub fn apply(&mut self, cell: &Cell, f: &[[f64; 2]], out: &mut [[f64; 2]]) {
+        let grid = self.solver.grid.clone();
+        self.fu.fill_zero();
+        self.fv.fill_zero();
+        spread(
+            &grid,
+            cell.kernel,
+            &cell.nodes,
+            f,
+            &mut self.fu,
+            &mut self.fv,
+        )
+        .expect("cell nodes were checked");
+        self.state.u.fill_zero();
+        self.state.v.fill_zero();
+        self.state
+            .p_hat
+            .iter_mut()
+            .for_each(|c| *c = Default::default());
+        self.state.has_prev = false;
+        self.solver
+            .step(&mut self.state, Some((&self.fu, &self.fv)));
+        interpolate(
+            &grid,
+            cell.kernel,
+            &self.state.u,
+            &self.state.v,
+            &cell.nodes,
+            out,
+        )
+        .expect("cell nodes were checked");
+    }
+}
+
+/// Largest |eigenvalue| of `M(dt) K` for `cell` (1/s), by power iteration.
+pub fn max_rate(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell, iterations: usize) -> f64 {
+    let n = cell.nodes.len();
+    let mut k = vec![0.0; 4 * n * n];
+    stiffness(&cell.params, &cell.nodes, &mut k).expect("cell nodes were checked");
+    let mut mob = StepMobility::new(grid, rho, mu, dt);
+    // Deterministic start with every mode present.
+    let mut z: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let t = i as f64;
+            [(1.3 * t).sin() + 0.5, (0.7 * t + 0.3).cos()]
+        })
+        .collect();
+    let mut kz = vec![[0.0; 2]; n];
+    let mut y = vec![[0.0; 2]; n];
+    let norm = |v: &[[f64; 2]]| {
+        v.iter()
+            .map(|p| p[0] * p[0] + p[1] * p[1])
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut rate = 0.0;
+    for _ in 0..iterations {
+        let nz = norm(&z);
+        z.iter_mut().for_each(|p| {
+            p[0] /= nz;
+            p[1] /= nz;
+        });
+        for r in 0..2 * n {
+            let row = &k[r * 2 * n..(r + 1) * 2 * n];
+            let s: f64 = row
+                .iter()
+                .enumerate()
+                .map(|(c, kk)| kk * z[c / 2][c % 2])
+                .sum();
+            kz[r / 2][r % 2] = s;
+        }
+        mob.apply(cell, &kz, &mut y);
+        rate = norm(&y);
+        std::mem::swap(&mut z, &mut y);
+    }
+    rate
+}
+
+/// Stable dt (s) of the explicit coupling for `cell`: the fixed point of
+/// `dt = 2 / |lambda_max(M(dt) K)|`, iterated from `dt_start`. The returned
+/// value has `dt |lambda_max(M(dt) K)| <= 2` to within 2%; apply a safety factor.
+pub fn explicit_stable_dt(grid: &Grid, rho: f64, mu: f64, cell: &Cell, dt_start: f64) -> f64 {
+    let mut dt = dt_start;
+    for _ in 0..6 {
+        let next = 2.0 / max_rate(grid, rho, mu, dt, cell, 40);
+        if (next - dt).abs() < 0.02 * dt {
+            return next.min(dt);
+        }
+        dt = next;
+    }
+    dt
+}

@@ -1,0 +1,588 @@
+//! Tsubota's 2D spring model (energies per unit depth, J/m; forces N/m).
+//!
+//! Nodes `X_0 .. X_{N-1}` form a closed counter-clockwise polygon; spring `i`
+//! joins nodes `i` and `i+1 (mod N)` with length `l_i`; `theta_i` is the
+//! turning angle at node `i` between springs `i-1` and `i`.
+//!
+//! * stretching: `E_l = k_l/2 sum_i ((l_i - l0)/l0)^2`
+//! * bending: `E_b = k_b/2 sum_i tan^2(theta_i/2)`
+//! * area: `G_s = k_s/2 ((s - s_e)/s_e)^2`, `s` the signed (CCW > 0) area
+//!
+//! and the node force is `F_k = -d(E_l + E_b + G_s)/dX_k`, derived
+//! analytically (see [`forces`]).
+
+use super::MembraneError;
+use super::geometry;
+
+/// Paper's resting-circle radius R0 (m).
+pub const R0_PAPER: f64 = 2.8e-6;
+/// Paper's stretching constant k_l (J/m).
+pub const K_L_PAPER: f64 = 5e-8;
+/// Paper's bending constant k_b (J/m) at bending multiple 1.
+pub const K_B_PAPER: f64 = 5e-10;
+/// Paper's area constant k_s (J/m).
+pub const K_S_PAPER: f64 = 1e-5;
+/// Paper's number of membrane nodes.
+pub const N_PAPER: usize = 76;
+
+/// Constants of the spring model for one cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MembraneParams {
+    /// Stretching constant k_l (J/m).
+    pub k_l: f64,
+    /// Bending constant k_b (J/m).
+    pub k_b: f64,
+    /// Area constant k_s (J/m).
+    pub k_s: f64,
+    /// Natural spring length l0 = 2 pi R0 / N (m).
+    pub l0: f64,
+    /// Target area s_e = s* pi R0^2 (m^2 per unit depth).
+    pub area_target: f64,
+    /// Radius R0 of the undeflated circle (m).
+    pub r0: f64,
+    /// Number of nodes N.
+    pub n: usize,
+}
+
+fn positive(name: &'static str, value: f64) -> Result<f64, MembraneError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(MembraneError::InvalidParameter {
+            name,
+            value,
+            why: "must be finite and > 0",
+        })
+    }
+}
+
+fn non_negative(name: &'static str, value: f64) -> Result<f64, MembraneError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(MembraneError::InvalidParameter {
+            name,
+            value,
+            why: "must be finite and >= 0",
+        })
+    }
+}
+
+impl MembraneParams {
+    /// Parameters for a cell of undeflated radius `r0` (m), `n` nodes,
+    /// swelling ratio `swelling_ratio` = s* in (0, 1] (so s_e = s* pi r0^2),
+    /// and constants `k_l`, `k_b`, `k_s` (J/m). Sets `l0 = 2 pi r0 / n`.
+    pub fn new(
+        r0: f64,
+        n: usize,
+        swelling_ratio: f64,
+        k_l: f64,
+        k_b: f64,
+        k_s: f64,
+    ) -> Result<Self, MembraneError> {
+        let r0 = positive("r0", r0)?;
+        if n < 3 {
+            return Err(MembraneError::InvalidParameter {
+                name: "n",
+                value: n as f64,
+                why: "needs at least 3 nodes",
+            });
+        }
+        let s = positive("swelling_ratio", swelling_ratio)?;
+        if s > 1.0 {
+            return Err(MembraneError::InvalidParameter {
+                name: "swelling_ratio",
+                value: s,
+                why: "must be <= 1 (a circle has the largest area for its perimeter)",
+            });
+        }
+        Ok(Self {
+            k_l: positive("k_l", k_l)?,
+            k_b: non_negative("k_b", k_b)?,
+            k_s: positive("k_s", k_s)?,
+            l0: 2.0 * std::f64::consts::PI * r0 / n as f64,
+            area_target: s * std::f64::consts::PI * r0 * r0,
+            r0,
+            n,
+        })
+    }
+
+    /// The paper's constants (R0 = 2.8 um, k_l = 5e-8, k_b = 5e-10, k_s = 1e-5 J/m)
+    /// with `n` nodes, swelling ratio s*, and k_b multiplied by `bending_multiple`.
+    pub fn paper(
+        n: usize,
+        swelling_ratio: f64,
+        bending_multiple: f64,
+    ) -> Result<Self, MembraneError> {
+        let m = non_negative("bending_multiple", bending_multiple)?;
+        Self::new(
+            R0_PAPER,
+            n,
+            swelling_ratio,
+            K_L_PAPER,
+            K_B_PAPER * m,
+            K_S_PAPER,
+        )
+    }
+
+    /// Continuum bending rigidity `B = k_b l0 / 4` (J m / m = N m^2 / m, i.e.
+    /// J per unit depth times m^2 per m): for small turning angles
+    /// `tan^2(theta/2) ≈ (kappa l0)^2 / 4`, so `E_b ≈ B/2 ∮ kappa^2 ds`.
+    pub fn bending_rigidity(&self) -> f64 {
+        self.k_b * self.l0 / 4.0
+    }
+}
+
+/// Capillary number `Ca = mu G_r R0^3 / B` (dimensionless) from the fluid
+/// viscosity `mu` (Pa s), shear rate `shear_rate` G_r (1/s), radius `r0` (m)
+/// and bending rigidity `b` (J m, per unit depth; see
+/// [`MembraneParams::bending_rigidity`]).
+pub fn capillary_number(mu: f64, shear_rate: f64, r0: f64, b: f64) -> f64 {
+    mu * shear_rate * r0.powi(3) / b
+}
+
+/// Energies per unit depth (J/m).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energies {
+    /// Spring stretching `E_l`.
+    pub stretch: f64,
+    /// Bending `E_b`.
+    pub bending: f64,
+    /// Area penalty `G_s`.
+    pub area: f64,
+}
+
+impl Energies {
+    /// `E_l + E_b + G_s` (J/m).
+    pub fn total(&self) -> f64 {
+        self.stretch + self.bending + self.area
+    }
+}
+
+fn check_nodes(p: &MembraneParams, x: &[[f64; 2]]) -> Result<(), MembraneError> {
+    if x.len() != p.n || x.len() < 3 {
+        return Err(MembraneError::LengthMismatch {
+            what: "membrane nodes",
+            got: x.len(),
+            expected: p.n.max(3),
+        });
+    }
+    if let Some(node) = x
+        .iter()
+        .position(|q| !(q[0].is_finite() && q[1].is_finite()))
+    {
+        return Err(MembraneError::Degenerate {
+            node,
+            why: "non-finite position",
+        });
+    }
+    Ok(())
+}
+
+/// Spring stretching energy of one spring, `k_l/2 ((l - l0)/l0)^2` (J/m),
+/// for length `l` (m).
+#[inline]
+pub fn stretch_energy(k_l: f64, l0: f64, l: f64) -> f64 {
+    let e = (l - l0) / l0;
+    0.5 * k_l * e * e
+}
+
+/// Bending energy at one node, `k_b/2 tan^2(theta/2)` (J/m), from the
+/// incoming spring vector `a` and outgoing `b` (m). Evaluated stably as
+/// `tan(theta/2) = |a x b| / (|a||b| + a.b)`; infinite for a fold-back.
+#[inline]
+pub fn bending_energy(k_b: f64, a: [f64; 2], b: [f64; 2]) -> f64 {
+    let cross = a[0] * b[1] - a[1] * b[0];
+    let dot = a[0] * b[0] + a[1] * b[1];
+    let la = norm(a);
+    let lb = norm(b);
+    let t = cross / (la * lb + dot);
+    0.5 * k_b * t * t
+}
+
+/// Area penalty `k_s/2 ((s - s_e)/s_e)^2` (J/m) for signed area `s` (m^2).
+#[inline]
+pub fn area_energy(k_s: f64, s_e: f64, s: f64) -> f64 {
+    let e = (s - s_e) / s_e;
+    0.5 * k_s * e * e
+}
+
+/// Euclidean length (no `hypot`: lengths here are ~1e-7 m, far from overflow).
+#[inline]
+fn norm(a: [f64; 2]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1]).sqrt()
+}
+
+#[inline]
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+/// The three energies (J/m) of the polygon `x` (m).
+pub fn energies(p: &MembraneParams, x: &[[f64; 2]]) -> Result<Energies, MembraneError> {
+    check_nodes(p, x)?;
+    let n = x.len();
+    let mut e = Energies {
+        area: area_energy(p.k_s, p.area_target, geometry::area(x)),
+        ..Energies::default()
+    };
+    for i in 0..n {
+        let prev = x[(i + n - 1) % n];
+        let next = x[(i + 1) % n];
+        let a = sub(x[i], prev);
+        let b = sub(next, x[i]);
+        let lb = norm(b);
+        if lb <= 0.0 {
+            return Err(MembraneError::Degenerate {
+                node: i,
+                why: "zero-length spring",
+            });
+        }
+        if a[0] * b[0] + a[1] * b[1] <= -(norm(a) * lb) {
+            return Err(MembraneError::Degenerate {
+                node: i,
+                why: "spring folded back (theta = pi)",
+            });
+        }
+        e.stretch += stretch_energy(p.k_l, p.l0, lb);
+        e.bending += bending_energy(p.k_b, a, b);
+    }
+    Ok(e)
+}
+
+/// Node forces `f[k] = -d(E_l + E_b + G_s)/dX_k` (N/m) of the polygon `x` (m);
+/// overwrites `f` (same length as `x`), allocates nothing, returns the energies.
+///
+/// Derivation:
+/// * stretching: `dE_l/dl_i = k_l (l_i - l0)/l0^2`, `dl_i/dX_{i+1} = -dl_i/dX_i = e_i`
+///   (unit vector of spring i);
+/// * bending, with `a = X_i - X_{i-1}`, `b = X_{i+1} - X_i`, `c = cos theta_i = a.b/(|a||b|)`:
+///   `tan^2(theta/2) = (1 - c)/(1 + c)`, so `dE/dc = -k_b/(1 + c)^2`,
+///   `dc/da = b/(|a||b|) - c a/|a|^2`, `dc/db = a/(|a||b|) - c b/|b|^2`,
+///   and `X_{i-1}, X_i, X_{i+1}` enter as `-a`, `a - b`, `b`;
+/// * area: `dG_s/ds = k_s (s - s_e)/s_e^2`,
+///   `ds/dX_k = ((y_{k+1} - y_{k-1})/2, (x_{k-1} - x_{k+1})/2)`.
+pub fn forces(
+    p: &MembraneParams,
+    x: &[[f64; 2]],
+    f: &mut [[f64; 2]],
+) -> Result<Energies, MembraneError> {
+    check_nodes(p, x)?;
+    if f.len() != x.len() {
+        return Err(MembraneError::LengthMismatch {
+            what: "force buffer",
+            got: f.len(),
+            expected: x.len(),
+        });
+    }
+    let n = x.len();
+    f.iter_mut().for_each(|v| *v = [0.0, 0.0]);
+    let s = geometry::area(x);
+    let mut e = Energies {
+        area: area_energy(p.k_s, p.area_target, s),
+        ..Energies::default()
+    };
+    let ga = p.k_s * (s - p.area_target) / (p.area_target * p.area_target);
+    let inv_l0_sq = 1.0 / (p.l0 * p.l0);
+    for i in 0..n {
+        let im = (i + n - 1) % n;
+        let ip = (i + 1) % n;
+        let (xm, xi, xp) = (x[im], x[i], x[ip]);
+        // Area.
+        f[i][0] -= ga * 0.5 * (xp[1] - xm[1]);
+        f[i][1] -= ga * 0.5 * (xm[0] - xp[0]);
+        // Stretching of spring i (i -> i+1).
+        let b = sub(xp, xi);
+        let lb = norm(b);
+        if lb <= 0.0 {
+            return Err(MembraneError::Degenerate {
+                node: i,
+                why: "zero-length spring",
+            });
+        }
+        e.stretch += stretch_energy(p.k_l, p.l0, lb);
+        let t = p.k_l * (lb - p.l0) * inv_l0_sq / lb; // tension / length
+        f[i][0] += t * b[0];
+        f[i][1] += t * b[1];
+        f[ip][0] -= t * b[0];
+        f[ip][1] -= t * b[1];
+        // Bending at node i.
+        let a = sub(xi, xm);
+        let la = norm(a);
+        let inv_ab = 1.0 / (la * lb);
+        let c = (a[0] * b[0] + a[1] * b[1]) * inv_ab;
+        if c <= -1.0 {
+            return Err(MembraneError::Degenerate {
+                node: i,
+                why: "spring folded back (theta = pi)",
+            });
+        }
+        e.bending += bending_energy(p.k_b, a, b);
+        let de_dc = -p.k_b / ((1.0 + c) * (1.0 + c));
+        let ca = c / (la * la);
+        let cb = c / (lb * lb);
+        let dca = [b[0] * inv_ab - ca * a[0], b[1] * inv_ab - ca * a[1]];
+        let dcb = [a[0] * inv_ab - cb * b[0], a[1] * inv_ab - cb * b[1]];
+        for d in 0..2 {
+            f[im][d] += de_dc * dca[d];
+            f[i][d] -= de_dc * (dca[d] - dcb[d]);
+            f[ip][d] -= de_dc * dcb[d];
+        }
+    }
+    Ok(e)
+}
+
+/// Relative finite-difference step of [`stiffness`]: the step is
+/// `STIFFNESS_FD_STEP * l0` (m), which balances the O(step^2) truncation and
+/// O(eps/step) rounding errors (both ≈ 1e-10 relative).
+pub const STIFFNESS_FD_STEP: f64 = 1e-5;
+
+/// Stiffness matrix `K = dF/dX` (N/m^2) as a dense row-major `2N x 2N`
+/// matrix in `k` (`k[r * 2N + c] = dF_r/dX_c`, with `r = 2 node + component`),
+/// by central differences of the analytic [`forces`] with step
+/// `STIFFNESS_FD_STEP * l0`. `K` is minus the Hessian of the energy, so it is
+/// symmetric (to the FD error, ~1e-9 relative). Allocates three scratch
+/// vectors of length N.
+pub fn stiffness(p: &MembraneParams, x: &[[f64; 2]], k: &mut [f64]) -> Result<(), MembraneError> {
+    check_nodes(p, x)?;
+    let n2 = 2 * x.len();
+    if k.len() != n2 * n2 {
+        return Err(MembraneError::LengthMismatch {
+            what: "stiffness matrix",
+            got: k.len(),
+            expected: n2 * n2,
+        });
+    }
+    let step = STIFFNESS_FD_STEP * p.l0;
+    let mut xp = x.to_vec();
+    let mut fp = vec![[0.0; 2]; x.len()];
+    let mut fm = vec![[0.0; 2]; x.len()];
+    for col in 0..n2 {
+        let (node, d) = (col / 2, col % 2);
+        let x0 = x[node][d];
+        xp[node][d] = x0 + step;
+        forces(p, &xp, &mut fp)?;
+        xp[node][d] = x0 - step;
+        forces(p, &xp, &mut fm)?;
+        xp[node][d] = x0;
+        let inv = 1.0 / (2.0 * step);
+        for r in 0..n2 {
+            k[r * n2 + col] = (fp[r / 2][r % 2] - fm[r / 2][r % 2]) * inv;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::membrane::rest_shape::rest_shape;
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn sym(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            2.0 * ((self.0 >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        }
+    }
+
+    /// The s* = 0.481 rest shape, moved off the origin and randomly perturbed
+    /// by up to 0.1 l0 per coordinate.
+    fn perturbed(p: &MembraneParams, seed: u64) -> Vec<[f64; 2]> {
+        let r = rest_shape(p).unwrap();
+        let mut rng = Lcg(seed);
+        r.nodes
+            .iter()
+            .map(|q| {
+                [
+                    q[0] + 3e-6 + 0.1 * p.l0 * rng.sym(),
+                    q[1] - 1e-6 + 0.1 * p.l0 * rng.sym(),
+                ]
+            })
+            .collect()
+    }
+
+    fn fd_gradient_check(p: &MembraneParams, x: &[[f64; 2]]) {
+        let mut f = vec![[0.0; 2]; x.len()];
+        let e = forces(p, x, &mut f).unwrap();
+        assert_eq!(e, energies(p, x).unwrap());
+        let h = 1e-6 * p.l0;
+        let mut xp = x.to_vec();
+        let fmax = f
+            .iter()
+            .fold(0.0_f64, |m, v| m.max(v[0].abs()).max(v[1].abs()));
+        assert!(fmax > 0.0);
+        let mut err = 0.0_f64;
+        for k in 0..x.len() {
+            for d in 0..2 {
+                let x0 = xp[k][d];
+                xp[k][d] = x0 + h;
+                let ep = energies(p, &xp).unwrap().total();
+                xp[k][d] = x0 - h;
+                let em = energies(p, &xp).unwrap().total();
+                xp[k][d] = x0;
+                let g = (ep - em) / (2.0 * h);
+                err = err.max((f[k][d] + g).abs());
+            }
+        }
+        assert!(err < 1e-6 * fmax, "FD error {err:e} vs |F| {fmax:e}");
+    }
+
+    fn only(p: &MembraneParams, which: usize) -> MembraneParams {
+        let mut q = p.clone();
+        if which != 0 {
+            q.k_l = 0.0;
+        }
+        if which != 1 {
+            q.k_b = 0.0;
+        }
+        if which != 2 {
+            q.k_s = 0.0;
+        }
+        q
+    }
+
+    #[test]
+    fn forces_are_minus_the_energy_gradient() {
+        let p = MembraneParams::paper(N_PAPER, 0.481, 1.0).unwrap();
+        for seed in [1, 2] {
+            let x = perturbed(&p, seed);
+            for which in 0..3 {
+                fd_gradient_check(&only(&p, which), &x);
+            }
+            fd_gradient_check(&p, &x);
+        }
+    }
+
+    #[test]
+    fn forces_have_no_net_force_or_torque() {
+        let p = MembraneParams::paper(N_PAPER, 0.481, 10.0).unwrap();
+        let x = perturbed(&p, 3);
+        let mut f = vec![[0.0; 2]; x.len()];
+        for which in 0..4 {
+            let q = if which < 3 {
+                only(&p, which)
+            } else {
+                p.clone()
+            };
+            forces(&q, &x, &mut f).unwrap();
+            let c = crate::membrane::geometry::centroid(&x);
+            let (mut sx, mut sy, mut tq, mut fs, mut ts) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (q, v) in x.iter().zip(&f) {
+                sx += v[0];
+                sy += v[1];
+                let (dx, dy) = (q[0] - c[0], q[1] - c[1]);
+                tq += dx * v[1] - dy * v[0];
+                fs += v[0].abs() + v[1].abs();
+                ts += dx.hypot(dy) * v[0].hypot(v[1]);
+            }
+            assert!(sx.abs() < 1e-13 * fs && sy.abs() < 1e-13 * fs, "{which}");
+            assert!(tq.abs() < 1e-13 * ts, "{which}: {tq:e} vs {ts:e}");
+            // The torque about the origin vanishes too (net force is zero).
+            let t0: f64 = x
+                .iter()
+                .zip(&f)
+                .map(|(q, v)| q[0] * v[1] - q[1] * v[0])
+                .sum();
+            let t0s: f64 = x
+                .iter()
+                .zip(&f)
+                .map(|(q, v)| q[0].hypot(q[1]) * v[0].hypot(v[1]))
+                .sum();
+            assert!(t0.abs() < 1e-12 * t0s);
+        }
+    }
+
+    #[test]
+    fn stiffness_is_symmetric_and_matches_force_differences() {
+        let p = MembraneParams::paper(N_PAPER, 0.481, 1.0).unwrap();
+        let x = perturbed(&p, 4);
+        let n2 = 2 * x.len();
+        let mut k = vec![0.0; n2 * n2];
+        stiffness(&p, &x, &mut k).unwrap();
+        let kmax = k.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        let mut asym = 0.0_f64;
+        for r in 0..n2 {
+            for c in 0..r {
+                asym = asym.max((k[r * n2 + c] - k[c * n2 + r]).abs());
+            }
+        }
+        assert!(asym < 1e-6 * kmax, "asymmetry {asym:e} vs {kmax:e}");
+        // Directional check with an independent step and direction.
+        let mut rng = Lcg(77);
+        let dir: Vec<f64> = (0..n2).map(|_| rng.sym()).collect();
+        let eps = 3e-4 * p.l0;
+        let shift = |s: f64| -> Vec<[f64; 2]> {
+            x.iter()
+                .enumerate()
+                .map(|(i, q)| [q[0] + s * dir[2 * i], q[1] + s * dir[2 * i + 1]])
+                .collect()
+        };
+        let (mut fp, mut fm) = (vec![[0.0; 2]; x.len()], vec![[0.0; 2]; x.len()]);
+        forces(&p, &shift(eps), &mut fp).unwrap();
+        forces(&p, &shift(-eps), &mut fm).unwrap();
+        let mut err = 0.0_f64;
+        let mut scale = 0.0_f64;
+        for r in 0..n2 {
+            let kd: f64 = (0..n2).map(|c| k[r * n2 + c] * dir[c]).sum();
+            let fd = (fp[r / 2][r % 2] - fm[r / 2][r % 2]) / (2.0 * eps);
+            err = err.max((kd - fd).abs());
+            scale = scale.max(fd.abs());
+        }
+        assert!(err < 1e-6 * scale, "{err:e} vs {scale:e}");
+        // K is negative semi-definite along a translation (zero mode).
+        for r in 0..n2 {
+            let kt: f64 = (0..n2).step_by(2).map(|c| k[r * n2 + c]).sum();
+            assert!(kt.abs() < 1e-6 * kmax);
+        }
+    }
+
+    #[test]
+    fn capillary_number_of_the_paper() {
+        let p = MembraneParams::paper(N_PAPER, 0.481, 1.0).unwrap();
+        let b = p.bending_rigidity();
+        assert!((b - 5e-10 * 2.0 * std::f64::consts::PI * 2.8e-6 / 76.0 / 4.0).abs() < 1e-30);
+        let ca = capillary_number(1.2e-3, 3e4, R0_PAPER, b);
+        assert!((ca - 26.853).abs() < 0.03 * 26.853, "Ca = {ca}");
+        assert!((ca - 27.31).abs() < 0.01, "Ca = {ca}");
+        let p10 = MembraneParams::paper(N_PAPER, 0.481, 10.0).unwrap();
+        let ca10 = capillary_number(1.2e-3, 3e4, R0_PAPER, p10.bending_rigidity());
+        assert!((ca10 * 10.0 - ca).abs() < 1e-9 * ca);
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        assert!(MembraneParams::paper(2, 0.5, 1.0).is_err());
+        assert!(MembraneParams::paper(76, 1.2, 1.0).is_err());
+        assert!(MembraneParams::paper(76, 0.0, 1.0).is_err());
+        assert!(MembraneParams::paper(76, 0.5, -1.0).is_err());
+        assert!(MembraneParams::new(f64::NAN, 76, 0.5, 1.0, 1.0, 1.0).is_err());
+        let p = MembraneParams::paper(4, 0.5, 1.0).unwrap();
+        let sq = [[0.0, 0.0], [1e-6, 0.0], [1e-6, 1e-6], [0.0, 1e-6]];
+        let mut f = [[0.0; 2]; 4];
+        assert!(forces(&p, &sq, &mut f).is_ok());
+        assert!(matches!(
+            forces(&p, &sq[..3], &mut f[..3]),
+            Err(MembraneError::LengthMismatch { .. })
+        ));
+        assert!(matches!(
+            forces(&p, &sq, &mut f[..3]),
+            Err(MembraneError::LengthMismatch { .. })
+        ));
+        let dup = [[0.0, 0.0], [0.0, 0.0], [1e-6, 1e-6], [0.0, 1e-6]];
+        assert!(matches!(
+            forces(&p, &dup, &mut f),
+            Err(MembraneError::Degenerate { .. })
+        ));
+        assert!(energies(&p, &dup).is_err());
+        let fold = [[0.0, 0.0], [1e-6, 0.0], [0.5e-6, 0.0], [0.0, 1e-6]];
+        assert!(forces(&p, &fold, &mut f).is_err());
+        let nan = [[0.0, 0.0], [f64::NAN, 0.0], [1e-6, 1e-6], [0.0, 1e-6]];
+        assert!(forces(&p, &nan, &mut f).is_err());
+        let mut k = vec![0.0; 10];
+        assert!(stiffness(&p, &sq, &mut k).is_err());
+    }
+}
