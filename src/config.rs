@@ -127,6 +127,15 @@ pub struct Time {
     /// immersed-boundary coupling (a warning is printed; for experiments).
     #[serde(default)]
     pub skip_stability_check: bool,
+    /// Membrane coupling: "explicit" (Peskin; dt limited by the membrane
+    /// stiffness) or "semi-implicit" (linearly implicit on the Lagrangian side;
+    /// dt limited by advection only).
+    #[serde(default = "default_coupling")]
+    pub membrane_coupling: String,
+}
+
+fn default_coupling() -> String {
+    "explicit".into()
 }
 
 fn default_safety() -> f64 {
@@ -162,7 +171,6 @@ pub struct OutputSection {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shapes_every_ms: Option<f64>,
 }
-
 
 /// One `[[cell]]`: a red blood cell (spring membrane, immersed boundary).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -432,6 +440,15 @@ impl Config {
                     format!("= {dt} ms exceeds time.end_ms = {} ms", t.end_ms),
                 ));
             }
+        }
+        if !matches!(t.membrane_coupling.as_str(), "explicit" | "semi-implicit") {
+            return Err(err(
+                "time.membrane_coupling",
+                format!(
+                    "= {:?}: allowed values \"explicit\", \"semi-implicit\"",
+                    t.membrane_coupling
+                ),
+            ));
         }
         if !matches!(self.ib.kernel.as_str(), "cosine4" | "standard4") {
             return Err(err(

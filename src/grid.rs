@@ -96,7 +96,7 @@ impl Grid {
 
 /// A scalar field on `nx` columns and `rows` rows, x contiguous, with one
 /// ghost layer all round. Index `(i, j)` with `i in -1..=nx`, `j in -1..=rows`.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Field {
     /// Interior columns.
     pub nx: usize,

@@ -29,6 +29,7 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
             output_every_ms,
             safety: 0.8,
             skip_stability_check: false,
+            membrane_coupling: "explicit".into(),
         },
         ib: IbSection::default(),
         output: OutputSection::default(),

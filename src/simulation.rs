@@ -13,7 +13,8 @@ use crate::grid::{Field, Grid};
 use crate::ib::{KernelKind, min_wall_distance};
 use crate::io::{IoError, Recorder};
 use crate::membrane::cell::Cell;
-use crate::membrane::coupling::explicit_stable_dt;
+use crate::membrane::coupling::{StepMobility, explicit_stable_dt};
+use crate::membrane::semi_implicit::{RefreshRule, SemiImplicit};
 use crate::membrane::{MembraneParams, capillary_number, geometry, rest_shape};
 use crate::rigid::{Motion, Particle, Shape};
 use serde::Serialize;
@@ -125,6 +126,10 @@ pub struct Simulation {
     pub particles: Vec<Particle>,
     /// A note on the walls, once, if a cell's kernel support reached one.
     pub wall_note: Option<String>,
+    /// Semi-implicit coupling state, one per cell (empty when explicit).
+    pub semi: Vec<SemiImplicit>,
+    /// The fluid's linear step from rest (semi-implicit coupling only).
+    linear: Option<StepMobility>,
     force_u: Field,
     force_v: Field,
 }
@@ -157,7 +162,8 @@ impl Simulation {
             dt_limits.push(("accuracy: viscous time / 200".into(), viscous_time / 200.0));
         }
         let start = (safety * derived.dt_advective).min(1e-4);
-        for c in &cells {
+        let semi_implicit = config.time.membrane_coupling == "semi-implicit";
+        for c in cells.iter().filter(|_| !semi_implicit) {
             let lim = explicit_stable_dt(
                 &grid,
                 rho,
@@ -211,7 +217,20 @@ impl Simulation {
         };
         let solver = FluidSolver::new(&grid, params);
         let state = FluidState::at_rest(&grid);
+        let (semi, linear) = if semi_implicit && !cells.is_empty() {
+            (
+                cells
+                    .iter()
+                    .map(|_| SemiImplicit::new(RefreshRule::default(), dt))
+                    .collect(),
+                Some(StepMobility::new(&grid, rho, mu, dt)),
+            )
+        } else {
+            (vec![], None)
+        };
         Ok(Self {
+            semi,
+            linear,
             force_u: grid.new_u(),
             force_v: grid.new_v(),
             config,
@@ -283,8 +302,31 @@ impl Simulation {
                     .and_then(|_| c.spread_forces(g, &mut self.force_u, &mut self.force_v))
                     .map_err(|e| format!("{}: {e}", c.name))?;
             }
-            self.solver
-                .step(&mut self.state, Some((&self.force_u, &self.force_v)));
+            if let Some(lin) = self.linear.as_mut() {
+                // Semi-implicit: free step, implicit forces, add the fluid's response.
+                self.solver.step(&mut self.state, None);
+                for (c, si) in self.cells.iter_mut().zip(self.semi.iter_mut()) {
+                    c.interpolate_velocity(g, &self.state.u, &self.state.v)
+                        .map_err(|e| format!("{}: {e}", c.name))?;
+                    si.prepare(c, lin, g.h);
+                    si.implicit_forces(c);
+                }
+                self.force_u.fill_zero();
+                self.force_v.fill_zero();
+                for c in &self.cells {
+                    c.spread_forces(g, &mut self.force_u, &mut self.force_v)
+                        .map_err(|e| format!("{}: {e}", c.name))?;
+                }
+                let r = lin.respond(&self.force_u, &self.force_v);
+                add_into(&mut self.state.u.data, &r.u.data);
+                add_into(&mut self.state.v.data, &r.v.data);
+                for (p, q) in self.state.p_hat.iter_mut().zip(&r.p_hat) {
+                    *p += q;
+                }
+            } else {
+                self.solver
+                    .step(&mut self.state, Some((&self.force_u, &self.force_v)));
+            }
             for c in &mut self.cells {
                 c.interpolate_velocity(g, &self.state.u, &self.state.v)
                     .map_err(|e| format!("{}: {e}", c.name))?;
@@ -624,4 +666,10 @@ fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Particle,
     let center = [p.center_um[0] * 1e-6, p.center_um[1] * 1e-6];
     Particle::new(shape, center, p.angle_deg.to_radians(), motion, grid)
         .map_err(|e| config_error(key("center_um"), e.to_string()))
+}
+
+fn add_into(a: &mut [f64], b: &[f64]) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += y;
+    }
 }

@@ -16,15 +16,15 @@
 use super::cell::Cell;
 use super::model::stiffness;
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
-use crate::grid::Grid;
+use crate::grid::{Field, Grid};
 use crate::ib::{interpolate, spread};
 
 /// Applies the step mobility `M(dt)` of one cell's node configuration.
 pub struct StepMobility {
     solver: FluidSolver,
     state: FluidState,
-    fu: crate::grid::Field,
-    fv: crate::grid::Field,
+    fu: Field,
+    fv: Field,
 }
 
 impl StepMobility {
@@ -47,20 +47,9 @@ impl StepMobility {
         }
     }
 
-    /// `out = M f`: node velocities after one step from rest under node forces `f`.
-    pub fn apply(&mut self, cell: &Cell, f: &[[f64; 2]], out: &mut [[f64; 2]]) {
-        let grid = self.solver.grid.clone();
-        self.fu.fill_zero();
-        self.fv.fill_zero();
-        spread(
-            &grid,
-            cell.kernel,
-            &cell.nodes,
-            f,
-            &mut self.fu,
-            &mut self.fv,
-        )
-        .expect("cell nodes were checked");
+    /// The fluid's response (u, v and pressure increment) to the force
+    /// density `(fu, fv)` (N/m^3) over one linear step from rest.
+    pub fn respond(&mut self, fu: &Field, fv: &Field) -> &FluidState {
         self.state.u.fill_zero();
         self.state.v.fill_zero();
         self.state
@@ -68,17 +57,23 @@ impl StepMobility {
             .iter_mut()
             .for_each(|c| *c = Default::default());
         self.state.has_prev = false;
-        self.solver
-            .step(&mut self.state, Some((&self.fu, &self.fv)));
-        interpolate(
-            &grid,
-            cell.kernel,
-            &self.state.u,
-            &self.state.v,
-            &cell.nodes,
-            out,
-        )
-        .expect("cell nodes were checked");
+        self.solver.step(&mut self.state, Some((fu, fv)));
+        &self.state
+    }
+
+    /// `out = M f`: node velocities after one step from rest under node forces `f`.
+    pub fn apply(&mut self, cell: &Cell, f: &[[f64; 2]], out: &mut [[f64; 2]]) {
+        let grid = self.solver.grid.clone();
+        let (mut fu, mut fv) = (std::mem::take(&mut self.fu), std::mem::take(&mut self.fv));
+        fu.fill_zero();
+        fv.fill_zero();
+        spread(&grid, cell.kernel, &cell.nodes, f, &mut fu, &mut fv)
+            .expect("cell nodes were checked");
+        let st = self.respond(&fu, &fv);
+        interpolate(&grid, cell.kernel, &st.u, &st.v, &cell.nodes, out)
+            .expect("cell nodes were checked");
+        self.fu = fu;
+        self.fv = fv;
     }
 }
 

@@ -7,6 +7,7 @@ pub mod coupling;
 pub mod geometry;
 pub mod model;
 pub mod rest_shape;
+pub mod semi_implicit;
 
 pub use model::{Energies, MembraneParams, capillary_number, energies, forces, stiffness};
 pub use rest_shape::{RestShape, RestShapeOptions, rest_shape, rest_shape_with};

@@ -1,0 +1,191 @@
+//! Linearly implicit membrane coupling on the Lagrangian side.
+//!
+//! One step from `X^n` (nodes), with `F^n = F(X^n)`:
+//!
+//! 1. the fluid takes its step with no membrane force: `u_free`;
+//! 2. solve the `2N x 2N` system
+//!    `(I - dt M K) dX = dt (J u_free + M F^n)` for the node displacement,
+//!    with `M = J B S` the step mobility (node velocity per node force after
+//!    one linear fluid step from rest, see [`super::coupling::StepMobility`])
+//!    and `K` the membrane stiffness `dF/dX`, symmetrised and projected onto
+//!    its non-positive part (positive eigenvalues, from the pre-stress of a
+//!    deformed membrane, are clipped to zero so that `M K` has real
+//!    non-positive eigenvalues and the step is unconditionally stable for the
+//!    linearised problem, like backward Euler);
+//! 3. spread `F^n + K dX` and add the fluid's linear response to it to the
+//!    free step (exact by linearity of the fluid step in the force);
+//! 4. move the nodes with the interpolated new velocity, `X^{n+1} = X^n + dt J u^{n+1}`.
+//!
+//! `M` and `K` are computed at a reference configuration and reused (with the
+//! LU factors of `I - dt M K`) until the cell has changed enough
+//! ([`RefreshRule`]): the fluid is translation invariant along x, so a cell
+//! carried downstream without deforming keeps its `M` up to the sub-grid
+//! variation of the kernel; deformation, rotation, or a change of height
+//! (walls) trigger a refresh.
+
+use super::cell::Cell;
+use super::coupling::StepMobility;
+use super::geometry;
+use super::model::stiffness;
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+
+/// When the reference configuration of `M` and `K` is renewed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefreshRule {
+    /// Largest change of a node's position relative to the centroid, or of the
+    /// centroid's height, since the last refresh, in grid cells.
+    pub max_shape_change_cells: f64,
+    /// Refresh at least every this many steps.
+    pub max_age_steps: u64,
+}
+
+impl Default for RefreshRule {
+    fn default() -> Self {
+        Self {
+            max_shape_change_cells: 0.25,
+            max_age_steps: 2000,
+        }
+    }
+}
+
+/// Per-cell state of the semi-implicit coupling.
+pub struct SemiImplicit {
+    /// The refresh rule.
+    pub rule: RefreshRule,
+    /// Refreshes done.
+    pub refreshes: u64,
+    /// `M` at the last refresh (m/s per N/m).
+    pub mobility: DMatrix<f64>,
+    /// Projected stiffness `K_-` at the last refresh (N/m^2).
+    pub stiffness: DMatrix<f64>,
+    /// Largest `|M - M^T| / |M|` (max norms) seen at a refresh.
+    pub max_asymmetry: f64,
+    /// Largest positive eigenvalue of the symmetrised K clipped at a refresh, relative to the largest |eigenvalue|.
+    pub max_clipped: f64,
+    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+    fvec: DVector<f64>,
+    rhs: DVector<f64>,
+    ref_rel: Vec<[f64; 2]>,
+    ref_cy: f64,
+    age: u64,
+    dt: f64,
+}
+
+impl SemiImplicit {
+    /// Empty state; the first [`SemiImplicit::prepare`] computes `M` and `K`.
+    pub fn new(rule: RefreshRule, dt: f64) -> Self {
+        Self {
+            rule,
+            refreshes: 0,
+            mobility: DMatrix::zeros(0, 0),
+            stiffness: DMatrix::zeros(0, 0),
+            max_asymmetry: 0.0,
+            max_clipped: 0.0,
+            lu: None,
+            fvec: DVector::zeros(0),
+            rhs: DVector::zeros(0),
+            ref_rel: vec![],
+            ref_cy: 0.0,
+            age: 0,
+            dt,
+        }
+    }
+
+    /// Largest change (m) of the cell's shape relative to its centroid, or of
+    /// the centroid height, since the reference configuration.
+    pub fn shape_change(&self, cell: &Cell) -> f64 {
+        if self.ref_rel.len() != cell.nodes.len() {
+            return f64::INFINITY;
+        }
+        let c = geometry::centroid(&cell.nodes);
+        let mut m = (c[1] - self.ref_cy).abs();
+        for (x, r) in cell.nodes.iter().zip(&self.ref_rel) {
+            let d = ((x[0] - c[0] - r[0]).powi(2) + (x[1] - c[1] - r[1]).powi(2)).sqrt();
+            m = m.max(d);
+        }
+        m
+    }
+
+    /// Refresh `M`, `K` and the factors if the rule asks for it.
+    pub fn prepare(&mut self, cell: &Cell, mob: &mut StepMobility, h: f64) {
+        let stale = self.lu.is_none()
+            || self.age >= self.rule.max_age_steps
+            || self.shape_change(cell) > self.rule.max_shape_change_cells * h;
+        if stale {
+            self.refresh(cell, mob);
+        }
+        self.age += 1;
+    }
+
+    /// Compute `M` (2N linear fluid solves), `K_-`, and factor `I - dt M K_-`.
+    pub fn refresh(&mut self, cell: &Cell, mob: &mut StepMobility) {
+        let n = cell.nodes.len();
+        let n2 = 2 * n;
+        let mut m = DMatrix::zeros(n2, n2);
+        let mut f = vec![[0.0; 2]; n];
+        let mut out = vec![[0.0; 2]; n];
+        for col in 0..n2 {
+            f.iter_mut().for_each(|p| *p = [0.0; 2]);
+            f[col / 2][col % 2] = 1.0;
+            mob.apply(cell, &f, &mut out);
+            for r in 0..n2 {
+                m[(r, col)] = out[r / 2][r % 2];
+            }
+        }
+        let asym = (&m - m.transpose()).amax() / m.amax();
+        self.max_asymmetry = self.max_asymmetry.max(asym);
+        let mut kbuf = vec![0.0; n2 * n2];
+        stiffness(&cell.params, &cell.nodes, &mut kbuf).expect("cell nodes were checked");
+        let k = DMatrix::from_row_slice(n2, n2, &kbuf);
+        let ks = (&k + k.transpose()) * 0.5;
+        let eig = SymmetricEigen::new(ks);
+        let top = eig.eigenvalues.amax();
+        let clipped = eig.eigenvalues.iter().cloned().fold(0.0_f64, f64::max);
+        self.max_clipped = self.max_clipped.max(clipped / top.max(f64::MIN_POSITIVE));
+        let lam = eig.eigenvalues.map(|l| l.min(0.0));
+        let q = &eig.eigenvectors;
+        let kneg = q * DMatrix::from_diagonal(&lam) * q.transpose();
+        let a = DMatrix::identity(n2, n2) - &m * &kneg * self.dt;
+        self.lu = Some(a.lu());
+        self.mobility = m;
+        self.stiffness = kneg;
+        let c = geometry::centroid(&cell.nodes);
+        self.ref_rel = cell
+            .nodes
+            .iter()
+            .map(|x| [x[0] - c[0], x[1] - c[1]])
+            .collect();
+        self.ref_cy = c[1];
+        self.age = 0;
+        self.refreshes += 1;
+    }
+
+    /// With the free-step node velocities `u_free` in `cell.velocities` and the
+    /// forces `F^n` in `cell.forces`, overwrite `cell.forces` with `F^n + K dX`
+    /// (the force to spread), where `(I - dt M K) dX = dt (u_free + M F^n)`.
+    pub fn implicit_forces(&mut self, cell: &mut Cell) {
+        let n2 = 2 * cell.nodes.len();
+        if self.fvec.len() != n2 {
+            self.fvec = DVector::zeros(n2);
+            self.rhs = DVector::zeros(n2);
+        }
+        for (k, (f, u)) in cell.forces.iter().zip(&cell.velocities).enumerate() {
+            self.fvec[2 * k] = f[0];
+            self.fvec[2 * k + 1] = f[1];
+            self.rhs[2 * k] = u[0] * self.dt;
+            self.rhs[2 * k + 1] = u[1] * self.dt;
+        }
+        // rhs = dt (u_free + M F^n); then dX in place.
+        self.rhs.gemv(self.dt, &self.mobility, &self.fvec, 1.0);
+        let lu = self
+            .lu
+            .as_ref()
+            .expect("prepare() runs before implicit_forces()");
+        assert!(lu.solve_mut(&mut self.rhs), "I - dt M K_- is non-singular");
+        // F^n + K dX
+        self.fvec.gemv(1.0, &self.stiffness, &self.rhs, 1.0);
+        for (k, p) in cell.forces.iter_mut().enumerate() {
+            *p = [self.fvec[2 * k], self.fvec[2 * k + 1]];
+        }
+    }
+}
