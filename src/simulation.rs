@@ -14,6 +14,7 @@ use crate::ib::{KernelKind, min_wall_distance};
 use crate::io::{IoError, Recorder};
 use crate::membrane::cell::Cell;
 use crate::membrane::coupling::{StepMobility, explicit_stable_dt};
+use crate::membrane::green::GreenMobility;
 use crate::membrane::semi_implicit::{RefreshRule, SemiImplicit};
 use crate::membrane::{MembraneParams, capillary_number, geometry, rest_shape};
 use crate::rigid::{Motion, Particle, Shape};
@@ -130,6 +131,8 @@ pub struct Simulation {
     pub semi: Vec<SemiImplicit>,
     /// The fluid's linear step from rest (semi-implicit coupling only).
     linear: Option<StepMobility>,
+    /// Its Green's functions, for the step mobility of each cell.
+    green: Option<GreenMobility>,
     force_u: Field,
     force_v: Field,
 }
@@ -217,20 +220,27 @@ impl Simulation {
         };
         let solver = FluidSolver::new(&grid, params);
         let state = FluidState::at_rest(&grid);
-        let (semi, linear) = if semi_implicit && !cells.is_empty() {
+        let (semi, linear, green) = if semi_implicit && !cells.is_empty() {
+            let widest = cells
+                .iter()
+                .map(|c| geometry::perimeter(&c.nodes))
+                .fold(0.0, f64::max);
+            let w = GreenMobility::half_width_for(&grid, widest);
             (
                 cells
                     .iter()
                     .map(|_| SemiImplicit::new(RefreshRule::default(), dt))
                     .collect(),
                 Some(StepMobility::new(&grid, rho, mu, dt)),
+                Some(GreenMobility::new(&grid, rho, mu, dt, w)),
             )
         } else {
-            (vec![], None)
+            (vec![], None, None)
         };
         Ok(Self {
             semi,
             linear,
+            green,
             force_u: grid.new_u(),
             force_v: grid.new_v(),
             config,
@@ -302,13 +312,13 @@ impl Simulation {
                     .and_then(|_| c.spread_forces(g, &mut self.force_u, &mut self.force_v))
                     .map_err(|e| format!("{}: {e}", c.name))?;
             }
-            if let Some(lin) = self.linear.as_mut() {
+            if let (Some(lin), Some(green)) = (self.linear.as_mut(), self.green.as_mut()) {
                 // Semi-implicit: free step, implicit forces, add the fluid's response.
                 self.solver.step(&mut self.state, None);
                 for (c, si) in self.cells.iter_mut().zip(self.semi.iter_mut()) {
                     c.interpolate_velocity(g, &self.state.u, &self.state.v)
                         .map_err(|e| format!("{}: {e}", c.name))?;
-                    si.prepare(c, lin, g.h);
+                    si.prepare(c, green, g.h);
                     si.implicit_forces(c);
                 }
                 self.force_u.fill_zero();

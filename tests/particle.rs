@@ -18,7 +18,8 @@ const MU: f64 = 1e-3;
 /// Simple shear (Couette, top wall +U, bottom -U, no pressure gradient) in an
 /// `l_um x h_um` channel with `cells_per_um`, one particle (`particle` is the
 /// body of a `[[particle]]` table), shear rate `g` (1/s), step `dt` (s). The
-/// fluid starts on the exact linear profile `u = G (y - H/2)`.
+/// fluid starts on the exact linear profile `u = G (y - H/2)` when
+/// `linear_start`, else at rest.
 fn couette(
     l_um: f64,
     h_um: f64,
@@ -27,6 +28,7 @@ fn couette(
     dt: f64,
     particle: &str,
     linear_start: bool,
+    advection: bool,
 ) -> Simulation {
     let u_wall = 0.5 * g * h_um * 1e-6;
     let text = format!(
@@ -43,7 +45,7 @@ viscosity_pa_s = {MU}
 pressure_gradient_pa_m = 0.0
 top_wall_velocity_m_s = {u_wall:e}
 bottom_wall_velocity_m_s = {neg:e}
-advection = true
+advection = {advection}
 [time]
 dt_ms = {dt_ms:e}
 end_ms = 1.0e6
@@ -85,7 +87,7 @@ fn disk_rotation(
         "shape = \"disk\"\nradius_um = {a_um}\ncenter_um = [{c}, {c}]\nangle_deg = 0.0\nmotion = \"free\"",
         c = 0.5 * h_um
     );
-    let mut sim = couette(h_um, h_um, cells_per_um, g, dt, &p, linear_start);
+    let mut sim = couette(h_um, h_um, cells_per_um, g, dt, &p, linear_start, true);
     let n = (t_end / dt).ceil() as usize;
     let (mut sum, mut cnt) = (0.0, 0);
     for k in 0..n {
@@ -107,44 +109,220 @@ fn crossing(ts: &[f64], th: &[f64], level: f64) -> Option<f64> {
 
 /// Ellipse `a x b` (um) at the centre of an `l_um x h_um` channel in shear
 /// `g`; returns the measured period over Jeffery's: the time from
-/// `theta = -pi/2` to `-3 pi/2` (half a period) doubled.
+/// `theta = -pi/2` to `-pi` (a quarter period, by the symmetry of Jeffery's
+/// orbit) times four.
 fn jeffery_ratio(l_um: f64, h_um: f64, a: f64, b: f64, cells_per_um: f64, g: f64, dt: f64) -> f64 {
     let p = format!(
         "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{cx}, {cy}]\nangle_deg = 0.0\nmotion = \"free\"",
         cx = 0.5 * l_um,
         cy = 0.5 * h_um
     );
-    let mut sim = couette(l_um, h_um, cells_per_um, g, dt, &p, true);
+    let mut sim = couette(l_um, h_um, cells_per_um, g, dt, &p, true, false);
     let t_j = 2.0 * PI * (a * a + b * b) / (a * b * g);
     let (mut ts, mut th) = (vec![0.0], vec![sim.particles[0].angle]);
-    while sim.time < 1.0 * t_j && sim.particles[0].angle > -1.5 * PI - 0.05 {
+    while sim.time < 1.0 * t_j && sim.particles[0].angle > -PI - 0.05 {
         sim.step().expect("step");
         ts.push(sim.time);
         th.push(sim.particles[0].angle);
     }
     let t1 = crossing(&ts, &th, -0.5 * PI).expect("reached -pi/2");
-    let t2 = crossing(&ts, &th, -1.5 * PI).expect("reached -3 pi/2");
-    2.0 * (t2 - t1) / t_j
+    let t2 = crossing(&ts, &th, -PI).expect("reached -pi");
+    4.0 * (t2 - t1) / t_j
+}
+
+/// Step `dt` (s) at the viscous number `K = mu dt / (rho h^2)` for `cells_per_um`.
+///
+/// The rigid projection follows an implicit (Crank–Nicolson) viscous step
+/// over the whole box, which relaxes the velocity inside the particle over
+/// about `sqrt(K)` cells before the projection restores it: the body is
+/// smeared by `O(sqrt(mu dt / rho))`, which made an ellipse tumble 6% fast at
+/// `K = 8` (and it grows with `K`). These tests keep `K <= 2`.
+fn dt_for(cells_per_um: f64, k: f64) -> f64 {
+    let h = 1e-6 / cells_per_um;
+    k * RHO * h * h / MU
+}
+
+/// Disk (radius 1 um, H/d = 8) from rest in Couette flow, Re = 0.01, K = 2.
+fn disk_case(cells_per_um: f64) -> f64 {
+    let (h_um, a_um, re) = (16.0, 1.0, 0.01);
+    let g = re * MU / (RHO * (a_um * 1e-6f64).powi(2));
+    let tau = RHO * (h_um * 1e-6f64).powi(2) / MU;
+    let t = Instant::now();
+    let r = disk_rotation(
+        h_um,
+        a_um,
+        cells_per_um,
+        g,
+        dt_for(cells_per_um, 2.0),
+        1.5 * tau,
+        false,
+    );
+    eprintln!(
+        "disk a = {} h, H/d = 8, Re = {re}: omega/(-G/2) = {r:.5} ({:.2} s)",
+        a_um * cells_per_um,
+        t.elapsed().as_secs_f64()
+    );
+    r
+}
+
+#[test]
+fn disk_in_shear_turns_at_half_the_shear_rate() {
+    let (r1, r2) = (disk_case(6.0), disk_case(9.0));
+    let (e1, e2) = ((r1 - 1.0).abs(), (r2 - 1.0).abs());
+    // Measured (K = 2): 0.99622 at a = 6 h, 0.99512 at a = 9 h. The residual
+    // ~0.5% lag does not shrink with h at fixed K (it is 0.1% at K = 8), so
+    // the test asserts accuracy and grid convergence, not monotone error.
+    assert!(e1 < 0.01 && e2 < 0.01, "errors {e1} {e2}");
+    assert!((r1 - r2).abs() < 3e-3, "grid dependence {r1} -> {r2}");
 }
 
 #[test]
 #[ignore]
-fn probe() {
-    // viscous number K = mu dt / (rho h^2)
-    for (cpu, gg, dtf) in [
-        (4.0, 1.0e4, 0.005),
-        (4.0, 1.0e4, 0.0025),
-        (4.0, 1.0e4, 0.00125),
-        (4.0, 1.0e4, 0.000625),
-        (6.0, 1.0e4, 0.00125),
-    ] {
-        let t = Instant::now();
-        let h = 1e-6 / cpu;
-        let k = MU * dtf / gg / (RHO * h * h);
-        let r = jeffery_ratio(16.0, 16.0, 2.0, 1.0, cpu, gg, dtf / gg);
-        eprintln!(
-            "ellipse cpu={cpu} G={gg:e} dtG={dtf} K={k:.3}: T/TJ = {r:.5}  ({:.2} s)",
-            t.elapsed().as_secs_f64()
+fn disk_in_shear_fine_grid() {
+    let e = (disk_case(12.0) - 1.0).abs();
+    assert!(e < 0.01, "error {e}");
+}
+
+/// Ellipse 2 x 1 um (aspect ratio 2) at the centre of a 24 x 24 um box
+/// (H / 2a = 6), Re = rho G a^2 / mu = 0.1 with the advection term off
+/// (Stokes, as Jeffery; with it on the period is ~1.5% longer at Re = 0.1), K = 0.5.
+fn ellipse_case(cells_per_um: f64) -> f64 {
+    let (a, b, l, re) = (2.0, 1.0, 24.0, 0.1);
+    let g = re * MU / (RHO * (a * 1e-6f64).powi(2));
+    let t = Instant::now();
+    let r = jeffery_ratio(l, l, a, b, cells_per_um, g, dt_for(cells_per_um, 0.5));
+    eprintln!(
+        "ellipse b = {} h: T/T_Jeffery = {r:.5} ({:.2} s)",
+        b * cells_per_um,
+        t.elapsed().as_secs_f64()
+    );
+    r
+}
+
+#[test]
+fn ellipse_in_shear_tumbles_with_jeffery_period() {
+    let e1 = (ellipse_case(3.0) - 1.0).abs();
+    let e2 = (ellipse_case(4.0) - 1.0).abs();
+    assert!(e1 < 0.05 && e2 < 0.05, "errors {e1} {e2}");
+    assert!(e2 < e1, "errors {e1} -> {e2}");
+}
+
+#[test]
+#[ignore]
+fn ellipse_in_shear_fine_grid() {
+    let e = (ellipse_case(6.0) - 1.0).abs();
+    assert!(e < 0.03, "error {e}");
+}
+
+/// Poiseuille flow (u_max = 0.01 m/s) from rest in a 30 x 10 um channel,
+/// `cells_per_um`, one particle, K = 2.
+fn poiseuille(particle: &str, cells_per_um: f64) -> Simulation {
+    let text = format!(
+        r#"
+[case]
+name = "particle-poiseuille"
+[channel]
+length_um = 30.0
+height_um = 10.0
+cells_per_um = {cells_per_um}
+[fluid]
+density_kg_m3 = {RHO}
+viscosity_pa_s = {MU}
+max_velocity_m_s = 0.01
+[time]
+dt_ms = {dt_ms:e}
+end_ms = 1.0e6
+output_every_ms = 1.0e6
+[[particle]]
+{particle}
+"#,
+        dt_ms = dt_for(cells_per_um, 2.0) * 1e3
+    );
+    let cfg = Config::from_toml_with_overrides(&text, &[]).expect("valid config");
+    Simulation::new(cfg).expect("simulation builds")
+}
+
+#[test]
+fn horizontal_mode_keeps_the_height_exactly() {
+    let p = "shape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [8.0, 3.5]\nangle_deg = 45.0\nmotion = \"horizontal\"";
+    let mut sim = poiseuille(p, 4.0);
+    let (y0, x0, th0) = (
+        sim.particles[0].center[1],
+        sim.particles[0].x_unwrapped,
+        sim.particles[0].angle,
+    );
+    let n = (1.0e-4 / sim.dt) as usize; // one viscous time rho H^2 / mu
+    for _ in 0..n {
+        sim.step().expect("step");
+        let q = &sim.particles[0];
+        assert_eq!(
+            q.center[1].to_bits(),
+            y0.to_bits(),
+            "height changed to {}",
+            q.center[1]
+        );
+        assert_eq!(q.velocity[1], 0.0);
+        assert!(sim.health().is_none(), "{:?}", sim.health());
+    }
+    let q = &sim.particles[0];
+    assert!(
+        q.x_unwrapped - x0 > 1e-7,
+        "x moved by {}",
+        q.x_unwrapped - x0
+    );
+    assert!(
+        (q.angle - th0).abs() > 1e-3,
+        "angle moved by {}",
+        q.angle - th0
+    );
+    // Below the centreline the shear is positive: the particle turns clockwise.
+    assert!(q.angle < th0);
+    // The holding force is what keeps the height: it is not zero here.
+    assert!(q.holding_force[1].abs() > 0.0);
+}
+
+#[test]
+fn free_particle_in_poiseuille_stays_sane() {
+    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 4.0]\nangle_deg = 20.0\nmotion = \"free\"";
+    let mut sim = poiseuille(p, 3.2);
+    let u_max = 0.01;
+    let x0 = sim.particles[0].x_unwrapped;
+    let n = (2.0e-4 / sim.dt) as usize;
+    let rho = RHO;
+    for _ in 0..n {
+        sim.step().expect("step");
+        let q = &sim.particles[0];
+        assert!(sim.health().is_none(), "{:?}", sim.health());
+        for v in [
+            q.center[0],
+            q.center[1],
+            q.angle,
+            q.velocity[0],
+            q.velocity[1],
+            q.omega,
+            q.force[0],
+            q.force[1],
+            q.torque,
+        ] {
+            assert!(v.is_finite());
+        }
+        let gaps = q.wall_gaps(&sim.grid).expect("walls");
+        assert!(gaps[0] > 0.0 && gaps[1] > 0.0, "gaps {gaps:?}");
+        assert!(q.velocity[0] < u_max, "V_x = {}", q.velocity[0]);
+        // Free and neutrally buoyant: the projection moves no momentum.
+        let scale = q.mass(rho) * u_max / sim.dt;
+        assert!(
+            q.holding_force[0].abs() < 1e-9 * scale && q.holding_force[1].abs() < 1e-9 * scale,
+            "holding {:?} vs {scale:e}",
+            q.holding_force
         );
     }
+    let q = &sim.particles[0];
+    let dx = q.x_unwrapped - x0;
+    assert!(
+        dx > 0.0 && dx < u_max * sim.time,
+        "dx = {dx}, u_max t = {}",
+        u_max * sim.time
+    );
+    assert!(q.velocity[0] > 0.0);
 }

@@ -34,23 +34,32 @@ use super::kernel::{KernelKind, weights};
 use crate::grid::{Field, Grid};
 
 /// Which staggered component a stencil is for.
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Comp {
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub enum Comp {
+    /// x-velocity points `(i h, (j + 1/2) h)`.
     U,
+    /// y-velocity points `((i + 1/2) h, j h)`.
     V,
 }
 
 /// Kernel stencil of one node for one component: first column / row of the
 /// 4 x 4 block and the weights along x and y (dimensionless, each sums to 1).
-struct Stencil {
-    i0: i64,
-    wx: [f64; 4],
-    j0: i64,
-    wy: [f64; 4],
+#[derive(Clone, Copy, Debug)]
+pub struct Stencil {
+    /// First kernel column (unwrapped).
+    pub i0: i64,
+    /// Weights along x.
+    pub wx: [f64; 4],
+    /// First kernel row (before dropping / wrapping).
+    pub j0: i64,
+    /// Weights along y.
+    pub wy: [f64; 4],
 }
 
+/// The kernel stencil of a node at `p` (m) for component `comp`, as used by
+/// [`spread`] and [`interpolate`].
 #[inline]
-fn stencil(grid: &Grid, kind: KernelKind, p: [f64; 2], comp: Comp) -> Stencil {
+pub fn stencil(grid: &Grid, kind: KernelKind, p: [f64; 2], comp: Comp) -> Stencil {
     let h = grid.h;
     // Wrap x (and y when periodic) to the box first so huge coordinates
     // cannot overflow the integer indices; clamp y far outside the walls
@@ -74,7 +83,7 @@ fn stencil(grid: &Grid, kind: KernelKind, p: [f64; 2], comp: Comp) -> Stencil {
 
 /// Stored row for kernel row `j`, or `None` when the point is dropped.
 #[inline]
-fn row_of(grid: &Grid, j: i64, comp: Comp) -> Option<usize> {
+pub fn row_of(grid: &Grid, j: i64, comp: Comp) -> Option<usize> {
     let ny = grid.ny as i64;
     if grid.periodic_y {
         return Some(j.rem_euclid(ny) as usize);

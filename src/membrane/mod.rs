@@ -5,6 +5,7 @@
 pub mod cell;
 pub mod coupling;
 pub mod geometry;
+pub mod green;
 pub mod model;
 pub mod rest_shape;
 pub mod semi_implicit;

@@ -24,8 +24,8 @@
 //! (walls) trigger a refresh.
 
 use super::cell::Cell;
-use super::coupling::StepMobility;
 use super::geometry;
+use super::green::GreenMobility;
 use super::model::stiffness;
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
@@ -65,6 +65,7 @@ pub struct SemiImplicit {
     lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
     fvec: DVector<f64>,
     rhs: DVector<f64>,
+    mbuf: Vec<f64>,
     ref_rel: Vec<[f64; 2]>,
     ref_cy: f64,
     age: u64,
@@ -72,7 +73,7 @@ pub struct SemiImplicit {
 }
 
 impl SemiImplicit {
-    /// Empty state; the first [`SemiImplicit::prepare`] computes `M` and `K`.
+    /// Empty state; the first [`SemiImplicit::prepare`] computes `K`.
     pub fn new(rule: RefreshRule, dt: f64) -> Self {
         Self {
             rule,
@@ -83,6 +84,7 @@ impl SemiImplicit {
             max_clipped: 0.0,
             lu: None,
             fvec: DVector::zeros(0),
+            mbuf: vec![],
             rhs: DVector::zeros(0),
             ref_rel: vec![],
             ref_cy: 0.0,
@@ -106,34 +108,35 @@ impl SemiImplicit {
         m
     }
 
-    /// Refresh `M`, `K` and the factors if the rule asks for it.
-    pub fn prepare(&mut self, cell: &Cell, mob: &mut StepMobility, h: f64) {
-        let stale = self.lu.is_none()
+    /// Assemble `M` for the current nodes; refresh `K_-` if the rule asks for
+    /// it; factor `I - dt M K_-`.
+    pub fn prepare(&mut self, cell: &Cell, green: &mut GreenMobility, h: f64) {
+        let stale = self.ref_rel.is_empty()
             || self.age >= self.rule.max_age_steps
             || self.shape_change(cell) > self.rule.max_shape_change_cells * h;
         if stale {
-            self.refresh(cell, mob);
+            self.refresh_stiffness(cell);
         }
         self.age += 1;
+        let n2 = 2 * cell.nodes.len();
+        if self.mbuf.len() != n2 * n2 {
+            self.mbuf = vec![0.0; n2 * n2];
+        }
+        green.assemble(cell, &mut self.mbuf);
+        self.mobility = DMatrix::from_row_slice(n2, n2, &self.mbuf);
+        let asym = (&self.mobility - self.mobility.transpose()).amax() / self.mobility.amax();
+        self.max_asymmetry = self.max_asymmetry.max(asym);
+        let mut a = &self.mobility * &self.stiffness;
+        a *= -self.dt;
+        for i in 0..n2 {
+            a[(i, i)] += 1.0;
+        }
+        self.lu = Some(a.lu());
     }
 
-    /// Compute `M` (2N linear fluid solves), `K_-`, and factor `I - dt M K_-`.
-    pub fn refresh(&mut self, cell: &Cell, mob: &mut StepMobility) {
-        let n = cell.nodes.len();
-        let n2 = 2 * n;
-        let mut m = DMatrix::zeros(n2, n2);
-        let mut f = vec![[0.0; 2]; n];
-        let mut out = vec![[0.0; 2]; n];
-        for col in 0..n2 {
-            f.iter_mut().for_each(|p| *p = [0.0; 2]);
-            f[col / 2][col % 2] = 1.0;
-            mob.apply(cell, &f, &mut out);
-            for r in 0..n2 {
-                m[(r, col)] = out[r / 2][r % 2];
-            }
-        }
-        let asym = (&m - m.transpose()).amax() / m.amax();
-        self.max_asymmetry = self.max_asymmetry.max(asym);
+    /// Recompute `K`, symmetrise it and clip its positive eigenvalues.
+    pub fn refresh_stiffness(&mut self, cell: &Cell) {
+        let n2 = 2 * cell.nodes.len();
         let mut kbuf = vec![0.0; n2 * n2];
         stiffness(&cell.params, &cell.nodes, &mut kbuf).expect("cell nodes were checked");
         let k = DMatrix::from_row_slice(n2, n2, &kbuf);
@@ -144,11 +147,7 @@ impl SemiImplicit {
         self.max_clipped = self.max_clipped.max(clipped / top.max(f64::MIN_POSITIVE));
         let lam = eig.eigenvalues.map(|l| l.min(0.0));
         let q = &eig.eigenvectors;
-        let kneg = q * DMatrix::from_diagonal(&lam) * q.transpose();
-        let a = DMatrix::identity(n2, n2) - &m * &kneg * self.dt;
-        self.lu = Some(a.lu());
-        self.mobility = m;
-        self.stiffness = kneg;
+        self.stiffness = q * DMatrix::from_diagonal(&lam) * q.transpose();
         let c = geometry::centroid(&cell.nodes);
         self.ref_rel = cell
             .nodes

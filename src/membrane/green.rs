@@ -1,0 +1,182 @@
+//! The step mobility `M = J B S` assembled from the fluid step's Green's
+//! functions, exactly (to rounding) and without fluid solves per refresh.
+//!
+//! The linear fluid step from rest, `B`, is invariant under whole-cell shifts
+//! along x (periodic, uniform grid). So its response to a unit force density
+//! at one grid point of row `r` and component `b`, `G_{b,r} = B e_{(0, r, b)}`,
+//! gives the response to a unit force at any column `i0` by a shift. With the
+//! kernel stencils of nodes `j` (source, weights `w_s`) and `i` (destination,
+//! weights `w_d`),
+//!
+//! ```text
+//! M_{(i,a),(j,b)} = sum_s (w_s / h^2) sum_d w_d G_{b, row(s)}[a](col(d) - col(s), row(d))
+//! ```
+//!
+//! `2 ny` fluid solves build the table once per run; each assembly then costs
+//! `(2N)^2 x 16 x 16 / 4` multiply-adds (about 6e6 for N = 76), in parallel
+//! over the columns of `M`, with no allocation.
+
+use super::cell::Cell;
+use super::coupling::StepMobility;
+use crate::grid::{Field, Grid};
+use crate::ib::KernelKind;
+use crate::ib::transfer::{Comp, Stencil, row_of, stencil};
+use rayon::prelude::*;
+
+/// Tabulated Green's functions of the linear fluid step.
+pub struct GreenMobility {
+    grid: Grid,
+    /// Half width of the column offsets that may occur (table has PAD more each side).
+    w: usize,
+    /// Rows of each destination component (u: ny, v: v_rows).
+    rows: [usize; 2],
+    /// `table[b][r]`: offset of the response block to a unit force of
+    /// component `b` in row `r`; each block holds `[a][row][di + w]`.
+    offsets: [Vec<Option<usize>>; 2],
+    data: Vec<f64>,
+    /// Node stencils of the current assembly, `[2 node + component]`.
+    stencils: Vec<Stencil>,
+}
+
+/// Extra tabulated columns on each side, so that the 4 kernel columns of a
+/// stencil never leave the table (values are stored periodically wrapped).
+const PAD: usize = 4;
+
+fn comp(c: usize) -> Comp {
+    if c == 0 { Comp::U } else { Comp::V }
+}
+
+impl GreenMobility {
+    /// Tabulate the responses over column offsets `|di| <= half_width` (cells).
+    pub fn new(grid: &Grid, rho: f64, mu: f64, dt: f64, half_width: usize) -> Self {
+        let w = half_width.min(grid.nx / 2);
+        let rows = [grid.ny, grid.v_rows()];
+        let block = (rows[0] + rows[1]) * (2 * w + 1 + 2 * PAD);
+        let mut mob = StepMobility::new(grid, rho, mu, dt);
+        let mut fu = grid.new_u();
+        let mut fv = grid.new_v();
+        let mut offsets: [Vec<Option<usize>>; 2] = [vec![None; rows[0]], vec![None; rows[1]]];
+        let mut data = vec![];
+        for b in 0..2 {
+            for r in 0..rows[b] {
+                if row_of(grid, r as i64, comp(b)).is_none() {
+                    continue;
+                }
+                fu.fill_zero();
+                fv.fill_zero();
+                let f: &mut Field = if b == 0 { &mut fu } else { &mut fv };
+                *f.at_mut(0, r) = 1.0;
+                let st = mob.respond(&fu, &fv);
+                offsets[b][r] = Some(data.len());
+                data.reserve(block);
+                for (a, field) in [&st.u, &st.v].into_iter().enumerate() {
+                    for row in 0..rows[a] {
+                        for di in -((w + PAD) as i64)..=((w + PAD) as i64) {
+                            let i = di.rem_euclid(grid.nx as i64) as usize;
+                            data.push(field.at(i, row));
+                        }
+                    }
+                }
+            }
+        }
+        Self {
+            grid: grid.clone(),
+            w,
+            rows,
+            offsets,
+            data,
+            stencils: vec![],
+        }
+    }
+
+    /// Half width (cells) needed for a cell of perimeter `perimeter` (m): its
+    /// diameter is at most half the perimeter, plus the kernel supports.
+    pub fn half_width_for(grid: &Grid, perimeter: f64) -> usize {
+        (0.5 * perimeter / grid.h).ceil() as usize + 6
+    }
+
+    /// Fill `m` (row-major `2N x 2N`, `m[(2i+a) * 2N + (2j+b)]`) with the step
+    /// mobility of `cell`'s nodes.
+    pub fn assemble(&mut self, cell: &Cell, m: &mut [f64]) {
+        let n = cell.nodes.len();
+        let n2 = 2 * n;
+        assert_eq!(m.len(), n2 * n2);
+        let g = &self.grid;
+        let kind: KernelKind = cell.kernel;
+        let inv_h2 = 1.0 / (g.h * g.h);
+        let nx = g.nx as i64;
+        self.stencils.clear();
+        for p in &cell.nodes {
+            for c in 0..2 {
+                self.stencils.push(stencil(g, kind, *p, comp(c)));
+            }
+        }
+        let sts = &self.stencils;
+        let (offsets, rows, data) = (&self.offsets, self.rows, &self.data);
+        let width = 2 * self.w + 1 + 2 * PAD;
+        let w = self.w as i64;
+        let half = nx / 2;
+        // Destination rows (table row index or None) per stencil, computed once.
+        let drows: Vec<[Option<usize>; 4]> = sts
+            .iter()
+            .enumerate()
+            .map(|(k, d)| {
+                let a = k % 2;
+                let mut r = [None; 4];
+                for (dy, slot) in r.iter_mut().enumerate() {
+                    *slot = row_of(g, d.j0 + dy as i64, comp(a))
+                        .map(|rd| (if a == 0 { 0 } else { rows[0] }) + rd);
+                }
+                r
+            })
+            .collect();
+        // Fill M^T row by row (= M column by column) in parallel, then transpose in place.
+        m.par_chunks_mut(n2).enumerate().for_each(|(col, out)| {
+            let (j, b) = (col / 2, col % 2);
+            out.iter_mut().for_each(|x| *x = 0.0);
+            let s = sts[2 * j + b];
+            for (sy, wys) in s.wy.iter().enumerate() {
+                let Some(rs) = row_of(g, s.j0 + sy as i64, comp(b)) else {
+                    continue;
+                };
+                let Some(base) = offsets[b][rs] else {
+                    continue;
+                };
+                for (sx, wxs) in s.wx.iter().enumerate() {
+                    let cs = s.i0 + sx as i64;
+                    let ws = wys * wxs * inv_h2;
+                    for (k, (d, dr)) in sts.iter().zip(&drows).enumerate() {
+                        let mut di = d.i0 - cs;
+                        if di > half {
+                            di -= nx;
+                        } else if di < -half {
+                            di += nx;
+                        }
+                        if di.abs() > w {
+                            continue;
+                        }
+                        let c0 = (di + w) as usize + PAD;
+                        let mut acc = 0.0;
+                        for (wyd, r) in d.wy.iter().zip(dr) {
+                            if let Some(r) = r {
+                                let t = &data[base + r * width + c0..base + r * width + c0 + 4];
+                                acc += wyd
+                                    * (d.wx[0] * t[0]
+                                        + d.wx[1] * t[1]
+                                        + d.wx[2] * t[2]
+                                        + d.wx[3] * t[3]);
+                            }
+                        }
+                        out[k] += ws * acc;
+                    }
+                }
+            }
+        });
+        // In-place transpose: the chunks were columns.
+        for r in 0..n2 {
+            for c in r + 1..n2 {
+                m.swap(r * n2 + c, c * n2 + r);
+            }
+        }
+    }
+}

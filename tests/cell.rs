@@ -1,0 +1,251 @@
+//! The red blood cell coupled to the fluid: scaled-down versions of the paper's
+//! cell runs that still assert physics.
+
+use rbcflow::config::Config;
+use rbcflow::grid::Grid;
+use rbcflow::ib::KernelKind;
+use rbcflow::membrane::cell::Cell;
+use rbcflow::membrane::coupling::StepMobility;
+use rbcflow::membrane::green::GreenMobility;
+use rbcflow::membrane::{MembraneParams, geometry, rest_shape};
+use rbcflow::simulation::Simulation;
+
+/// A 25 x 10 um channel at half the paper's resolution, one cell.
+fn small_case(extra: &str) -> Config {
+    let text = format!(
+        r#"
+[channel]
+length_um = 25.0
+height_um = 10.0
+cells_per_um = 3.2
+[fluid]
+max_velocity_m_s = 0.075
+[time]
+end_ms = 0.3
+output_every_ms = 0.05
+[[cell]]
+center_um = [5.0, 5.0]
+angle_deg = 45.0
+swelling_ratio = 0.481
+bending_multiple = 100.0
+{extra}
+"#
+    );
+    Config::from_toml_with_overrides(&text, &[]).expect("valid config")
+}
+
+fn run_to(sim: &mut Simulation, t_end: f64, mut each: impl FnMut(&Simulation)) {
+    while sim.time < t_end - 0.5 * sim.dt {
+        sim.step().expect("step");
+        each(sim);
+    }
+}
+
+#[test]
+fn a_cell_at_rest_in_quiescent_fluid_stays_at_rest() {
+    let mut cfg = small_case("");
+    cfg.fluid.max_velocity_m_s = None;
+    cfg.fluid.pressure_gradient_pa_m = Some(0.0);
+    let mut sim = Simulation::new(cfg).expect("sim");
+    let a0 = geometry::area(&sim.cells[0].nodes);
+    let c0 = geometry::centroid(&sim.cells[0].nodes);
+    run_to(&mut sim, 0.1e-3, |_| {});
+    let c = &sim.cells[0];
+    let a = geometry::area(&c.nodes);
+    let ce = geometry::centroid(&c.nodes);
+    assert!((a - a0).abs() / a0 < 1e-3, "area change {}", (a - a0) / a0);
+    let drift = ((ce[0] - c0[0]).powi(2) + (ce[1] - c0[1]).powi(2)).sqrt();
+    assert!(drift < 1e-9, "centroid drift {drift} m");
+    let umax = sim.state.u.max_abs().max(sim.state.v.max_abs());
+    assert!(umax < 1e-4, "spurious velocity {umax} m/s");
+}
+
+fn check_carried_downstream(coupling: &str) -> Simulation {
+    let mut cfg = small_case("");
+    cfg.time.membrane_coupling = coupling.into();
+    let mut sim = Simulation::new(cfg).expect("sim");
+    let a0 = geometry::area(&sim.cells[0].nodes);
+    let x0 = geometry::centroid(&sim.cells[0].nodes)[0];
+    let mut worst = 0.0_f64;
+    run_to(&mut sim, 0.3e-3, |s| {
+        let a = geometry::area(&s.cells[0].nodes);
+        worst = worst.max(((a - a0) / a0).abs());
+    });
+    assert!(worst < 0.01, "area change up to {worst}");
+    assert!(sim.health().is_none(), "{:?}", sim.health());
+    let c = geometry::centroid(&sim.cells[0].nodes);
+    let speed = (c[0] - x0) / sim.time;
+    let umax = sim.derived.u_max;
+    assert!(
+        speed > 0.5 * umax && speed < umax,
+        "mean speed {speed} m/s vs u_max {umax}"
+    );
+    assert!((c[1] - 5e-6).abs() < 0.5e-6, "height {}", c[1]);
+    sim
+}
+
+#[test]
+fn explicit_cell_is_carried_downstream_keeping_its_area() {
+    check_carried_downstream("explicit");
+}
+
+#[test]
+fn semi_implicit_cell_is_carried_downstream_keeping_its_area() {
+    let sim = check_carried_downstream("semi-implicit");
+    // It runs at the advective step, far above the explicit stiffness limit.
+    assert!(sim.dt > 5e-7, "dt {}", sim.dt);
+}
+
+fn paper_cell(grid: &Grid, center: [f64; 2]) -> Cell {
+    let params = MembraneParams::paper(76, 0.481, 100.0).unwrap();
+    let rest = rest_shape(&params).unwrap();
+    Cell::new(
+        "c".into(),
+        params,
+        KernelKind::Cosine4,
+        &rest.nodes,
+        center,
+        0.6,
+    )
+    .unwrap()
+}
+
+/// The Green's-function assembly of the step mobility equals M computed by
+/// 2N direct fluid solves, node by node.
+#[test]
+fn green_mobility_equals_direct_solves() {
+    let grid = Grid::new(64, 32, 10e-6 / 32.0, false);
+    let (rho, mu, dt) = (1000.0, 1.2e-3, 2e-6);
+    // Straddling the periodic seam.
+    let cell = paper_cell(&grid, [1.0e-6, 4.3e-6]);
+    let n2 = 2 * cell.nodes.len();
+    let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
+    let mut green = GreenMobility::new(&grid, rho, mu, dt, w);
+    let mut m = vec![0.0; n2 * n2];
+    green.assemble(&cell, &mut m);
+    let mut direct = StepMobility::new(&grid, rho, mu, dt);
+    let mut f = vec![[0.0; 2]; n2 / 2];
+    let mut out = vec![[0.0; 2]; n2 / 2];
+    let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+    let mut err = 0.0_f64;
+    for col in (0..n2).step_by(7) {
+        f.iter_mut().for_each(|p| *p = [0.0; 2]);
+        f[col / 2][col % 2] = 1.0;
+        direct.apply(&cell, &f, &mut out);
+        for r in 0..n2 {
+            err = err.max((m[r * n2 + col] - out[r / 2][r % 2]).abs());
+        }
+    }
+    assert!(err < 1e-11 * scale, "max difference {err:e} of {scale:e}");
+}
+
+/// In a periodic box the step mobility is symmetric to rounding; walls make
+/// the projection step's splitting error show as a small asymmetry.
+#[test]
+fn step_mobility_is_symmetric_without_walls() {
+    let (rho, mu, dt) = (1000.0, 1.2e-3, 2e-6);
+    let asym = |periodic: bool| {
+        let grid = Grid::new(64, 32, 10e-6 / 32.0, periodic);
+        let cell = paper_cell(&grid, [5.0e-6, 5.0e-6]);
+        let n2 = 2 * cell.nodes.len();
+        let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
+        let mut green = GreenMobility::new(&grid, rho, mu, dt, w);
+        let mut m = vec![0.0; n2 * n2];
+        green.assemble(&cell, &mut m);
+        let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let mut e = 0.0_f64;
+        for r in 0..n2 {
+            for c in 0..n2 {
+                e = e.max((m[r * n2 + c] - m[c * n2 + r]).abs());
+            }
+        }
+        e / scale
+    };
+    let periodic = asym(true);
+    assert!(periodic < 1e-12, "periodic asymmetry {periodic:e}");
+    let walls = asym(false);
+    assert!(walls < 0.2, "walled asymmetry {walls:e}");
+}
+
+/// The semi-implicit coupling agrees with the explicit one (issue 5's check,
+/// scaled down): mass-centre height and inclination at every output time.
+#[test]
+fn semi_implicit_agrees_with_explicit() {
+    let mut hist = vec![];
+    for coupling in ["explicit", "semi-implicit"] {
+        let mut cfg = small_case("");
+        cfg.time.membrane_coupling = coupling.into();
+        let mut sim = Simulation::new(cfg).expect("sim");
+        let mut rows = vec![];
+        let every = 0.05e-3;
+        let mut next = every;
+        run_to(&mut sim, 0.3e-3, |s| {
+            if s.time + 1e-9 * s.dt >= next {
+                let m = s.cells[0].measures();
+                rows.push((m.centroid[1], m.angle_deg));
+                next += every;
+            }
+        });
+        hist.push(rows);
+    }
+    assert_eq!(hist[0].len(), hist[1].len());
+    for (e, s) in hist[0].iter().zip(&hist[1]) {
+        assert!((e.0 - s.0).abs() < 0.05e-6, "height {} vs {}", e.0, s.0);
+        assert!((e.1 - s.1).abs() < 2.0, "angle {} vs {}", e.1, s.1);
+    }
+}
+
+#[test]
+fn the_explicit_stability_estimate_is_sharp() {
+    // Beyond the estimated limit the explicit coupling blows up quickly;
+    // below it, it does not.
+    let cfg = small_case("");
+    let sim = Simulation::new(cfg.clone()).expect("sim");
+    let limit = sim
+        .dt_limits
+        .iter()
+        .find(|l| l.0.starts_with("explicit IB"))
+        .expect("limit")
+        .1;
+    let mut runs = vec![];
+    for factor in [0.8, 1.6] {
+        let mut c = cfg.clone();
+        c.time.dt_ms = Some(limit * factor * 1e3);
+        c.time.skip_stability_check = true;
+        let mut s = Simulation::new(c).expect("sim");
+        let mut ok = true;
+        for _ in 0..400 {
+            if s.step().is_err() || s.health().is_some() {
+                ok = false;
+                break;
+            }
+        }
+        runs.push(ok);
+    }
+    assert_eq!(
+        runs,
+        vec![true, false],
+        "stable at 0.8x, unstable at 1.6x the estimate"
+    );
+}
+
+#[test]
+fn a_cell_that_does_not_fit_is_rejected() {
+    let cfg = small_case("")
+        .to_toml()
+        .replace("center_um = [5.0, 5.0]", "center_um = [5.0, 1.5]");
+    let cfg = Config::from_toml_with_overrides(&cfg, &[]).expect("parses");
+    let err = Simulation::new(cfg).err().expect("rejected").to_string();
+    assert!(err.contains("cell[0].center_um"), "{err}");
+}
+
+#[test]
+fn explicit_dt_beyond_the_limit_is_rejected_with_the_key() {
+    let mut cfg = small_case("");
+    cfg.time.dt_ms = Some(1e-3);
+    let err = Simulation::new(cfg).err().expect("rejected").to_string();
+    assert!(
+        err.contains("time.dt_ms") && err.contains("explicit IB"),
+        "{err}"
+    );
+}
