@@ -1,0 +1,227 @@
+//! The command line: bad input gives exit code 2 and names the key; a run
+//! writes its outputs; the paper's channel reaches its Poiseuille profile.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn rbcflow(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const SMALL: &str = r#"
+[channel]
+length_um = 20.0
+height_um = 10.0
+cells_per_um = 1.6
+[fluid]
+reynolds = 0.4167
+[time]
+end_ms = 0.05
+output_every_ms = 0.01
+"#;
+
+fn write_config(dir: &Path, text: &str) -> String {
+    let p = dir.join("case.toml");
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// Run `SMALL` with `--set` overrides and expect exit 2 with `key` in the message.
+fn rejects(sets: &[&str], key: &str) {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write_config(d.path(), SMALL);
+    let out = d.path().join("out");
+    let mut args = vec!["run", cfg.as_str(), "--out", out.to_str().unwrap()];
+    for s in sets {
+        args.push("--set");
+        args.push(s);
+    }
+    let o = rbcflow(&args);
+    assert_eq!(o.status.code(), Some(2), "sets {sets:?}: {}", stderr(&o));
+    assert!(
+        stderr(&o).contains(key),
+        "sets {sets:?}: message {:?} lacks {key}",
+        stderr(&o)
+    );
+    assert!(!out.join("summary.json").exists(), "no work may start");
+}
+
+#[test]
+fn bad_inputs_exit_2_naming_the_key() {
+    rejects(&["fluid.colour=3"], "colour");
+    rejects(&["time.dt_ms=1.0"], "time.dt_ms");
+    rejects(&["fluid.density_kg_m3=-1"], "fluid.density_kg_m3");
+    rejects(&["fluid.viscosity_pa_s=0"], "fluid.viscosity_pa_s");
+    rejects(&["channel.length_um=20.3"], "channel.length_um");
+    rejects(&["channel.height_um=0"], "channel.height_um");
+    rejects(&["fluid.max_velocity_m_s=0.1"], "conflicting drives");
+    rejects(&["time.end_ms=-1"], "time.end_ms");
+    rejects(&["ib.kernel=\"gauss\""], "ib.kernel");
+    rejects(
+        &["time.membrane_coupling=\"magic\""],
+        "time.membrane_coupling",
+    );
+    rejects(&["cell=[{center_um=[5.0,1.0]}]"], "cell[0].center_um");
+    rejects(
+        &["cell=[{center_um=[5.0,5.0], swelling_ratio=1.5}]"],
+        "cell[0].swelling_ratio",
+    );
+    rejects(
+        &["particle=[{shape=\"disk\", center_um=[5.0,5.0]}]"],
+        "particle[0].radius_um",
+    );
+    rejects(
+        &["particle=[{shape=\"disk\", radius_um=6.0, center_um=[5.0,5.0]}]"],
+        "particle[0]",
+    );
+    rejects(
+        &["particle=[{shape=\"cube\", center_um=[5.0,5.0]}]"],
+        "particle[0].shape",
+    );
+}
+
+#[test]
+fn a_missing_drive_is_rejected() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write_config(d.path(), &SMALL.replace("reynolds = 0.4167", ""));
+    let o = rbcflow(&["run", &cfg, "--out", d.path().join("o").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no drive"), "{}", stderr(&o));
+}
+
+#[test]
+fn unknown_presets_and_files_exit_2() {
+    let o = rbcflow(&["run", "--preset", "nope"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown preset"));
+    let o = rbcflow(&["run", "/no/such/file.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_run_writes_its_outputs_and_the_resolved_config_reruns() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write_config(d.path(), SMALL);
+    let out = d.path().join("out");
+    let o = rbcflow(&[
+        "run",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.end_ms=0.02",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "completed");
+    for key in [
+        "steps",
+        "dt_ms",
+        "end_ms",
+        "wall_seconds",
+        "nx",
+        "ny",
+        "reynolds",
+        "max_velocity_m_s",
+    ] {
+        assert!(summary.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(summary["nx"], 32);
+    let profile = std::fs::read_to_string(out.join("profile.csv")).unwrap();
+    assert!(profile.starts_with("y_um,u_m_s\n"));
+    assert_eq!(profile.lines().count(), 1 + 16);
+    // The resolved config has every default and the chosen dt, and reruns as is.
+    let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(
+        resolved.contains("dt_ms") && resolved.contains("density_kg_m3"),
+        "{resolved}"
+    );
+    assert!(
+        resolved.contains("end_ms = 0.02"),
+        "--set is kept: {resolved}"
+    );
+    let out2 = d.path().join("out2");
+    let o = rbcflow(&[
+        "run",
+        out.join("config.toml").to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let p2 = std::fs::read_to_string(out2.join("profile.csv")).unwrap();
+    assert_eq!(profile, p2, "deterministic rerun");
+    assert!(!out.join("profile.csv.tmp").exists());
+}
+
+#[test]
+fn presets_are_listed_and_printable() {
+    let o = rbcflow(&["presets"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    for name in [
+        "rbc-center-s0.481-kb100",
+        "rbc-offcenter-s0.9-kb0.1",
+        "rbc-wide-s0.9-kb100",
+        "particle-constrained-biconcave",
+        "particle-wide-elliptic",
+    ] {
+        assert!(text.contains(name), "{name} missing");
+    }
+    let o = rbcflow(&["presets", "rbc-center-s0.481-kb100"]);
+    let cfg = String::from_utf8_lossy(&o.stdout);
+    assert!(cfg.contains("bending_multiple = 100.0"), "{cfg}");
+}
+
+#[test]
+fn bench_json_has_the_fields() {
+    let o = rbcflow(&[
+        "bench", "--nx", "64", "--ny", "16", "--steps", "3", "--reps", "3", "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "nx",
+        "ny",
+        "threads",
+        "ms_per_step",
+        "fft_floor_ms",
+        "ratio_to_floor",
+    ] {
+        assert!(v.get(key).is_some(), "bench lacks {key}");
+    }
+    assert!(v["ratio_to_floor"].as_f64().unwrap() > 0.0);
+}
+
+/// The paper's channel (100 x 10 um, 640 x 64, Re = 0.4167) from rest reaches
+/// u_max = 0.075 m/s within 0.5 % in profile.csv.
+#[test]
+fn the_paper_channel_reaches_its_poiseuille_maximum() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("o");
+    let o = rbcflow(&[
+        "run",
+        "--preset",
+        "channel-poiseuille",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.end_ms=0.5",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let profile = std::fs::read_to_string(out.join("profile.csv")).unwrap();
+    let umax = profile
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap())
+        .fold(f64::MIN, f64::max);
+    assert_eq!(profile.lines().count(), 65);
+    assert!((umax - 0.075).abs() / 0.075 < 0.005, "u_max {umax}");
+}
