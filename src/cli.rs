@@ -51,6 +51,31 @@ enum Command {
         /// Print this preset's full config instead.
         name: Option<String>,
     },
+    /// Make a cell's resting shape: deflate the circle of radius R0 to s* pi R0^2.
+    RestShape {
+        /// Swelling ratio s*, in (0, 1].
+        #[arg(long)]
+        swelling_ratio: f64,
+        /// Bending constant as a multiple of k_b = 5e-10 J/m.
+        #[arg(long, default_value_t = 1.0)]
+        bending_multiple: f64,
+        /// Membrane nodes.
+        #[arg(long, default_value_t = 76)]
+        nodes: usize,
+        /// "energy" (direct minimisation, fast) or "ib" (deflation in quiescent
+        /// fluid by the full immersed boundary method, as the paper does).
+        #[arg(long, default_value = "energy")]
+        method: String,
+        /// For --method ib: simulated time limit (ms).
+        #[arg(long, default_value_t = 2.0)]
+        ib_max_ms: f64,
+        /// Write shape.csv (and summary.json) here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the measures as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Time the fluid step against the FFT transform floor.
     Bench {
         /// Cells along x.
@@ -141,7 +166,111 @@ fn dispatch(cli: Cli) -> Result<i32> {
             threads,
             json,
         } => bench(nx, ny, steps, reps, threads, json),
+        Command::RestShape {
+            swelling_ratio,
+            bending_multiple,
+            nodes,
+            method,
+            ib_max_ms,
+            out,
+            json,
+        } => rest_shape_cmd(
+            swelling_ratio,
+            bending_multiple,
+            nodes,
+            &method,
+            ib_max_ms,
+            out,
+            json,
+        ),
     }
+}
+
+fn rest_shape_cmd(
+    s: f64,
+    kb: f64,
+    nodes: usize,
+    method: &str,
+    ib_max_ms: f64,
+    out: Option<PathBuf>,
+    json: bool,
+) -> Result<i32> {
+    let cell_cfg = crate::config::CellConfig {
+        swelling_ratio: s,
+        bending_multiple: kb,
+        nodes,
+        ..presets::paper_cell([0.0, 0.0], 0.0, s, kb)
+    };
+    let params = crate::simulation::cell_params(0, &cell_cfg)
+        .map_err(|e| CliError::Input(e.to_string().replace("cell[0].", "--").replace('_', "-")))?;
+    let start = Instant::now();
+    let (shape, extra) = match method {
+        "energy" => {
+            let r = crate::membrane::rest_shape(&params)?;
+            (
+                r.nodes,
+                serde_json::json!({"iterations": r.iterations, "max_force_n_m": r.grad_norm}),
+            )
+        }
+        "ib" => {
+            if !(ib_max_ms > 0.0 && ib_max_ms.is_finite()) {
+                return Err(CliError::Input("--ib-max-ms must be positive".into()).into());
+            }
+            let r = crate::rest_ib::deflate_in_fluid(&cell_cfg, ib_max_ms * 1e-3)?;
+            (
+                r.nodes,
+                serde_json::json!({"simulated_ms": r.time * 1e3, "steps": r.steps,
+                    "deflation_reached": r.deflation_reached}),
+            )
+        }
+        other => {
+            return Err(CliError::Input(format!(
+                "--method {other:?}: allowed values \"energy\", \"ib\""
+            ))
+            .into());
+        }
+    };
+    let wall = start.elapsed().as_secs_f64();
+    let m = crate::membrane::geometry::axis_lengths(&shape);
+    let area = crate::membrane::geometry::area(&shape);
+    let report = serde_json::json!({
+        "method": method,
+        "swelling_ratio": s,
+        "bending_multiple": kb,
+        "nodes": nodes,
+        "long_axis_um": m.0 * 1e6,
+        "short_axis_um": m.1 * 1e6,
+        "area_um2": area * 1e12,
+        "target_area_um2": params.area_target * 1e12,
+        "perimeter_um": crate::membrane::geometry::perimeter(&shape) * 1e6,
+        "biconcave": crate::membrane::geometry::is_concave(&shape),
+        "wall_seconds": wall,
+        "details": extra,
+    });
+    if let Some(dir) = &out {
+        ensure_dir(dir)?;
+        let mut csv = String::from("node,x_um,y_um\n");
+        for (k, p) in shape.iter().enumerate() {
+            csv.push_str(&format!("{k},{:.6},{:.6}\n", p[0] * 1e6, p[1] * 1e6));
+        }
+        atomic_write(&dir.join("shape.csv"), csv.as_bytes())?;
+        write_json(&dir.join("summary.json"), &report)?;
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&report).expect("json"));
+    } else {
+        for key in [
+            "long_axis_um",
+            "short_axis_um",
+            "area_um2",
+            "perimeter_um",
+            "biconcave",
+            "wall_seconds",
+        ] {
+            println!("{key:16} {}", report[key]);
+        }
+    }
+    Ok(0)
 }
 
 fn unknown_preset(n: &str) -> anyhow::Error {

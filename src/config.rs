@@ -134,8 +134,9 @@ pub struct Time {
     pub membrane_coupling: String,
 }
 
-fn default_coupling() -> String {
-    "explicit".into()
+/// The default membrane coupling.
+pub fn default_coupling() -> String {
+    "semi-implicit".into()
 }
 
 fn default_safety() -> f64 {

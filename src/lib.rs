@@ -13,5 +13,6 @@ pub mod ib;
 pub mod io;
 pub mod membrane;
 pub mod presets;
+pub mod rest_ib;
 pub mod rigid;
 pub mod simulation;

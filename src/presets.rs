@@ -29,7 +29,7 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
             output_every_ms,
             safety: 0.8,
             skip_stability_check: false,
-            membrane_coupling: "explicit".into(),
+            membrane_coupling: crate::config::default_coupling(),
         },
         ib: IbSection::default(),
         output: OutputSection::default(),
@@ -184,9 +184,13 @@ pub fn names() -> Vec<String> {
     all().into_iter().map(|p| p.0).collect()
 }
 
-/// The embedded default of `rbcflow run`: the paper's channel flow.
+/// The embedded default of `rbcflow run`: the paper's headline cell
+/// (`rbc-center-s0.481-kb100`) for its first 10 ms, semi-implicit coupling.
 pub fn default_config() -> Config {
-    let mut c = get("channel-poiseuille").expect("preset exists");
+    let mut c = get("rbc-center-s0.481-kb100").expect("preset exists");
     c.case.name = "default".into();
+    c.time.end_ms = 10.0;
+    c.time.output_every_ms = 0.1;
+    c.time.membrane_coupling = "semi-implicit".into();
     c
 }

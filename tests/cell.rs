@@ -199,7 +199,8 @@ fn semi_implicit_agrees_with_explicit() {
 fn the_explicit_stability_estimate_is_sharp() {
     // Beyond the estimated limit the explicit coupling blows up quickly;
     // below it, it does not.
-    let cfg = small_case("");
+    let mut cfg = small_case("");
+    cfg.time.membrane_coupling = "explicit".into();
     let sim = Simulation::new(cfg.clone()).expect("sim");
     let limit = sim
         .dt_limits
@@ -242,6 +243,7 @@ fn a_cell_that_does_not_fit_is_rejected() {
 #[test]
 fn explicit_dt_beyond_the_limit_is_rejected_with_the_key() {
     let mut cfg = small_case("");
+    cfg.time.membrane_coupling = "explicit".into();
     cfg.time.dt_ms = Some(1e-3);
     let err = Simulation::new(cfg).err().expect("rejected").to_string();
     assert!(

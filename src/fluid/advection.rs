@@ -44,6 +44,8 @@ pub struct VStencil<'a> {
     pub un: &'a [f64],
 }
 
+use super::simd::avx2_dispatch;
+
 /// `rho/dt u + mu/2 lap u - rho (3/2 N - 1/2 N_old) + extra + f` along one u row;
 /// `np` (padded) holds N_old on entry and N on exit. See [`super::advection`] for N.
 pub fn rhs_u_row(
@@ -51,6 +53,32 @@ pub fn rhs_u_row(
     k: &RhsCoef,
     extra: f64,
     f: Option<&[f64]>,
+    np: &mut [f64],
+    out: &mut [f64],
+) {
+    if k.adv {
+        rhs_u_adv(r, k, extra, np, out);
+    } else {
+        rhs_u_noadv(r, k, extra, np, out);
+    }
+    if let Some(f) = f {
+        for (o, f) in out.iter_mut().zip(f) {
+            *o += f;
+        }
+    }
+}
+
+avx2_dispatch!(fn rhs_u_adv(r: &UStencil, k: &RhsCoef, extra: f64, np: &mut [f64], out: &mut [f64]) => rhs_u_impl::<true>);
+avx2_dispatch!(fn rhs_u_noadv(r: &UStencil, k: &RhsCoef, extra: f64, np: &mut [f64], out: &mut [f64]) => rhs_u_impl::<false>);
+avx2_dispatch!(fn rhs_v_adv(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &mut [f64]) => rhs_v_impl::<true>);
+avx2_dispatch!(fn rhs_v_noadv(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &mut [f64]) => rhs_v_impl::<false>);
+
+/// The u row kernel without the force, advection on or off at compile time.
+#[inline(always)]
+fn rhs_u_impl<const ADV: bool>(
+    r: &UStencil,
+    k: &RhsCoef,
+    extra: f64,
     np: &mut [f64],
     out: &mut [f64],
 ) {
@@ -69,7 +97,7 @@ pub fn rhs_u_row(
         let (no, so) = (up[i + 1], um[i + 1]);
         let lap = (e + w + no + so - 4.0 * c) * k.inv_h2;
         let mut val = k.a * c + k.hm * lap + extra;
-        if k.adv {
+        if ADV {
             let ue = 0.5 * (c + e);
             let uw = 0.5 * (w + c);
             let un = 0.5 * (c + no);
@@ -82,6 +110,15 @@ pub fn rhs_u_row(
         }
         out[i] = val;
     }
+}
+
+/// `rho/dt v + mu/2 lap v - rho (3/2 N - 1/2 N_old) + f` along one v row.
+pub fn rhs_v_row(r: &VStencil, k: &RhsCoef, f: Option<&[f64]>, np: &mut [f64], out: &mut [f64]) {
+    if k.adv {
+        rhs_v_adv(r, k, np, out);
+    } else {
+        rhs_v_noadv(r, k, np, out);
+    }
     if let Some(f) = f {
         for (o, f) in out.iter_mut().zip(f) {
             *o += f;
@@ -89,8 +126,9 @@ pub fn rhs_u_row(
     }
 }
 
-/// `rho/dt v + mu/2 lap v - rho (3/2 N - 1/2 N_old) + f` along one v row.
-pub fn rhs_v_row(r: &VStencil, k: &RhsCoef, f: Option<&[f64]>, np: &mut [f64], out: &mut [f64]) {
+/// The v row kernel without the force, advection on or off at compile time.
+#[inline(always)]
+fn rhs_v_impl<const ADV: bool>(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &mut [f64]) {
     let n = out.len();
     let (vm, vc, vp, us, un) = (
         &r.vm[..n + 2],
@@ -106,7 +144,7 @@ pub fn rhs_v_row(r: &VStencil, k: &RhsCoef, f: Option<&[f64]>, np: &mut [f64], o
         let (no, so) = (vp[i + 1], vm[i + 1]);
         let lap = (e + w + no + so - 4.0 * c) * k.inv_h2;
         let mut val = k.a * c + k.hm * lap;
-        if k.adv {
+        if ADV {
             let ue = 0.5 * (us[i + 2] + un[i + 2]);
             let uw = 0.5 * (us[i + 1] + un[i + 1]);
             let ve = 0.5 * (c + e);
@@ -118,10 +156,5 @@ pub fn rhs_v_row(r: &VStencil, k: &RhsCoef, f: Option<&[f64]>, np: &mut [f64], o
             np[i + 1] = nn;
         }
         out[i] = val;
-    }
-    if let Some(f) = f {
-        for (o, f) in out.iter_mut().zip(f) {
-            *o += f;
-        }
     }
 }

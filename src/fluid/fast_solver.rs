@@ -113,6 +113,14 @@ impl RowBuffers {
             .enumerate()
     }
 
+    /// The work row and scratch row of row 0 (for serial, row-at-a-time transforms).
+    pub fn first(&mut self) -> (&mut [f64], &mut [Complex64]) {
+        (
+            &mut self.work[..self.nx],
+            &mut self.scratch[..self.scratch_len],
+        )
+    }
+
     /// Scratch rows only.
     pub fn par_scratch(&mut self, rows: usize) -> rayon::slice::ChunksMut<'_, Complex64> {
         self.scratch[..rows * self.scratch_len].par_chunks_mut(self.scratch_len)
@@ -164,6 +172,100 @@ pub fn inverse_field(
                 out.iter_mut().for_each(|x| *x *= scale);
             }
         });
+}
+
+/// Pivots of the Thomas algorithm for one wall-bounded operator
+/// `alpha I + beta (L_x + L_y)` (constant off-diagonal `off = beta/h^2`), for
+/// the fused sweeps of the projection step, which apply the elimination and
+/// the substitution one row at a time.
+///
+/// * [`WallFactors::bottom_up`] eliminates in ascending row order:
+///   `d'_j = (d_j - off d'_{j-1}) inv_j`, then `x_j = d'_j - off inv_j x_{j+1}`
+///   descending (`inv_j = 1 / piv_j`, `piv_j = b_j - off^2 inv_{j-1}`).
+/// * [`WallFactors::top_down`] eliminates in descending row order:
+///   `d'_j = (d_j - off d'_{j+1}) inv_j`, then `x_j = d'_j - off inv_j x_{j-1}`
+///   ascending (`piv_j = b_j - off^2 inv_{j+1}`).
+///
+/// The singular Neumann Poisson problem (`alpha = 0`, `end_extra = +1`) at
+/// `k = 0` has its row 0 pinned (`x_0 = 0`, as in [`YSolver`]): in the top-down
+/// order that row is eliminated last and carries no coupling to row 1, so its
+/// `inv` is 1 and the caller sets `d'_0 = 0` for `k = 0` (see [`WallFactors::pinned`]).
+pub struct WallFactors {
+    /// Off-diagonal `beta / h^2`.
+    pub off: f64,
+    /// `1 / pivot`, `[row][k]`.
+    pub inv: Vec<f64>,
+    /// Whether the k = 0 row 0 is pinned (singular Poisson).
+    pub pinned: bool,
+    nk: usize,
+}
+
+impl WallFactors {
+    /// Diagonal `alpha + beta (lambda_x + (-2 + extra)/h^2)` of one row, with
+    /// `extra = end_extra` on the first and last row (`at_end`), 0 elsewhere.
+    fn diag(alpha: f64, beta: f64, h: f64, lx: f64, end_extra: f64, at_end: bool) -> f64 {
+        let extra = if at_end { end_extra } else { 0.0 };
+        alpha + beta * (lx + (-2.0 + extra) / (h * h))
+    }
+
+    /// Factors for elimination in ascending row order (no pinning: `alpha != 0`).
+    pub fn bottom_up(nx: usize, n: usize, h: f64, alpha: f64, beta: f64, end_extra: f64) -> Self {
+        assert!(
+            alpha != 0.0,
+            "bottom-up factors are for the regular Helmholtz problems"
+        );
+        let nk = nx / 2 + 1;
+        let off = beta / (h * h);
+        let mut inv = vec![0.0; n * nk];
+        for k in 0..nk {
+            let lx = lambda_x(k, nx, h);
+            let d = |j| Self::diag(alpha, beta, h, lx, end_extra, j == 0 || j == n - 1);
+            inv[k] = 1.0 / d(0);
+            for j in 1..n {
+                inv[j * nk + k] = 1.0 / (d(j) - off * (off * inv[(j - 1) * nk + k]));
+            }
+        }
+        Self {
+            off,
+            inv,
+            pinned: false,
+            nk,
+        }
+    }
+
+    /// Factors for elimination in descending row order, row 0 pinned at `k = 0`
+    /// when the problem is singular.
+    pub fn top_down(nx: usize, n: usize, h: f64, alpha: f64, beta: f64, end_extra: f64) -> Self {
+        let nk = nx / 2 + 1;
+        let off = beta / (h * h);
+        let pinned = alpha == 0.0 && end_extra == 1.0;
+        let mut inv = vec![0.0; n * nk];
+        for k in 0..nk {
+            let lx = lambda_x(k, nx, h);
+            let d = |j| Self::diag(alpha, beta, h, lx, end_extra, j == 0 || j == n - 1);
+            inv[(n - 1) * nk + k] = 1.0 / d(n - 1);
+            for j in (0..n - 1).rev() {
+                let piv = if pinned && k == 0 && j == 0 {
+                    1.0
+                } else {
+                    d(j) - off * (off * inv[(j + 1) * nk + k])
+                };
+                inv[j * nk + k] = 1.0 / piv;
+            }
+        }
+        Self {
+            off,
+            inv,
+            pinned,
+            nk,
+        }
+    }
+
+    /// `inv` of row `j` (`nk` values).
+    #[inline]
+    pub fn row(&self, j: usize) -> &[f64] {
+        &self.inv[j * self.nk..(j + 1) * self.nk]
+    }
 }
 
 /// Boundary treatment of one operator along y.

@@ -3,6 +3,7 @@
 
 pub mod advection;
 pub mod fast_solver;
+mod simd;
 pub mod step;
 
 pub use step::{FluidParams, FluidSolver, FluidState};

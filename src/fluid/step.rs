@@ -16,8 +16,10 @@
 
 use super::advection::{RhsCoef, UStencil, VStencil, rhs_u_row, rhs_v_row};
 use super::fast_solver::{
-    GhostY, RowBuffers, RowFft, YBoundary, YSolver, fill_ghosts, forward_field, inverse_field,
+    GhostY, RowBuffers, RowFft, WallFactors, YBoundary, YSolver, fill_ghosts, forward_field,
+    inverse_field,
 };
+use super::simd::avx2_dispatch;
 use crate::grid::{Field, Grid};
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -107,6 +109,259 @@ pub struct FluidSolver {
     dxp: Vec<Complex64>,
     /// `(1 - e^{-i theta_k})/h`: backward difference along x in Fourier space.
     dxm: Vec<Complex64>,
+    /// Factors of the fused sweeps (walls only).
+    sweeps: Option<WallSweeps>,
+}
+
+/// Thomas factors of the three wall-bounded solves, ordered for the fused
+/// sweeps of [`FluidSolver::step_walls`]: u and v eliminated bottom up, the
+/// Poisson problem top down.
+struct WallSweeps {
+    u: WallFactors,
+    v: WallFactors,
+    p: WallFactors,
+    /// A zero spectral row, the value beyond the first or last row.
+    zero: Vec<Complex64>,
+}
+
+/// Everything the explicit right-hand side of one row needs.
+struct RhsInputs<'a> {
+    u: &'a Field,
+    v: &'a Field,
+    coef: RhsCoef,
+    /// Body force along x (N/m^3).
+    fx: f64,
+    /// Wall-velocity terms of the first and last u rows (N/m^3).
+    bc_bottom: f64,
+    bc_top: f64,
+    force: Option<(&'a Field, &'a Field)>,
+}
+
+impl RhsInputs<'_> {
+    /// Stored row `stored` of `f` with its ghost cells: interior row `stored - 1`
+    /// (`stored = 0` and `rows + 1` are the ghost rows).
+    #[inline]
+    fn padded(f: &Field, stored: usize) -> &[f64] {
+        &f.data[stored * f.stride..(stored + 1) * f.stride]
+    }
+
+    /// Right-hand side of u row `j` into `out` (`nx`); `np` is the padded
+    /// row of N(u) at u points (old on entry, new on exit).
+    #[inline]
+    fn u_row(&self, j: usize, np: &mut [f64], out: &mut [f64]) {
+        let (u, v) = (self.u, self.v);
+        // Padded rows: u_{j-1}, u_j, u_{j+1}, v_j, v_{j+1}.
+        let rows = UStencil {
+            um: Self::padded(u, j),
+            uc: Self::padded(u, j + 1),
+            up: Self::padded(u, j + 2),
+            vs: Self::padded(v, j + 1),
+            vn: Self::padded(v, j + 2),
+        };
+        let mut extra = self.fx;
+        if j == 0 {
+            extra += self.bc_bottom;
+        }
+        if j == u.rows - 1 {
+            extra += self.bc_top;
+        }
+        rhs_u_row(
+            &rows,
+            &self.coef,
+            extra,
+            self.force.map(|f| f.0.row(j)),
+            np,
+            out,
+        );
+    }
+
+    /// Right-hand side of v row `j` into `out`; `np` as for [`RhsInputs::u_row`].
+    #[inline]
+    fn v_row(&self, j: usize, np: &mut [f64], out: &mut [f64]) {
+        let (u, v) = (self.u, self.v);
+        // Padded rows: v_{j-1}, v_j, v_{j+1}, u_{j-1}, u_j.
+        let rows = VStencil {
+            vm: Self::padded(v, j),
+            vc: Self::padded(v, j + 1),
+            vp: Self::padded(v, j + 2),
+            us: Self::padded(u, j),
+            un: Self::padded(u, j + 1),
+        };
+        rhs_v_row(&rows, &self.coef, self.force.map(|f| f.1.row(j)), np, out);
+    }
+}
+
+/// Row `j` of `a` (`nk` values a row), mutable, and row `j + 1`, or `zero` past the end.
+#[inline]
+fn row_and_next<'a>(
+    a: &'a mut [Complex64],
+    nk: usize,
+    j: usize,
+    zero: &'a [Complex64],
+) -> (&'a mut [Complex64], &'a [Complex64]) {
+    let (lo, hi) = a.split_at_mut((j + 1) * nk);
+    let next = if hi.len() >= nk { &hi[..nk] } else { zero };
+    (&mut lo[j * nk..], next)
+}
+
+/// Row `j` of `a`, mutable, and row `j - 1`, or `zero` for `j = 0`.
+#[inline]
+fn row_and_prev<'a>(
+    a: &'a mut [Complex64],
+    nk: usize,
+    j: usize,
+    zero: &'a [Complex64],
+) -> (&'a mut [Complex64], &'a [Complex64]) {
+    let (lo, hi) = a.split_at_mut(j * nk);
+    let prev = if j == 0 { zero } else { &lo[(j - 1) * nk..] };
+    (&mut hi[..nk], prev)
+}
+
+/// Scalars of the fused sweeps.
+struct SweepCoef {
+    /// `rho/dt`.
+    a: f64,
+    /// `1/h`.
+    inv_h: f64,
+    /// Off-diagonals of the u, v and Poisson systems.
+    off_u: f64,
+    off_v: f64,
+    off_p: f64,
+    /// `dt/rho` and `dt/(rho h)`.
+    c: f64,
+    ch: f64,
+    /// `mu/2`.
+    hm: f64,
+    /// Factor applied to the final u, v coefficients (the `1/nx` of the inverse FFT, or 1).
+    scale: f64,
+}
+
+avx2_dispatch!(
+    /// Sweep 1, u row: `d_j = rhs_j - D_x^- p_j`, then `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`.
+    fn eliminate_u_row(s: &mut [Complex64], prev: &[Complex64], p: &[Complex64], dxm: &[Complex64], inv: &[f64], off: f64)
+        => eliminate_u_impl
+);
+
+#[inline(always)]
+fn eliminate_u_impl(
+    s: &mut [Complex64],
+    prev: &[Complex64],
+    p: &[Complex64],
+    dxm: &[Complex64],
+    inv: &[f64],
+    off: f64,
+) {
+    let n = s.len();
+    let (prev, p, dxm, inv) = (&prev[..n], &p[..n], &dxm[..n], &inv[..n]);
+    for k in 0..n {
+        let d = s[k] - dxm[k] * p[k];
+        s[k] = (d - prev[k] * off) * inv[k];
+    }
+}
+
+avx2_dispatch!(
+    /// Sweep 1, v row: `d_j = rhs_j - (p_j - p_{j-1})/h`, then
+    /// `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`; `p = [p_j, p_{j-1}]`.
+    fn eliminate_v_row(s: &mut [Complex64], prev: &[Complex64], p: [&[Complex64]; 2], inv_h: f64, inv: &[f64], off: f64)
+        => eliminate_v_impl
+);
+
+#[inline(always)]
+fn eliminate_v_impl(
+    s: &mut [Complex64],
+    prev: &[Complex64],
+    p: [&[Complex64]; 2],
+    inv_h: f64,
+    inv: &[f64],
+    off: f64,
+) {
+    let n = s.len();
+    let (prev, pc, pm, inv) = (&prev[..n], &p[0][..n], &p[1][..n], &inv[..n]);
+    for k in 0..n {
+        let d = s[k] - (pc[k] - pm[k]) * inv_h;
+        s[k] = (d - prev[k] * off) * inv[k];
+    }
+}
+
+avx2_dispatch!(
+    /// Sweep 2, row `j > 0`: back substitution of u* and v*
+    /// (`x_j = d'_j - off inv_j x_{j+1}`), `div_j = D_x^+ u*_j + (v*_{j+1} - v*_j)/h`,
+    /// and the top-down Poisson elimination `phi'_j = (rho/dt div_j - off phi'_{j+1}) inv_j`.
+    /// `cur = [u_j, v_j, phi_j]`, `up` = the same at `j + 1`, `inv = [u, v, Poisson]` factors.
+    fn descend_row(k: &SweepCoef, cur: [&mut [Complex64]; 3], up: [&[Complex64]; 3], inv: [&[f64]; 3], dxp: &[Complex64])
+        => descend_impl::<true>
+);
+avx2_dispatch!(
+    /// [`descend_row`] for row 0, whose lower v face is the wall (v = 0, not solved for).
+    fn descend_row_wall(k: &SweepCoef, cur: [&mut [Complex64]; 3], up: [&[Complex64]; 3], inv: [&[f64]; 3], dxp: &[Complex64])
+        => descend_impl::<false>
+);
+
+#[inline(always)]
+fn descend_impl<const V: bool>(
+    k: &SweepCoef,
+    cur: [&mut [Complex64]; 3],
+    up: [&[Complex64]; 3],
+    inv: [&[f64]; 3],
+    dxp: &[Complex64],
+) {
+    let [u, v, phi] = cur;
+    let n = u.len();
+    let (v, phi) = (&mut v[..n], &mut phi[..n]);
+    let (u_up, v_up, phi_up) = (&up[0][..n], &up[1][..n], &up[2][..n]);
+    let (inv_u, inv_v, inv_p, dxp) = (&inv[0][..n], &inv[1][..n], &inv[2][..n], &dxp[..n]);
+    for i in 0..n {
+        let uk = u[i] - u_up[i] * (k.off_u * inv_u[i]);
+        u[i] = uk;
+        let vk = if V {
+            let vk = v[i] - v_up[i] * (k.off_v * inv_v[i]);
+            v[i] = vk;
+            vk
+        } else {
+            v[i]
+        };
+        let div = dxp[i] * uk + (v_up[i] - vk) * k.inv_h;
+        phi[i] = (div * k.a - phi_up[i] * k.off_p) * inv_p[i];
+    }
+}
+
+avx2_dispatch!(
+    /// Sweep 3, row `j > 0`: Poisson back substitution `phi_j = phi'_j - off inv_j phi_{j-1}`,
+    /// `p_j += phi_j - (mu/2) div_j` with `div_j` from u*, v*, and the projection
+    /// `u_j -= (dt/rho) D_x^- phi_j`, `v_j -= (dt/rho) (phi_j - phi_{j-1})/h`, both times `scale`.
+    /// `cur = [phi_j, u_j, v_j, p_j]`, `near = [phi_{j-1} (final), v*_{j+1}]`, `d = [D_x^+, D_x^-]`.
+    fn ascend_row(k: &SweepCoef, cur: [&mut [Complex64]; 4], near: [&[Complex64]; 2], inv_p: &[f64], d: [&[Complex64]; 2])
+        => ascend_impl::<true>
+);
+avx2_dispatch!(
+    /// [`ascend_row`] for row 0, whose lower v face is the wall (left untouched).
+    fn ascend_row_wall(k: &SweepCoef, cur: [&mut [Complex64]; 4], near: [&[Complex64]; 2], inv_p: &[f64], d: [&[Complex64]; 2])
+        => ascend_impl::<false>
+);
+
+#[inline(always)]
+fn ascend_impl<const V: bool>(
+    k: &SweepCoef,
+    cur: [&mut [Complex64]; 4],
+    near: [&[Complex64]; 2],
+    inv_p: &[f64],
+    d: [&[Complex64]; 2],
+) {
+    let [phi, u, v, p] = cur;
+    let n = phi.len();
+    let (u, v, p) = (&mut u[..n], &mut v[..n], &mut p[..n]);
+    let (phi_dn, v_up, inv_p) = (&near[0][..n], &near[1][..n], &inv_p[..n]);
+    let (dxp, dxm) = (&d[0][..n], &d[1][..n]);
+    for i in 0..n {
+        let ph = phi[i] - phi_dn[i] * (k.off_p * inv_p[i]);
+        phi[i] = ph;
+        let div = dxp[i] * u[i] + (v_up[i] - v[i]) * k.inv_h;
+        p[i] += ph - div * k.hm;
+        u[i] = (u[i] - dxm[i] * ph * k.c) * k.scale;
+        if V {
+            v[i] = (v[i] - (ph - phi_dn[i]) * k.ch) * k.scale;
+        }
+    }
 }
 
 impl FluidSolver {
@@ -139,7 +394,14 @@ impl FluidSolver {
             dxp.push((e - 1.0) / h);
             dxm.push((1.0 - e.conj()) / h);
         }
+        let sweeps = (!grid.periodic_y).then(|| WallSweeps {
+            u: WallFactors::bottom_up(nx, ny, h, alpha, beta, -1.0),
+            v: WallFactors::bottom_up(nx, ny - 1, h, alpha, beta, 0.0),
+            p: WallFactors::top_down(nx, ny, h, 0.0, 1.0, 1.0),
+            zero: vec![Complex64::new(0.0, 0.0); nk],
+        });
         Self {
+            sweeps,
             grid: grid.clone(),
             ys_u: YSolver::new(nx, ny, h, alpha, beta, bu),
             ys_v: YSolver::new(nx, v_unknowns, h, alpha, beta, bv),
@@ -195,63 +457,229 @@ impl FluidSolver {
 
     /// Advance `state` by one step of `params.dt`, with an optional extra body-force
     /// density `(f_u, f_v)` (N/m^3) on the u and v points (immersed bodies).
+    ///
+    /// With walls this runs the fused sweeps of [`FluidSolver::step_walls`];
+    /// periodic y takes the pass-by-pass path [`FluidSolver::step_passes`].
     pub fn step(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
-        self.fill_velocity_ghosts(state);
-        let g = &self.grid;
-        let p = &self.params;
-        let (nx, ny, h) = (g.nx, g.ny, g.h);
-        let nk = nx / 2 + 1;
-        let inv_h = 1.0 / h;
-        let inv_h2 = inv_h * inv_h;
-        let a = p.density / p.dt;
-        let hm = 0.5 * p.viscosity;
-        let rho = p.density;
-        let (w_old, w_new) = if state.has_prev {
-            (0.5, 1.5)
+        if self.sweeps.is_some() {
+            self.step_walls(state, force);
         } else {
-            (0.0, 1.0)
-        };
-        let adv = p.advection;
-        let stride = state.u.stride;
-        let walls = !g.periodic_y;
-        let bc_bottom = if walls {
-            hm * 2.0 * p.wall_bottom * inv_h2
-        } else {
-            0.0
-        };
-        let bc_top = if walls {
-            hm * 2.0 * p.wall_top * inv_h2
-        } else {
-            0.0
-        };
-        let fx = p.body_force_x;
-        let (v0, vn) = self.v_unknown_rows();
+            self.step_passes(state, force);
+        }
+        state.steps += 1;
+    }
 
-        let FluidState {
+    /// Coefficients of the explicit right-hand side for the current state.
+    fn rhs_coef(&self, has_prev: bool) -> RhsCoef {
+        let p = &self.params;
+        let inv_h = 1.0 / self.grid.h;
+        let (w_old, w_new) = if has_prev { (0.5, 1.5) } else { (0.0, 1.0) };
+        RhsCoef {
+            a: p.density / p.dt,
+            hm: 0.5 * p.viscosity,
+            inv_h,
+            inv_h2: inv_h * inv_h,
+            rho: p.density,
+            w_new,
+            w_old,
+            adv: p.advection,
+        }
+    }
+
+    /// Inputs of the explicit right-hand sides (ghosts of `u`, `v` filled).
+    fn rhs_inputs<'a>(
+        &self,
+        u: &'a Field,
+        v: &'a Field,
+        has_prev: bool,
+        force: Option<(&'a Field, &'a Field)>,
+    ) -> RhsInputs<'a> {
+        let p = &self.params;
+        let coef = self.rhs_coef(has_prev);
+        // Wall velocity enters the u rows next to a wall through the ghost
+        // `2 U - u`: `mu/2 * 2 U / h^2` (the `-u` part sits in the operator).
+        let (bc_bottom, bc_top) = if self.grid.periodic_y {
+            (0.0, 0.0)
+        } else {
+            (
+                coef.hm * 2.0 * p.wall_bottom * coef.inv_h2,
+                coef.hm * 2.0 * p.wall_top * coef.inv_h2,
+            )
+        };
+        RhsInputs {
             u,
             v,
+            coef,
+            fx: p.body_force_x,
+            bc_bottom,
+            bc_top,
+            force,
+        }
+    }
+
+    /// The step between walls as three sweeps over the rows of the spectral
+    /// arrays (`[row][k]`), each row read once a sweep while it is in cache:
+    ///
+    /// 1. ascending `j` (u and v independently, in parallel): right-hand side
+    ///    of the row, its FFT, `- grad p^{n-1/2}`, and the forward elimination
+    ///    of the Helmholtz Thomas solve, `d'_j = (d_j - off d'_{j-1}) inv_j`;
+    /// 2. descending `j`: back substitution `x_j = d'_j - off inv_j x_{j+1}` of
+    ///    u* row j and v* row j; with u*_j, v*_j, v*_{j+1} final, the divergence
+    ///    `div_j = D_x^+ u*_j + (v*_{j+1} - v*_j)/h` and the elimination of the
+    ///    Poisson solve `lap phi = (rho/dt) div u*` from the top row down,
+    ///    `phi'_j = (rho/dt div_j - off phi'_{j+1}) inv_j` (row 0 pinned at k = 0);
+    /// 3. ascending `j`: Poisson back substitution `phi_j = phi'_j - off inv_j phi_{j-1}`,
+    ///    the pressure update `p_j += phi_j - (mu/2) div_j` (div recomputed from
+    ///    u*, v* before they are corrected), the projection
+    ///    `u_j -= (dt/rho) D_x^- phi_j`, `v_j -= (dt/rho) (phi_j - phi_{j-1})/h`,
+    ///    all times the `1/nx` of the inverse FFT; with one thread the finished
+    ///    rows are transformed back at once, with more all rows in parallel after.
+    ///
+    /// The wall rows 0 and ny of `sv` stay zero throughout: they are the
+    /// v = 0 boundary values the divergence of the wall cells reads.
+    fn step_walls(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
+        self.fill_velocity_ghosts(state);
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let nk = nx / 2 + 1;
+        let rhs = self.rhs_inputs(&state.u, &state.v, state.has_prev, force);
+        let coef = &rhs.coef;
+        let (a, hm, inv_h) = (coef.a, coef.hm, coef.inv_h);
+        let c = self.params.dt / self.params.density;
+        let ch = c * inv_h;
+        let inline_fft = rayon::current_num_threads() == 1;
+        let scale = 1.0 / nx as f64;
+        let sw = self.sweeps.as_ref().expect("walls");
+        let (fu, fv, fp) = (&sw.u, &sw.v, &sw.p);
+        let zero = &sw.zero[..nk];
+        let (fft, dxm, dxp) = (&self.fft, &self.dxm[..nk], &self.dxp[..nk]);
+        let stride = state.u.stride;
+        let p_hat = &mut state.p_hat;
+
+        // Sweep 1: u rows 0..ny and v rows 1..ny, bottom up.
+        {
+            let ph = &*p_hat;
+            let (su, sv) = (&mut self.su, &mut self.sv);
+            let (buf_u, buf_v) = (&mut self.buf_u, &mut self.buf_v);
+            let (nu_prev, nv_prev) = (&mut state.nu_prev.data, &mut state.nv_prev.data);
+            let rhs = &rhs;
+            let sweep_u = move || {
+                let (work, scratch) = buf_u.first();
+                for j in 0..ny {
+                    rhs.u_row(j, &mut nu_prev[(j + 1) * stride..(j + 2) * stride], work);
+                    let (done, rest) = su.split_at_mut(j * nk);
+                    let s = &mut rest[..nk];
+                    fft.forward_row(work, s, scratch);
+                    let prev = if j == 0 {
+                        zero
+                    } else {
+                        &done[(j - 1) * nk..j * nk]
+                    };
+                    eliminate_u_row(s, prev, &ph[j * nk..(j + 1) * nk], dxm, fu.row(j), fu.off);
+                }
+            };
+            let sweep_v = move || {
+                let (work, scratch) = buf_v.first();
+                for j in 1..ny {
+                    rhs.v_row(j, &mut nv_prev[(j + 1) * stride..(j + 2) * stride], work);
+                    let (done, rest) = sv.split_at_mut(j * nk);
+                    let s = &mut rest[..nk];
+                    fft.forward_row(work, s, scratch);
+                    // Row 0 of sv is the wall (zero): the first unknown has no predecessor.
+                    let prev = &done[(j - 1) * nk..j * nk];
+                    let p = [&ph[j * nk..(j + 1) * nk], &ph[(j - 1) * nk..j * nk]];
+                    eliminate_v_row(s, prev, p, inv_h, fv.row(j - 1), fv.off);
+                }
+            };
+            rayon::join(sweep_u, sweep_v);
+        }
+        if coef.adv {
+            state.has_prev = true;
+        }
+
+        // Sweep 2: top down.
+        let (su, sv, sphi) = (&mut self.su, &mut self.sv, &mut self.sphi);
+        let sc = SweepCoef {
+            a,
+            inv_h,
+            off_u: fu.off,
+            off_v: fv.off,
+            off_p: fp.off,
+            c,
+            ch,
+            hm,
+            scale,
+        };
+        for j in (0..ny).rev() {
+            let (u, u_up) = row_and_next(su, nk, j, zero);
+            let (phi, phi_up) = row_and_next(sphi, nk, j, zero);
+            let (v, v_up) = row_and_next(sv, nk, j, zero);
+            let inv = [fu.row(j), fv.row(j.max(1) - 1), fp.row(j)];
+            if j > 0 {
+                descend_row(&sc, [u, v, phi], [u_up, v_up, phi_up], inv, dxp);
+            } else {
+                // v row 0 is the wall, v = 0.
+                descend_row_wall(&sc, [u, v, phi], [u_up, v_up, phi_up], inv, dxp);
+                if fp.pinned {
+                    phi[0] = Complex64::new(0.0, 0.0);
+                }
+            }
+        }
+
+        // Sweep 3: bottom up.
+        let (_, scratch) = self.buf_u.first();
+        for j in 0..ny {
+            let (phi, phi_dn) = row_and_prev(sphi, nk, j, zero);
+            let (v, v_up) = row_and_next(sv, nk, j, zero);
+            let u = &mut su[j * nk..(j + 1) * nk];
+            let p = &mut p_hat[j * nk..(j + 1) * nk];
+            let d = [dxp, dxm];
+            if j > 0 {
+                ascend_row(&sc, [phi, u, v, p], [phi_dn, v_up], fp.row(j), d);
+            } else {
+                ascend_row_wall(&sc, [phi, u, v, p], [phi_dn, v_up], fp.row(j), d);
+            }
+            if inline_fft {
+                let out = &mut state.u.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
+                fft.inverse_row(u, out, scratch);
+                if j > 0 {
+                    let out = &mut state.v.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
+                    fft.inverse_row(v, out, scratch);
+                }
+            }
+        }
+        if !inline_fft {
+            // Two threads or more: the inverse transforms of all rows in parallel.
+            let (buf_u, buf_v) = (&mut self.buf_u, &mut self.buf_v);
+            let (u, v) = (&mut state.u, &mut state.v);
+            let sv = &mut sv[nk..];
+            rayon::join(
+                || inverse_field(fft, su, 0, ny, u, 1.0, buf_u),
+                || inverse_field(fft, sv, 1, ny - 1, v, 1.0, buf_v),
+            );
+        }
+    }
+
+    /// The step pass by pass over whole spectral arrays (any y boundary; the
+    /// periodic-y path, and the reference the fused sweeps are tested against).
+    fn step_passes(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
+        self.fill_velocity_ghosts(state);
+        let rhs = self.rhs_inputs(&state.u, &state.v, state.has_prev, force);
+        let g = &self.grid;
+        let p = &self.params;
+        let (nx, ny) = (g.nx, g.ny);
+        let nk = nx / 2 + 1;
+        let (a, hm, inv_h, adv) = (rhs.coef.a, rhs.coef.hm, rhs.coef.inv_h, rhs.coef.adv);
+        let stride = state.u.stride;
+        let (v0, vn) = self.v_unknown_rows();
+        let FluidState {
             nu_prev,
             nv_prev,
             p_hat,
             ..
         } = state;
-        let (u, v) = (&*u, &*v);
         let fft = &self.fft;
 
         // 1. Right-hand side of u, assembled row by row and transformed at once.
-        let ud = &u.data;
-        let vd = &v.data;
-        let row = |_: &[f64], j: usize| j * stride..(j + 1) * stride;
-        let coef = RhsCoef {
-            a,
-            hm,
-            inv_h,
-            inv_h2,
-            rho,
-            w_new,
-            w_old,
-            adv,
-        };
         {
             let nprev = &mut nu_prev.data[stride..(ny + 1) * stride];
             self.buf_u
@@ -259,22 +687,7 @@ impl FluidSolver {
                 .zip(self.su.par_chunks_mut(nk))
                 .zip(nprev.par_chunks_mut(stride))
                 .for_each(|(((j, (work, scratch)), out), np)| {
-                    // Padded rows: u_{j-1}, u_j, u_{j+1}, v_j, v_{j+1}.
-                    let rows = UStencil {
-                        um: &ud[row(ud, j)],
-                        uc: &ud[row(ud, j + 1)],
-                        up: &ud[row(ud, j + 2)],
-                        vs: &vd[row(vd, j + 1)],
-                        vn: &vd[row(vd, j + 2)],
-                    };
-                    let mut extra = fx;
-                    if j == 0 {
-                        extra += bc_bottom;
-                    }
-                    if j == ny - 1 {
-                        extra += bc_top;
-                    }
-                    rhs_u_row(&rows, &coef, extra, force.map(|f| f.0.row(j)), np, work);
+                    rhs.u_row(j, np, work);
                     fft.forward_row(work, out, scratch);
                 });
         }
@@ -286,16 +699,7 @@ impl FluidSolver {
                 .zip(self.sv[v0 * nk..(v0 + vn) * nk].par_chunks_mut(nk))
                 .zip(nprev.par_chunks_mut(stride))
                 .for_each(|(((r0, (work, scratch)), out), np)| {
-                    let j = v0 + r0;
-                    // Padded rows: v_{j-1}, v_j, v_{j+1}, u_{j-1}, u_j.
-                    let rows = VStencil {
-                        vm: &vd[row(vd, j)],
-                        vc: &vd[row(vd, j + 1)],
-                        vp: &vd[row(vd, j + 2)],
-                        us: &ud[row(ud, j)],
-                        un: &ud[row(ud, j + 1)],
-                    };
-                    rhs_v_row(&rows, &coef, force.map(|f| f.1.row(j)), np, work);
+                    rhs.v_row(v0 + r0, np, work);
                     fft.forward_row(work, out, scratch);
                 });
         }
@@ -418,7 +822,6 @@ impl FluidSolver {
             scale,
             &mut self.buf_v,
         );
-        state.steps += 1;
     }
 
     /// The pressure p^{n-1/2} in physical space (Pa), cell-centred, mean arbitrary.
@@ -505,4 +908,98 @@ pub fn mean_profile(u: &Field) -> Vec<f64> {
     (0..u.rows)
         .map(|j| u.row(j).iter().sum::<f64>() / u.nx as f64)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Largest difference over the largest value, interior points.
+    fn rel_diff(a: &Field, b: &Field) -> f64 {
+        let mut num = 0.0_f64;
+        let mut den = 0.0_f64;
+        for j in 0..a.rows {
+            for (x, y) in a.row(j).iter().zip(b.row(j)) {
+                num = num.max((x - y).abs());
+                den = den.max(y.abs());
+            }
+        }
+        num / den
+    }
+
+    /// The fused sweeps between walls reproduce the pass-by-pass step to
+    /// rounding: moving walls, a body force, a localised force blob, advection.
+    #[test]
+    fn fused_sweeps_match_the_pass_by_pass_step() {
+        let (nx, ny) = (48, 20);
+        let h = 1e-5 / ny as f64;
+        let g = Grid::new(nx, ny, h, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 2e-8,
+            body_force_x: 7.2e6,
+            wall_bottom: -0.05,
+            wall_top: 0.1,
+            advection: true,
+        };
+        let mut fu = g.new_u();
+        let mut fv = g.new_v();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (x, y) = g.u_pos(i, j);
+                let r2 = ((x - 4e-6).powi(2) + (y - 4e-6).powi(2)) / 4e-12;
+                *fu.at_mut(i, j) = 3e7 * (-r2).exp();
+            }
+        }
+        for j in 1..ny {
+            for i in 0..nx {
+                let (x, y) = g.v_pos(i, j);
+                let r2 = ((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12;
+                *fv.at_mut(i, j) = -2e7 * (-r2).exp();
+            }
+        }
+        let mut passes = FluidSolver::new(&g, params.clone());
+        let mut b = FluidState::at_rest(&g);
+        for _ in 0..40 {
+            passes.step_passes(&mut b, Some((&fu, &fv)));
+        }
+        // One thread (inverse FFTs inside sweep 3) and two (after it).
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut fused = FluidSolver::new(&g, params.clone());
+            let mut a = FluidState::at_rest(&g);
+            pool.install(|| {
+                for _ in 0..40 {
+                    fused.step_walls(&mut a, Some((&fu, &fv)));
+                }
+            });
+            check_close(&g, &mut fused, &a, &mut passes, &b);
+        }
+    }
+
+    fn check_close(
+        g: &Grid,
+        fused: &mut FluidSolver,
+        a: &FluidState,
+        passes: &mut FluidSolver,
+        b: &FluidState,
+    ) {
+        let nx = g.nx;
+        let ny = g.ny;
+        let (du, dv) = (rel_diff(&a.u, &b.u), rel_diff(&a.v, &b.v));
+        assert!(du < 1e-13 && dv < 1e-13, "u {du:e}, v {dv:e}");
+        assert!(a.v.max_abs() > 1e-3 * a.u.max_abs(), "the flow must be 2D");
+        // Pressure: same up to rounding (both pin the same k = 0 value).
+        let (pa, pb) = (fused.pressure(a), passes.pressure(b));
+        let dp = rel_diff(&pa, &pb);
+        assert!(dp < 1e-12, "p {dp:e}");
+        for i in 0..nx {
+            assert_eq!(a.v.at(i, 0), 0.0);
+            assert_eq!(a.v.at(i, ny), 0.0);
+        }
+    }
 }

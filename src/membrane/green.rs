@@ -48,6 +48,7 @@ fn comp(c: usize) -> Comp {
 
 impl GreenMobility {
     /// Tabulate the responses over column offsets `|di| <= half_width` (cells).
+    #[allow(clippy::needless_range_loop)] // rows index two parallel tables
     pub fn new(grid: &Grid, rho: f64, mu: f64, dt: f64, half_width: usize) -> Self {
         let w = half_width.min(grid.nx / 2);
         let rows = [grid.ny, grid.v_rows()];

@@ -1,0 +1,259 @@
+//! The paper's way to a resting shape: deflation of the circle in quiescent
+//! fluid by the full immersed boundary method (compare
+//! [`crate::membrane::rest_shape`], the direct energy minimisation).
+//!
+//! # Procedure ([`deflate_in_fluid_with`])
+//!
+//! 1. The cell (`k_l`, `k_b`, `k_s`, N, R0 of the given [`CellConfig`]) starts
+//!    as the *same* seeded circle as the minimiser,
+//!    [`seeded_circle`]`(R0, N, eps)` (`r = R0 (1 + eps cos 2 phi)`, default
+//!    `eps = 1e-3`), at the centre of a square box of quiescent fluid
+//!    (periodic in x, walls at the top and bottom; the paper's fluid).
+//! 2. The target area of the penalty `G_s = k_s/2 ((s - s_e)/s_e)^2` is
+//!    ramped quasi-statically from the seeded polygon's area `s_0` down to
+//!    `s* pi R0^2` over `ramp_time` with the smoothstep
+//!    `s_e(t) = s_0 - (s_0 - s* pi R0^2) w(t / ramp_time)`,
+//!    `w(x) = 3x^2 - 2x^3`, and then held. (The constants are not changed:
+//!    only the target is moved, so the end state is the same critical point
+//!    of `E_l + E_b + G_s`.) Switching the target at once instead
+//!    (`ramp_time = 0`) starts with a penalty pressure
+//!    `k_s (s - s_e)/s_e^2 ~ 1e6 Pa`, which buckles the perfect circle into a
+//!    high mode (a symmetric multi-lobed star) before it can elongate; the
+//!    slow ramp keeps the compression small, so the membrane follows the
+//!    lowest (mode-2) buckling path, as the minimiser does.
+//! 3. The cell moves by the explicit IB coupling (spread `-dE/dX`, fluid
+//!    step, interpolate, `X += dt U`) at the measured stable dt of
+//!    [`crate::membrane::coupling::explicit_stable_dt`] times `time.safety`.
+//!    An IB membrane is slightly permeable: fluid leaks through it at a rate
+//!    set by the pressure jump, so the enclosed area follows the (ramped)
+//!    penalty with a lag (the area lags by about the ramp rate times the
+//!    leak time, ~0.1 ms at the paper's grid).
+//! 4. After the ramp the run stops when the area is within `area_tol` of
+//!    `s* pi R0^2` and no node moved by more than `shape_tol` (m) over the
+//!    last `check_every` (s) of simulated time, or at `max_time`.
+//!
+//! The steady state has zero node velocity, which for the (positive definite)
+//! IB mobility means zero node force: a critical point of the same energy as
+//! the minimiser. The box and grid only shape the path, not the end state, so
+//! a coarser grid and a smaller box than the paper's are used by default
+//! (see [`IbDeflateOptions`]).
+
+use crate::config::{CellConfig, config_error};
+use crate::membrane::geometry;
+use crate::membrane::rest_shape::seeded_circle;
+use crate::simulation::{SimError, Simulation};
+
+/// Parameters of [`deflate_in_fluid_with`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct IbDeflateOptions {
+    /// Time (s) over which the target area is ramped from the start area to
+    /// `s* pi R0^2` (smoothstep); 0: at once.
+    pub ramp_time: f64,
+    /// Simulated time limit (s), ramp included.
+    pub max_time: f64,
+    /// Side of the square fluid box (um).
+    pub box_um: f64,
+    /// Grid cells per um (the paper: 6.4, h = 0.156 um).
+    pub cells_per_um: f64,
+    /// Amplitude `eps` of the mode-2 seed (as in the minimiser).
+    pub perturbation: f64,
+    /// Relative area tolerance `|s/s_e - 1|` of the stop test.
+    pub area_tol: f64,
+    /// Largest node displacement (m) over `check_every` for the stop test.
+    pub shape_tol: f64,
+    /// Interval (s) of the stop test.
+    pub check_every: f64,
+}
+
+impl Default for IbDeflateOptions {
+    fn default() -> Self {
+        Self {
+            ramp_time: 2e-3,
+            max_time: 10e-3,
+            box_um: 12.5,
+            cells_per_um: 3.2,
+            perturbation: 1e-3,
+            area_tol: 1e-3,
+            shape_tol: 1e-9,
+            check_every: 0.05e-3,
+        }
+    }
+}
+
+/// The outcome of [`deflate_in_fluid`].
+#[derive(Debug, Clone)]
+pub struct IbRestShape {
+    /// Final nodes (m), centred, long axis along x.
+    pub nodes: Vec<[f64; 2]>,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Fraction of the area change achieved, `(s_0 - s) / (s_0 - s_e)`.
+    pub deflation_reached: f64,
+    /// Whether the stop test (area and shape settled) was met before `max_time`.
+    pub converged: bool,
+    /// Time step (s).
+    pub dt: f64,
+    /// Grid cells (nx, ny).
+    pub grid: (usize, usize),
+    /// Largest node displacement (m) over the last test interval.
+    pub last_motion: f64,
+}
+
+/// [`deflate_in_fluid_with`] with the default options and the time limit
+/// `max_time` (s).
+pub fn deflate_in_fluid(cell: &CellConfig, max_time: f64) -> Result<IbRestShape, SimError> {
+    deflate_in_fluid_with(
+        cell,
+        &IbDeflateOptions {
+            max_time,
+            ..Default::default()
+        },
+    )
+}
+
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * (3.0 - 2.0 * x)
+}
+
+/// The paper's way to a resting shape: deflate the seeded circle in quiescent
+/// fluid through the full immersed boundary method with a ramped target area;
+/// see the module docs for the procedure and `opt` for its parameters.
+pub fn deflate_in_fluid_with(
+    cell: &CellConfig,
+    opt: &IbDeflateOptions,
+) -> Result<IbRestShape, SimError> {
+    let bad = |k: &str, v: f64| {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(config_error(k, format!("= {v}: must be finite and >= 0")))
+        }
+    };
+    bad("ramp_time", opt.ramp_time)?;
+    bad("max_time", opt.max_time)?;
+    bad("check_every", opt.check_every)?;
+    let mut c = cell.clone();
+    c.initial_shape = "circle".into();
+    c.center_um = [0.5 * opt.box_um, 0.5 * opt.box_um];
+    let mut cfg = crate::presets::default_config();
+    cfg.case.name = "rest-shape-ib".into();
+    cfg.channel.length_um = opt.box_um;
+    cfg.channel.height_um = opt.box_um;
+    cfg.channel.cells_per_um = opt.cells_per_um;
+    cfg.fluid.max_velocity_m_s = None;
+    cfg.fluid.pressure_gradient_pa_m = Some(0.0);
+    cfg.time.end_ms = opt.max_time * 1e3;
+    cfg.time.output_every_ms = (opt.check_every * 1e3).max(1e-6);
+    cfg.cells = vec![c];
+    cfg.time.dt_ms = None;
+    cfg.time.membrane_coupling = "explicit".into();
+    let mut sim = Simulation::new(cfg)?;
+    {
+        let cl = &mut sim.cells[0];
+        let ctr = geometry::centroid(&cl.nodes);
+        let seed = seeded_circle(cl.params.r0, cl.params.n, opt.perturbation);
+        cl.nodes = seed
+            .iter()
+            .map(|p| [p[0] + ctr[0], p[1] + ctr[1]])
+            .collect();
+    }
+    let s0 = geometry::area(&sim.cells[0].nodes);
+    let se = sim.cells[0].params.area_target;
+    let target = |t: f64| {
+        if opt.ramp_time > 0.0 {
+            s0 - (s0 - se) * smoothstep(t / opt.ramp_time)
+        } else {
+            se
+        }
+    };
+    sim.cells[0].params.area_target = target(0.0);
+    let mut last = sim.cells[0].nodes.clone();
+    let mut next_check = opt.check_every;
+    let mut converged = false;
+    let mut last_motion = f64::INFINITY;
+    let fail = |m: String| config_error("cell", format!("IB deflation failed: {m}"));
+    while sim.time < opt.max_time {
+        // The target at the middle of the step.
+        sim.cells[0].params.area_target = target(sim.time + 0.5 * sim.dt);
+        sim.step().map_err(fail)?;
+        if sim.time + 1e-9 * sim.dt >= next_check {
+            next_check += opt.check_every;
+            // (Not `Simulation::health`: its velocity scale is 0 at rest.)
+            let nodes = &sim.cells[0].nodes;
+            let a = geometry::area(nodes);
+            if !(a.is_finite() && a > 0.0 && sim.state.u.all_finite() && sim.state.v.all_finite()) {
+                return Err(fail(format!(
+                    "the membrane folded or blew up (area {a:e}) at t = {:.4} ms",
+                    sim.time * 1e3
+                ))
+                .into());
+            }
+            last_motion = nodes
+                .iter()
+                .zip(&last)
+                .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
+                .fold(0.0, f64::max);
+            last = nodes.clone();
+            if sim.time >= opt.ramp_time
+                && ((a - se) / se).abs() < opt.area_tol
+                && last_motion < opt.shape_tol
+            {
+                converged = true;
+                break;
+            }
+        }
+    }
+    let nodes = &sim.cells[0].nodes;
+    let a = geometry::area(nodes);
+    let th = geometry::inclination_deg(nodes).to_radians();
+    let out = geometry::place(nodes, [0.0, 0.0], -th);
+    Ok(IbRestShape {
+        nodes: out,
+        time: sim.time,
+        steps: sim.state.steps,
+        deflation_reached: (s0 - a) / (s0 - se),
+        converged,
+        dt: sim.dt,
+        grid: (sim.grid.nx, sim.grid.ny),
+        last_motion,
+    })
+}
+
+/// Largest distance (m) between two closed outlines, both centred with the
+/// long axis along x (as [`IbRestShape::nodes`] and
+/// [`crate::membrane::RestShape::nodes`] are): the symmetric Hausdorff
+/// distance of the polygons (node to nearest edge, both ways), minimised over
+/// the four mirror images of `b` (x -> -x, y -> -y), which the alignment by
+/// principal axes leaves open.
+pub fn outline_distance(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+    fn seg_dist(p: [f64; 2], q: [f64; 2], r: [f64; 2]) -> f64 {
+        let d = [r[0] - q[0], r[1] - q[1]];
+        let l2 = d[0] * d[0] + d[1] * d[1];
+        let t = if l2 > 0.0 {
+            (((p[0] - q[0]) * d[0] + (p[1] - q[1]) * d[1]) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p[0] - q[0] - t * d[0]).hypot(p[1] - q[1] - t * d[1])
+    }
+    fn one_way(a: &[[f64; 2]], b: &[[f64; 2]]) -> f64 {
+        let n = b.len();
+        a.iter()
+            .map(|&p| {
+                (0..n)
+                    .map(|i| seg_dist(p, b[i], b[(i + 1) % n]))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .fold(0.0, f64::max)
+    }
+    [[1.0, 1.0], [-1.0, 1.0], [1.0, -1.0], [-1.0, -1.0]]
+        .iter()
+        .map(|m| {
+            let bm: Vec<[f64; 2]> = b.iter().map(|p| [m[0] * p[0], m[1] * p[1]]).collect();
+            one_way(a, &bm).max(one_way(&bm, a))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
