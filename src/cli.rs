@@ -96,6 +96,10 @@ enum Command {
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
+        /// Instead: time `rbc-center-s0.481-kb100` with both membrane couplings
+        /// over this many simulated ms each (same process, same threads).
+        #[arg(long)]
+        couplings_ms: Option<f64>,
     },
 }
 
@@ -159,12 +163,19 @@ fn dispatch(cli: Cli) -> Result<i32> {
             Ok(0)
         }
         Command::Bench {
+            couplings_ms: Some(ms),
+            threads,
+            json,
+            ..
+        } => bench_couplings(ms, threads, json),
+        Command::Bench {
             nx,
             ny,
             steps,
             reps,
             threads,
             json,
+            ..
         } => bench(nx, ny, steps, reps, threads, json),
         Command::RestShape {
             swelling_ratio,
@@ -497,6 +508,48 @@ fn bench(
             "fluid step {nx} x {ny}, {threads} thread(s): {ms_step:.4} ms/step (median of {reps} x {steps}); \
              FFT floor (4 batched real FFTs) {ms_floor:.4} ms; ratio {ratio:.2}"
         );
+    }
+    Ok(0)
+}
+
+/// Wall seconds per simulated ms of the headline cell with both couplings.
+fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32> {
+    if !(ms > 0.0 && ms.is_finite()) {
+        return Err(CliError::Input("--couplings-ms must be positive".into()).into());
+    }
+    let pool = thread_pool(Some(threads))?;
+    let mut rows = vec![];
+    for coupling in ["explicit", "semi-implicit"] {
+        let mut cfg = presets::get("rbc-center-s0.481-kb100").expect("preset exists");
+        cfg.time.membrane_coupling = coupling.into();
+        cfg.time.end_ms = ms;
+        cfg.time.output_every_ms = ms;
+        let (dt, per_ms) = pool.install(|| -> Result<(f64, f64)> {
+            let mut sim = Simulation::new(cfg)?;
+            let t0 = Instant::now();
+            while sim.time < ms * 1e-3 - 0.5 * sim.dt {
+                sim.step().map_err(anyhow::Error::msg)?;
+            }
+            Ok((sim.dt, t0.elapsed().as_secs_f64() / (sim.time * 1e3)))
+        })?;
+        rows.push((coupling, dt, per_ms));
+    }
+    let ratio = rows[0].2 / rows[1].2;
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "case": "rbc-center-s0.481-kb100", "simulated_ms": ms, "threads": threads,
+                "explicit_dt_s": rows[0].1, "explicit_wall_s_per_ms": rows[0].2,
+                "semi_implicit_dt_s": rows[1].1, "semi_implicit_wall_s_per_ms": rows[1].2,
+                "speedup": ratio,
+            })
+        );
+    } else {
+        for (c, dt, p) in &rows {
+            println!("{c:14} dt = {dt:.4e} s: {p:.3} wall s per simulated ms");
+        }
+        println!("semi-implicit speed-up: {ratio:.2}x");
     }
     Ok(0)
 }
