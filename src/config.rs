@@ -258,6 +258,14 @@ pub struct ParticleConfig {
     /// "free" or "horizontal" (x-translation and rotation only).
     #[serde(default = "default_motion")]
     pub motion: String,
+    /// "multiplier" (the rigid projection plus the carried Lagrange multiplier,
+    /// accurate at large viscous steps) or "projection" (the projection alone).
+    #[serde(default = "default_particle_coupling")]
+    pub coupling: String,
+}
+
+fn default_particle_coupling() -> String {
+    "multiplier".into()
 }
 
 fn default_motion() -> String {

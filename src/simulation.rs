@@ -17,7 +17,7 @@ use crate::membrane::coupling::{StepMobility, explicit_stable_dt};
 use crate::membrane::green::GreenMobility;
 use crate::membrane::semi_implicit::{RefreshRule, SemiImplicit};
 use crate::membrane::{MembraneParams, capillary_number, geometry, rest_shape};
-use crate::rigid::{Motion, Particle, Shape};
+use crate::rigid::{Coupling, Motion, Particle, Shape};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -135,6 +135,9 @@ pub struct Simulation {
     green: Option<GreenMobility>,
     force_u: Field,
     force_v: Field,
+    /// The particles' carried multipliers `f_lambda` (N/m^3), summed, for the fluid step.
+    lambda_u: Field,
+    lambda_v: Field,
 }
 
 impl Simulation {
@@ -243,6 +246,8 @@ impl Simulation {
             green,
             force_u: grid.new_u(),
             force_v: grid.new_v(),
+            lambda_u: grid.new_u(),
+            lambda_v: grid.new_v(),
             config,
             derived,
             grid,
@@ -302,8 +307,21 @@ impl Simulation {
     /// One coupled step; an error means the bodies can no longer be moved.
     pub fn step(&mut self) -> Result<(), String> {
         let g = &self.grid;
+        // Particles with the multiplier memory: carry f_lambda to the current
+        // pose and add it to the fluid step's body force (with the cells').
+        let mut lambda = false;
+        if !self.particles.is_empty() {
+            self.lambda_u.fill_zero();
+            self.lambda_v.fill_zero();
+            for (i, p) in self.particles.iter_mut().enumerate() {
+                lambda |= p
+                    .add_multiplier_force(g, &mut self.lambda_u, &mut self.lambda_v)
+                    .map_err(|e| format!("particle{i}: {e}"))?;
+            }
+        }
+        let lam = lambda.then_some((&self.lambda_u, &self.lambda_v));
         if self.cells.is_empty() {
-            self.solver.step(&mut self.state, None);
+            self.solver.step(&mut self.state, lam);
         } else {
             self.force_u.fill_zero();
             self.force_v.fill_zero();
@@ -313,8 +331,9 @@ impl Simulation {
                     .map_err(|e| format!("{}: {e}", c.name))?;
             }
             if let (Some(lin), Some(green)) = (self.linear.as_mut(), self.green.as_mut()) {
-                // Semi-implicit: free step, implicit forces, add the fluid's response.
-                self.solver.step(&mut self.state, None);
+                // Semi-implicit: free step (with the particles' multiplier),
+                // implicit forces, add the fluid's response.
+                self.solver.step(&mut self.state, lam);
                 for (c, si) in self.cells.iter_mut().zip(self.semi.iter_mut()) {
                     c.interpolate_velocity(g, &self.state.u, &self.state.v)
                         .map_err(|e| format!("{}: {e}", c.name))?;
@@ -334,6 +353,10 @@ impl Simulation {
                     *p += q;
                 }
             } else {
+                if lambda {
+                    add_into(&mut self.force_u.data, &self.lambda_u.data);
+                    add_into(&mut self.force_v.data, &self.lambda_v.data);
+                }
                 self.solver
                     .step(&mut self.state, Some((&self.force_u, &self.force_v)));
             }
@@ -672,9 +695,20 @@ fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Particle,
             ));
         }
     };
+    let coupling = match p.coupling.as_str() {
+        "multiplier" => Coupling::Multiplier,
+        "projection" => Coupling::Projection,
+        other => {
+            return Err(config_error(
+                key("coupling"),
+                format!("= {other:?}: allowed values \"multiplier\", \"projection\""),
+            ));
+        }
+    };
     crate::config::finite(&key("angle_deg"), p.angle_deg)?;
     let center = [p.center_um[0] * 1e-6, p.center_um[1] * 1e-6];
     Particle::new(shape, center, p.angle_deg.to_radians(), motion, grid)
+        .map(|p| p.with_coupling(coupling))
         .map_err(|e| config_error(key("center_um"), e.to_string()))
 }
 

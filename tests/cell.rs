@@ -96,7 +96,7 @@ fn semi_implicit_cell_is_carried_downstream_keeping_its_area() {
     assert!(sim.dt > 5e-7, "dt {}", sim.dt);
 }
 
-fn paper_cell(grid: &Grid, center: [f64; 2]) -> Cell {
+fn paper_cell(center: [f64; 2]) -> Cell {
     let params = MembraneParams::paper(76, 0.481, 100.0).unwrap();
     let rest = rest_shape(&params).unwrap();
     Cell::new(
@@ -117,7 +117,7 @@ fn green_mobility_equals_direct_solves() {
     let grid = Grid::new(64, 32, 10e-6 / 32.0, false);
     let (rho, mu, dt) = (1000.0, 1.2e-3, 2e-6);
     // Straddling the periodic seam.
-    let cell = paper_cell(&grid, [1.0e-6, 4.3e-6]);
+    let cell = paper_cell([1.0e-6, 4.3e-6]);
     let n2 = 2 * cell.nodes.len();
     let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
     let mut green = GreenMobility::new(&grid, rho, mu, dt, w);
@@ -146,7 +146,7 @@ fn step_mobility_is_symmetric_without_walls() {
     let (rho, mu, dt) = (1000.0, 1.2e-3, 2e-6);
     let asym = |periodic: bool| {
         let grid = Grid::new(64, 32, 10e-6 / 32.0, periodic);
-        let cell = paper_cell(&grid, [5.0e-6, 5.0e-6]);
+        let cell = paper_cell([5.0e-6, 5.0e-6]);
         let n2 = 2 * cell.nodes.len();
         let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
         let mut green = GreenMobility::new(&grid, rho, mu, dt, w);

@@ -8,6 +8,7 @@
 //! fraction of the shear time `1/G`.
 
 use rbcflow::config::Config;
+use rbcflow::rigid::Coupling;
 use rbcflow::simulation::Simulation;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -20,6 +21,7 @@ const MU: f64 = 1e-3;
 /// body of a `[[particle]]` table), shear rate `g` (1/s), step `dt` (s). The
 /// fluid starts on the exact linear profile `u = G (y - H/2)` when
 /// `linear_start`, else at rest.
+#[allow(clippy::too_many_arguments)] // a test fixture: each argument is one physical knob
 fn couette(
     l_um: f64,
     h_um: f64,
@@ -57,7 +59,7 @@ output_every_ms = 1.0e6
         dt_ms = dt * 1e3
     );
     let cfg = Config::from_toml_with_overrides(&text, &[]).expect("valid config");
-    let mut sim = Simulation::new(cfg).expect("simulation builds");
+    let mut sim = Simulation::new(cfg).unwrap_or_else(|e| panic!("simulation builds: {e}"));
     let (h, height) = (sim.grid.h, sim.grid.ly());
     if !linear_start {
         return sim;
@@ -111,13 +113,28 @@ fn crossing(ts: &[f64], th: &[f64], level: f64) -> Option<f64> {
 /// `g`; returns the measured period over Jeffery's: the time from
 /// `theta = -pi/2` to `-pi` (a quarter period, by the symmetry of Jeffery's
 /// orbit) times four.
-fn jeffery_ratio(l_um: f64, h_um: f64, a: f64, b: f64, cells_per_um: f64, g: f64, dt: f64) -> f64 {
+#[allow(clippy::too_many_arguments)]
+fn jeffery_ratio(
+    l_um: f64,
+    h_um: f64,
+    a: f64,
+    b: f64,
+    cells_per_um: f64,
+    g: f64,
+    dt: f64,
+    coupling: Coupling,
+    shift: Option<f64>,
+) -> f64 {
     let p = format!(
         "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{cx}, {cy}]\nangle_deg = 0.0\nmotion = \"free\"",
         cx = 0.5 * l_um,
         cy = 0.5 * h_um
     );
     let mut sim = couette(l_um, h_um, cells_per_um, g, dt, &p, true, false);
+    sim.particles[0].set_coupling(coupling);
+    if let Some(s) = shift {
+        sim.particles[0].set_indicator_shift(s);
+    }
     let t_j = 2.0 * PI * (a * a + b * b) / (a * b * g);
     let (mut ts, mut th) = (vec![0.0], vec![sim.particles[0].angle]);
     while sim.time < 1.0 * t_j && sim.particles[0].angle > -PI - 0.05 {
@@ -187,16 +204,72 @@ fn disk_in_shear_fine_grid() {
 /// (H / 2a = 6), Re = rho G a^2 / mu = 0.1 with the advection term off
 /// (Stokes, as Jeffery; with it on the period is ~1.5% longer at Re = 0.1), K = 0.5.
 fn ellipse_case(cells_per_um: f64) -> f64 {
-    let (a, b, l, re) = (2.0, 1.0, 24.0, 0.1);
+    ellipse_case_at(cells_per_um, 0.5, 0.1, Coupling::default(), None)
+}
+
+/// [`ellipse_case`] at the viscous number `k` with the given coupling.
+fn ellipse_case_at(
+    cells_per_um: f64,
+    k: f64,
+    re: f64,
+    coupling: Coupling,
+    shift: Option<f64>,
+) -> f64 {
+    let (a, b, l) = (2.0, 1.0, 24.0);
     let g = re * MU / (RHO * (a * 1e-6f64).powi(2));
     let t = Instant::now();
-    let r = jeffery_ratio(l, l, a, b, cells_per_um, g, dt_for(cells_per_um, 0.5));
+    let r = jeffery_ratio(
+        l,
+        l,
+        a,
+        b,
+        cells_per_um,
+        g,
+        dt_for(cells_per_um, k),
+        coupling,
+        shift,
+    );
     eprintln!(
-        "ellipse b = {} h: T/T_Jeffery = {r:.5} ({:.2} s)",
+        "ellipse b = {} h, K = {k}, Re = {re}, {coupling:?} shift {shift:?}: T/T_Jeffery = {r:.5} ({:.2} s)",
         b * cells_per_um,
         t.elapsed().as_secs_f64()
     );
     r
+}
+
+/// The multiplier memory removes the large-`K` smearing: at `K = 8`
+/// (Re = 0.1) and `K = 32` (Re = 0.02, to stay within the advective limit;
+/// the advection term is off, so Re only scales the unsteady inertia) the
+/// period is within 3% of Jeffery's, where the projection alone tumbles
+/// 7% fast at `K = 8`.
+///
+/// Measured (b = 4 h): projection 0.9985 (K = 0.5), 0.9694 (K = 2),
+/// 0.9298 (K = 8); multiplier 0.9965 (K = 0.5), 0.9839 (K = 8), see the log
+/// for K = 32.
+#[test]
+fn ellipse_tumbles_with_jeffery_period_at_large_k() {
+    let p8 = ellipse_case_at(4.0, 8.0, 0.1, Coupling::Projection, None);
+    let m8 = ellipse_case_at(4.0, 8.0, 0.1, Coupling::Multiplier, None);
+    let m32 = ellipse_case_at(4.0, 32.0, 0.02, Coupling::Multiplier, None);
+    assert!((p8 - 1.0).abs() > 0.05, "projection alone at K = 8: {p8}");
+    assert!((m8 - 1.0).abs() < 0.03, "multiplier at K = 8: {m8}");
+    assert!((m32 - 1.0).abs() < 0.03, "multiplier at K = 32: {m32}");
+}
+
+#[test]
+#[ignore]
+fn explore_jeffery_vs_k() {
+    for (k, re) in [
+        (0.5, 0.1),
+        (2.0, 0.1),
+        (8.0, 0.1),
+        (8.0, 0.02),
+        (32.0, 0.02),
+    ] {
+        for c in [Coupling::Projection, Coupling::Multiplier] {
+            ellipse_case_at(4.0, k, re, c, None);
+        }
+    }
 }
 
 #[test]
@@ -325,4 +398,91 @@ fn free_particle_in_poiseuille_stays_sane() {
         u_max * sim.time
     );
     assert!(q.velocity[0] > 0.0);
+}
+
+/// The carried multiplier moves no momentum into the fluid for a free
+/// particle: after its transport its net force and torque vanish to rounding
+/// (relative to its size `sum |f| h^2`), and the fluid's x-momentum after a
+/// step with it equals that after the same step without it up to the small
+/// share the walls take (the only momentum sink; x-momentum is otherwise
+/// untouched by the pressure projection).
+#[test]
+fn multiplier_memory_moves_no_momentum_when_free() {
+    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 5.0]\nangle_deg = 20.0\nmotion = \"free\"";
+    let mut sim = poiseuille(p, 3.2);
+    assert_eq!(sim.particles[0].coupling(), Coupling::Multiplier);
+    let n = (1.0e-4 / sim.dt) as usize;
+    let (mut worst_f, mut worst_t, mut worst_p) = (0.0f64, 0.0f64, 0.0f64);
+    let g = sim.grid.clone();
+    let (mut fu, mut fv) = (g.new_u(), g.new_v());
+    for k in 0..n {
+        sim.step().expect("step");
+        if k % 10 != 9 {
+            continue;
+        }
+        // Carry the multiplier to the current pose, as the next step will.
+        fu.fill_zero();
+        fv.fill_zero();
+        assert!(
+            sim.particles[0]
+                .add_multiplier_force(&g, &mut fu, &mut fv)
+                .unwrap()
+        );
+        let (f, t, size) = sim.particles[0].multiplier_totals();
+        assert!(size > 0.0);
+        let a = sim.particles[0].shape.long_axis();
+        worst_f = worst_f.max(f[0].abs().max(f[1].abs()) / size);
+        worst_t = worst_t.max(t.abs() / (size * a));
+        // One fluid step with and without it, from the same state.
+        let mut s1 = sim.state.clone();
+        let mut s2 = sim.state.clone();
+        sim.solver.step(&mut s1, None);
+        sim.solver.step(&mut s2, Some((&fu, &fv)));
+        let mom = |s: &rbcflow::fluid::FluidState| -> f64 {
+            (0..g.ny)
+                .map(|j| s.u.row(j).iter().sum::<f64>())
+                .sum::<f64>()
+        };
+        let dp = (mom(&s2) - mom(&s1)).abs();
+        // Scale: the momentum the force would add if it had a net part.
+        let scale = size / (g.h * g.h) * sim.dt / RHO;
+        worst_p = worst_p.max(dp / scale);
+    }
+    eprintln!(
+        "multiplier: |net force| / size {worst_f:e}, |torque| / (size L) {worst_t:e}, momentum {worst_p:e}"
+    );
+    assert!(worst_f < 1e-12 && worst_t < 1e-12, "{worst_f} {worst_t}");
+    // Measured 6.9e-5: not rounding but the walls' share of one implicit
+    // viscous step's response to the (net-zero) force, 3.5 um = 11 cells away
+    // at K = 2; a field with a net force would give ~1.
+    assert!(worst_p < 1e-3, "momentum change {worst_p}");
+}
+
+/// Cost and stability at the paper's setting (`particle-center-elliptic`,
+/// K ~ 82), 2 ms, with and without the multiplier memory.
+#[test]
+#[ignore]
+fn paper_particle_cost() {
+    for c in [Coupling::Projection, Coupling::Multiplier] {
+        let mut cfg = rbcflow::presets::get("particle-center-elliptic").expect("preset");
+        cfg.time.end_ms = 2.0;
+        let mut sim = Simulation::new(cfg).expect("builds");
+        sim.particles[0].set_coupling(c);
+        let k = MU * 1.2 * sim.dt / (RHO * sim.grid.h * sim.grid.h);
+        let t = Instant::now();
+        while sim.time < 2e-3 - 1e-12 {
+            sim.step().expect("step");
+        }
+        let w = t.elapsed().as_secs_f64();
+        let q = &sim.particles[0];
+        eprintln!(
+            "{c:?}: K = {k:.1}, {} steps, {:.3} wall s per simulated ms, V = {:?} omega = {:e}, angle {:.5}, health {:?}",
+            sim.state.steps,
+            w / (sim.time * 1e3),
+            q.velocity,
+            q.omega,
+            q.angle,
+            sim.health()
+        );
+    }
 }

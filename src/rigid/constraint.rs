@@ -58,6 +58,13 @@ struct Entry {
     rx: f64,
     /// Minimum-image offset from the centre, y (m).
     ry: f64,
+    /// Unwrapped lattice column of the unknown (`x = (i + s_x) h`, not reduced mod `nx`).
+    i: i64,
+    /// Unwrapped lattice row of the unknown (`y = (j + s_y) h`).
+    j: i64,
+    /// Carried multiplier force density `f_lambda` at the unknown (N/m^3);
+    /// zero unless the memory is on.
+    lam: f64,
 }
 
 /// What one rigid projection found and did.
@@ -92,6 +99,18 @@ pub struct RigidProjector {
     dims: Option<(usize, usize, usize)>,
     h: f64,
     center: [f64; 2],
+    /// Angle (rad) the stencil was built at.
+    angle: f64,
+    /// Whether [`RigidProjector::project`] accumulates the multiplier `f_lambda`.
+    memory: bool,
+    /// Inward shift of the indicator in units of `eps`: `chi(d + shift eps)`.
+    shift: f64,
+    /// Multiplier update `rho (U_r - u) / dt` (true, with the memory on) or `rho du / dt`.
+    pub full_gain: bool,
+    /// Scratch: the old multiplier on dense bounding-box lattices (u then v), for the transport.
+    lattice: Vec<f64>,
+    /// `(i0, j0, ni, nj, offset)` of the u and v box lattices in `lattice`.
+    boxes: [(i64, i64, i64, i64, usize); 2],
 }
 
 impl RigidProjector {
@@ -113,6 +132,258 @@ impl RigidProjector {
     /// Centre (m) the stencil was built at, x wrapped into `[0, Lx)`.
     pub fn center(&self) -> [f64; 2] {
         self.center
+    }
+
+    /// Angle (rad) the stencil was built at.
+    pub fn angle(&self) -> f64 {
+        self.angle
+    }
+
+    /// Switch the multiplier memory on or off (see [`RigidProjector::rebuild_transported`]);
+    /// either way the carried `f_lambda` is reset to zero.
+    pub fn set_memory(&mut self, on: bool) {
+        self.memory = on;
+        self.shift = if on { Self::MEMORY_SHIFT } else { 0.0 };
+        self.full_gain = on;
+        self.clear_multiplier();
+    }
+
+    /// Inward shift (units of `eps = h`) of the indicator with the memory on.
+    ///
+    /// The converged multiplier enforces `u = U_r` at every point with
+    /// `chi > 0` (a hard constraint, not the blend), and a lattice of
+    /// constrained points acts as a no-slip boundary at its outermost points
+    /// (exactly so for a plane wall and the second-order Laplacian), on
+    /// average half a cell inside the support's edge. Unshifted, the edge is
+    /// at `d = eps`, so the body would act about `h/2` too large (an ellipse
+    /// `b = 4 h` tumbled 3% fast at any `K`); with the shift the edge is at
+    /// `d = (1 - shift) eps`. Measured: see `tests/particle.rs`.
+    pub const MEMORY_SHIFT: f64 = 0.5;
+
+    /// Override the indicator's inward shift (units of `eps`), e.g. for a
+    /// study; takes effect at the next stencil build.
+    pub fn set_indicator_shift(&mut self, shift: f64) {
+        self.shift = shift;
+    }
+
+    /// Whether the multiplier memory is on.
+    pub fn memory(&self) -> bool {
+        self.memory
+    }
+
+    /// Reset the carried multiplier `f_lambda` to zero.
+    pub fn clear_multiplier(&mut self) {
+        for e in &mut self.entries {
+            e.lam = 0.0;
+        }
+    }
+
+    /// Net force `sum f_lambda h^2` (N/m, per unit depth; x over the u
+    /// points, y over the v points) and torque `sum r x f_lambda h^2` (N)
+    /// about the stencil's centre of the carried multiplier, and
+    /// `sum |f_lambda| h^2` (N/m), its size.
+    pub fn multiplier_totals(&self) -> ([f64; 2], f64, f64) {
+        let h2 = self.h * self.h;
+        let (mut f, mut t, mut a) = ([0.0; 2], 0.0, 0.0);
+        for e in &self.entries {
+            if e.is_v {
+                f[1] += e.lam;
+                t += e.rx * e.lam;
+            } else {
+                f[0] += e.lam;
+                t -= e.ry * e.lam;
+            }
+            a += e.lam.abs();
+        }
+        ([f[0] * h2, f[1] * h2], t * h2, a * h2)
+    }
+
+    /// Add the carried multiplier `f_lambda` (N/m^3) into the body-force
+    /// fields `fu`, `fv` (on the u and v points) of the grid the stencil was
+    /// built on; ghost cells are not touched.
+    pub fn add_multiplier_force(&self, fu: &mut Field, fv: &mut Field) -> Result<(), RigidError> {
+        self.check_fields(fu, fv)?;
+        for e in &self.entries {
+            if e.is_v {
+                fv.data[e.idx] += e.lam;
+            } else {
+                fu.data[e.idx] += e.lam;
+            }
+        }
+        Ok(())
+    }
+
+    /// Rebuild the stencil at the new pose (`center`, `angle`) like
+    /// [`RigidProjector::build_stencil`], carrying the multiplier with the
+    /// particle's rigid motion since the previous build (memory on; else the
+    /// multiplier is just zero):
+    ///
+    /// ```text
+    /// f_new(x) = R(dtheta) f_old(G_old + R(-dtheta) (x - G_new)),   dtheta = theta_new - theta_old,
+    /// ```
+    ///
+    /// with `x - G_new` the minimum-image offset (so the x period needs no
+    /// special case) and `f_old` evaluated by bilinear interpolation of each
+    /// staggered component on its own lattice (zero off the old stencil);
+    /// the vector is then rotated by `dtheta`. Only the new stencil's points
+    /// (`chi > 0`) keep a value. Last, the rigid-mode part is removed,
+    ///
+    /// ```text
+    /// f <- f - chi (a + b e_z x r),   (a, b) from the chi-weighted normal equations,
+    /// ```
+    ///
+    /// which makes `sum f h^2 = 0` and `sum r x f h^2 = 0` about the new
+    /// centre to rounding ([`Motion::Free`]), so transport errors cannot
+    /// inject momentum; for [`Motion::Horizontal`] `a_y = 0`: the vertical
+    /// net force is the holding force and is kept. Allocation-free once the
+    /// scratch has grown to the particle's size.
+    pub fn rebuild_transported(
+        &mut self,
+        grid: &Grid,
+        shape: &Shape,
+        motion: Motion,
+        center: [f64; 2],
+        angle: f64,
+    ) -> Result<usize, RigidError> {
+        let carry = self.memory && self.dims.is_some() && !self.entries.is_empty();
+        if !carry {
+            return self.build_stencil(grid, shape, center, angle);
+        }
+        let g_old = self.center;
+        let th_old = self.angle;
+        let h_old = self.h;
+        // 1. Scatter the old multiplier onto dense box lattices.
+        let mut lim = [[i64::MAX, i64::MIN, i64::MAX, i64::MIN]; 2];
+        for e in &self.entries {
+            let l = &mut lim[e.is_v as usize];
+            l[0] = l[0].min(e.i);
+            l[1] = l[1].max(e.i);
+            l[2] = l[2].min(e.j);
+            l[3] = l[3].max(e.j);
+        }
+        let mut off = 0usize;
+        for (k, l) in lim.iter().enumerate() {
+            let (ni, nj) = if l[0] > l[1] {
+                (0, 0)
+            } else {
+                (l[1] - l[0] + 1, l[3] - l[2] + 1)
+            };
+            self.boxes[k] = (l[0], l[2], ni, nj, off);
+            off += (ni * nj) as usize;
+        }
+        self.lattice.clear();
+        self.lattice.resize(off, 0.0);
+        for e in &self.entries {
+            let (i0, j0, ni, _, o) = self.boxes[e.is_v as usize];
+            self.lattice[o + ((e.j - j0) * ni + (e.i - i0)) as usize] = e.lam;
+        }
+        // 2. New stencil.
+        let n = self.build_stencil(grid, shape, center, angle)?;
+        if (self.h - h_old).abs() > 1e-12 * h_old {
+            return Ok(n);
+        }
+        // 3. Pull back and rotate.
+        let dth = angle - th_old;
+        let (c, s) = (dth.cos(), dth.sin());
+        let inv_h = 1.0 / self.h;
+        let lattice = &self.lattice;
+        let boxes = &self.boxes;
+        // Bilinear interpolation of component k at offset q from the old centre.
+        let interp = |k: usize, q: [f64; 2]| -> f64 {
+            let (i0, j0, ni, nj, o) = boxes[k];
+            if ni == 0 {
+                return 0.0;
+            }
+            let (sx, sy) = if k == 1 { (0.5, 0.0) } else { (0.0, 0.5) };
+            let tx = (q[0] + g_old[0]) * inv_h - sx;
+            let ty = (q[1] + g_old[1]) * inv_h - sy;
+            let (fx, fy) = (tx.floor(), ty.floor());
+            let (wx, wy) = (tx - fx, ty - fy);
+            let (ia, ja) = (fx as i64 - i0, fy as i64 - j0);
+            let at = |di: i64, dj: i64| -> f64 {
+                let (ii, jj) = (ia + di, ja + dj);
+                if ii < 0 || jj < 0 || ii >= ni || jj >= nj {
+                    0.0
+                } else {
+                    lattice[o + (jj * ni + ii) as usize]
+                }
+            };
+            (1.0 - wy) * ((1.0 - wx) * at(0, 0) + wx * at(1, 0))
+                + wy * ((1.0 - wx) * at(0, 1) + wx * at(1, 1))
+        };
+        for e in &mut self.entries {
+            let q = [c * e.rx + s * e.ry, -s * e.rx + c * e.ry];
+            let (fu, fv) = (interp(0, q), interp(1, q));
+            e.lam = if e.is_v {
+                s * fu + c * fv
+            } else {
+                c * fu - s * fv
+            };
+        }
+        // 4. Remove the rigid-mode (net force and torque) part.
+        let (ax, ay, b) = self
+            .rigid_fit(motion, false, |e| e.lam)
+            .ok_or(RigidError::SingularProjection { points: n })?;
+        for e in &mut self.entries {
+            if e.is_v {
+                e.lam -= e.chi * (ay + b * e.rx);
+            } else {
+                e.lam -= e.chi * (ax - b * e.ry);
+            }
+        }
+        Ok(n)
+    }
+
+    /// Rigid fit `(a_x, a_y, b)` of the values `val(e)` at the stencil
+    /// (`b` in units of the values per metre; `a_y = 0` in horizontal mode),
+    /// from the normal equations with the chi-moments as matrix. `weighted`:
+    /// the least-squares fit minimising `sum chi |val - (a + b e_z x r)|^2`
+    /// (the projection). Else the rigid mode `chi (a + b e_z x r)` with the
+    /// same net force and torque as `val` (the plain sums `sum val`,
+    /// `sum r x val` as right-hand side). `None` when singular.
+    fn rigid_fit(
+        &self,
+        motion: Motion,
+        weighted: bool,
+        val: impl Fn(&Entry) -> f64,
+    ) -> Option<(f64, f64, f64)> {
+        // Moments of chi and of the values; offsets in units of h to keep the system O(1).
+        let inv_h = 1.0 / self.h;
+        let (mut su, mut suy, mut suyy, mut pu) = (0.0, 0.0, 0.0, 0.0);
+        let (mut sv, mut svx, mut svxx, mut pv) = (0.0, 0.0, 0.0, 0.0);
+        let mut lz = 0.0;
+        for e in &self.entries {
+            let value = if weighted { e.chi * val(e) } else { val(e) };
+            if e.is_v {
+                let x = e.rx * inv_h;
+                sv += e.chi;
+                svx += e.chi * x;
+                svxx += e.chi * x * x;
+                pv += value;
+                lz += x * value;
+            } else {
+                let y = e.ry * inv_h;
+                su += e.chi;
+                suy += e.chi * y;
+                suyy += e.chi * y * y;
+                pu += value;
+                lz -= y * value;
+            }
+        }
+        // Unknowns (a_x, a_y, w) with w = b h.
+        let (ax, ay, w) = match motion {
+            Motion::Free => {
+                let m = [[su, 0.0, -suy], [0.0, sv, svx], [-suy, svx, suyy + svxx]];
+                let x = solve_spd::<3>(m, [pu, pv, lz])?;
+                (x[0], x[1], x[2])
+            }
+            Motion::Horizontal => {
+                let m = [[su, -suy], [-suy, suyy + svxx]];
+                let x = solve_spd::<2>(m, [pu, lz])?;
+                (x[0], 0.0, x[1])
+            }
+        };
+        Some((ax, ay, w * inv_h))
     }
 
     /// Smoothed particle area seen on the u points and on the v points,
@@ -174,15 +445,17 @@ impl RigidProjector {
                 period: ly,
             });
         }
-        let r_out = shape.bounding_radius() + eps;
+        let r_out = shape.bounding_radius() + eps - self.shift * eps;
         let r_out2 = r_out * r_out;
-        let r_in = shape.inner_radius() - eps;
+        let shift_d = self.shift * eps;
+        let r_in = shape.inner_radius() - eps - shift_d;
         let r_in2 = if r_in > 0.0 { r_in * r_in } else { -1.0 };
 
         self.entries.clear();
         self.dims = Some((grid.nx, grid.ny, grid.v_rows()));
         self.h = h;
         self.center = [gx, gy];
+        self.angle = angle;
         let stride = grid.nx as i64 + 2;
         // (is_v, x shift, y shift, first/last allowed row with walls)
         let comps = [(false, 0.0, 0.5, 0, ny - 1), (true, 0.5, 0.0, 1, ny - 1)];
@@ -213,7 +486,7 @@ impl RigidProjector {
                         1.0
                     } else {
                         let body = [c * rx + s * ry, -s * rx + c * ry];
-                        smoothed_indicator(shape.signed_distance(body), eps)
+                        smoothed_indicator(shape.signed_distance(body) + shift_d, eps)
                     };
                     if chi > 0.0 {
                         let ii = i.rem_euclid(nx);
@@ -223,6 +496,9 @@ impl RigidProjector {
                             chi,
                             rx,
                             ry,
+                            i,
+                            j,
+                            lam: 0.0,
                         });
                     }
                 }
@@ -257,8 +533,10 @@ impl RigidProjector {
     /// place: `u <- u + chi (U_r - u)` with `(V, omega)` from the chi-weighted
     /// least-squares normal equations (3x3 for [`Motion::Free`]; 2x2 for
     /// [`Motion::Horizontal`], where `V_y = 0` and the removed vertical
-    /// momentum is the holding force). `rho` (kg/m^3) and `dt` (s) only
-    /// scale the reported multiplier.
+    /// momentum is the holding force). `rho` (kg/m^3) and `dt` (s) scale
+    /// the reported multiplier; with the memory on
+    /// ([`RigidProjector::set_memory`]) each stencil point's carried
+    /// multiplier also takes the increment, `f_lambda += rho du / dt`.
     pub fn project(
         &mut self,
         motion: Motion,
@@ -270,59 +548,29 @@ impl RigidProjector {
         positive("fluid density rho", rho)?;
         positive("time step dt", dt)?;
         self.check_fields(u, v)?;
-        // Moments of chi and momenta; offsets in units of h to keep the system O(1).
-        let inv_h = 1.0 / self.h;
-        let (mut su, mut suy, mut suyy, mut pu) = (0.0, 0.0, 0.0, 0.0);
-        let (mut sv, mut svx, mut svxx, mut pv) = (0.0, 0.0, 0.0, 0.0);
-        let mut lz = 0.0;
-        for e in &self.entries {
-            if e.is_v {
-                let val = v.data[e.idx];
-                let x = e.rx * inv_h;
-                sv += e.chi;
-                svx += e.chi * x;
-                svxx += e.chi * x * x;
-                pv += e.chi * val;
-                lz += e.chi * x * val;
-            } else {
-                let val = u.data[e.idx];
-                let y = e.ry * inv_h;
-                su += e.chi;
-                suy += e.chi * y;
-                suyy += e.chi * y * y;
-                pu += e.chi * val;
-                lz -= e.chi * y * val;
-            }
-        }
         let points = self.entries.len();
-        // Unknowns (V_x, V_y, w) with w = omega h (m/s).
-        let (vx, vy, w) = match motion {
-            Motion::Free => {
-                let m = [[su, 0.0, -suy], [0.0, sv, svx], [-suy, svx, suyy + svxx]];
-                let x = solve_spd::<3>(m, [pu, pv, lz])
-                    .ok_or(RigidError::SingularProjection { points })?;
-                (x[0], x[1], x[2])
-            }
-            Motion::Horizontal => {
-                let m = [[su, -suy], [-suy, suyy + svxx]];
-                let x =
-                    solve_spd::<2>(m, [pu, lz]).ok_or(RigidError::SingularProjection { points })?;
-                (x[0], 0.0, x[1])
-            }
-        };
-        let omega = w * inv_h;
+        let (vx, vy, omega) = self
+            .rigid_fit(motion, true, |e| {
+                if e.is_v { v.data[e.idx] } else { u.data[e.idx] }
+            })
+            .ok_or(RigidError::SingularProjection { points })?;
         let (mut dpx, mut dpy, mut dl) = (0.0, 0.0, 0.0);
-        for e in &self.entries {
+        let gain = if self.memory { rho / dt } else { 0.0 };
+        for e in &mut self.entries {
             if e.is_v {
                 let val = &mut v.data[e.idx];
-                let du = e.chi * (vy + omega * e.rx - *val);
+                let miss = vy + omega * e.rx - *val;
+                let du = e.chi * miss;
                 *val += du;
+                e.lam += gain * if self.full_gain { miss } else { du };
                 dpy += du;
                 dl += e.rx * du;
             } else {
                 let val = &mut u.data[e.idx];
-                let du = e.chi * (vx - omega * e.ry - *val);
+                let miss = vx - omega * e.ry - *val;
+                let du = e.chi * miss;
                 *val += du;
+                e.lam += gain * if self.full_gain { miss } else { du };
                 dpx += du;
                 dl -= e.ry * du;
             }

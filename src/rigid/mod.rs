@@ -1,7 +1,11 @@
 //! A neutrally buoyant rigid particle in the periodic channel, coupled to the
 //! fluid by a distributed-Lagrange-multiplier / fictitious-domain method
 //! (Glowinski–Pan, Patankar): the fluid is solved on the whole box, then the
-//! velocity inside the particle is projected onto a rigid motion.
+//! velocity inside the particle is projected onto a rigid motion. By default
+//! the projection's multiplier is also carried from step to step and fed to the
+//! next fluid step as a body force ([`Coupling::Multiplier`]), which removes
+//! the smearing of the body by the implicit viscous step at large
+//! `K = mu dt / (rho h^2)`; [`Coupling::Projection`] keeps the plain scheme.
 //!
 //! * [`shape`]: body-frame geometry (signed distance, area, second moment, outline);
 //! * [`constraint`]: smoothed indicator and the momentum-conserving rigid projection;
@@ -14,7 +18,7 @@ pub mod particle;
 pub mod shape;
 
 pub use constraint::{ProjectionResult, RigidProjector, smoothed_indicator};
-pub use particle::{Motion, Particle, WallRepulsion};
+pub use particle::{Coupling, Motion, Particle, WallRepulsion};
 pub use shape::Shape;
 
 /// Bad input to the rigid-particle module.

@@ -4,7 +4,8 @@
 //!
 //! 1. fluid step on the whole box (the particle region is fluid too);
 //! 2. [`Particle::constrain`]: rigid projection of the new velocity (gives
-//!    `V^{n+1}`, `omega^{n+1}`, the hydrodynamic force and torque), then the
+//!    `V^{n+1}`, `omega^{n+1}`, the hydrodynamic force and torque; with the
+//!    multiplier, `f_lambda += rho du / dt`), then the
 //!    wall repulsion as a velocity change of the particle and of the fluid inside;
 //! 3. [`Particle::advance`]: move the centre and the angle with the
 //!    trapezoidal rule `G^{n+1} = G^n + dt (V^n + V^{n+1}) / 2` (second order).
@@ -22,6 +23,47 @@ pub enum Motion {
     /// Held at its height: `V_y = 0` (the centre height never changes), free
     /// to translate in x and to rotate; the holding force is reported.
     Horizontal,
+}
+
+/// How the particle is coupled to the fluid.
+///
+/// Both end each step with the rigid projection `u <- u + chi (U_r - u)`
+/// ([`RigidProjector::project`]). They differ in what the fluid step sees:
+///
+/// * [`Coupling::Projection`]: nothing. The implicit viscous step runs over
+///   the whole box, so the velocity inside relaxes about
+///   `sqrt(K)` cells into the particle, `K = mu dt / (rho h^2)`, before the
+///   projection restores it: the body is smeared by `O(sqrt(mu dt / rho))`
+///   (an ellipse, `b = 4 h`, tumbles with `T/T_J = 0.937` at `K = 8`).
+/// * [`Coupling::Multiplier`] (default): a time-lagged distributed Lagrange
+///   multiplier. A force density `f_lambda` (N/m^3, on the u and v points with
+///   `chi > 0`) is carried from step to step with the particle's rigid motion
+///   ([`RigidProjector::rebuild_transported`]: pulled back, rotated, net force
+///   and torque removed) and added to the fluid step's body force; after the
+///   step the projection's increment `du = chi (U_r - u)` updates it,
+///
+///   ```text
+///   f_lambda <- f_lambda + rho du / dt.
+///   ```
+///
+///   This is an integral controller on the constraint `u = U_r` on the
+///   support of `chi`: its fixed point (`du = 0`) is a fluid step that
+///   itself yields a rigid field there, the Glowinski saddle point, so in
+///   quasi-steady motion the smearing disappears. For a localised force the
+///   step's response is `(dt / rho) / (1 + K lambda_h)` (`lambda_h >= 0` the
+///   mode's eigenvalue of `-h^2 lap`, before the divergence projection, which
+///   only removes gradients): with `chi <= 1` each mode's error is multiplied
+///   by `1 - chi / (1 + K lambda_h)` in `[0, 1)` per step, a monotone
+///   convergence at any `K` (high-frequency modes converge slowly, but their
+///   effect on the velocity is equally small; gradient fields are invisible to
+///   the fluid and are neither corrected nor amplified).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Coupling {
+    /// The rigid projection alone (the smeared, memoryless scheme).
+    Projection,
+    /// Projection plus the carried multiplier `f_lambda` (default).
+    #[default]
+    Multiplier,
 }
 
 /// Short-range wall repulsion (Glowinski, Pan, Hesla, Joseph & Périaux 1999 style).
@@ -117,8 +159,10 @@ pub struct Particle {
     pub force: [f64; 2],
     /// Hydrodynamic torque of the last [`Particle::constrain`] (N): `I (omega^{n+1} - omega^n)/dt - T_hold`.
     pub torque: f64,
-    /// Holding force `sum lambda h^2` of the last projection (N/m): zero to
-    /// rounding when free, the force keeping the height in horizontal mode.
+    /// Holding force `sum lambda h^2` of the last step (N/m): the
+    /// projection's plus, with [`Coupling::Multiplier`], the carried
+    /// multiplier's that the fluid step saw. Zero to rounding when free, the
+    /// force keeping the height in horizontal mode.
     pub holding_force: [f64; 2],
     /// Holding torque `sum r x lambda h^2` of the last projection (N).
     pub holding_torque: f64,
@@ -127,6 +171,13 @@ pub struct Particle {
     pub wall_force: [f64; 2],
     /// Wall repulsion parameters.
     pub repulsion: WallRepulsion,
+    /// Coupling to the fluid (change it with [`Particle::set_coupling`]).
+    coupling: Coupling,
+    /// Net force and torque of the multiplier added to the current step's
+    /// fluid force by [`Particle::add_multiplier_force`], if it was.
+    applied: Option<([f64; 2], f64)>,
+    /// Pose `(centre, angle)` the projector's stencil was last built at.
+    stencil_pose: Option<([f64; 2], f64)>,
     /// Velocity and angular velocity at the last position update (`V^n`, `omega^n`).
     last_velocity: [f64; 2],
     last_omega: f64,
@@ -170,10 +221,92 @@ impl Particle {
             repulsion: WallRepulsion::for_grid(grid),
             last_velocity: [0.0; 2],
             last_omega: 0.0,
+            coupling: Coupling::default(),
+            applied: None,
+            stencil_pose: None,
             projector: RigidProjector::new(),
         };
+        let mut p = p;
+        p.projector.set_memory(p.coupling == Coupling::Multiplier);
         p.fits_in_channel(grid)?;
         Ok(p)
+    }
+
+    /// The coupling to the fluid.
+    pub fn coupling(&self) -> Coupling {
+        self.coupling
+    }
+
+    /// Choose the coupling; the carried multiplier restarts from zero.
+    pub fn set_coupling(&mut self, coupling: Coupling) {
+        self.coupling = coupling;
+        self.projector.set_memory(coupling == Coupling::Multiplier);
+        self.stencil_pose = None;
+    }
+
+    /// Override the indicator's inward shift (units of `h`; default
+    /// [`RigidProjector::MEMORY_SHIFT`] with the multiplier, 0 without), for
+    /// studies; call after [`Particle::set_coupling`].
+    pub fn set_full_gain(&mut self, on: bool) {
+        self.projector.full_gain = on;
+    }
+
+    /// Override the indicator's inward shift.
+    pub fn set_indicator_shift(&mut self, shift: f64) {
+        self.projector.set_indicator_shift(shift);
+        self.stencil_pose = None;
+    }
+
+    /// Builder form of [`Particle::set_coupling`].
+    pub fn with_coupling(mut self, coupling: Coupling) -> Self {
+        self.set_coupling(coupling);
+        self
+    }
+
+    /// Rebuild the stencil at the current pose, unless it is already there;
+    /// with [`Coupling::Multiplier`] the multiplier is carried along
+    /// ([`RigidProjector::rebuild_transported`]).
+    fn sync_stencil(&mut self, grid: &Grid) -> Result<(), RigidError> {
+        let pose = (self.center, self.angle);
+        if self.stencil_pose == Some(pose) {
+            return Ok(());
+        }
+        self.projector.rebuild_transported(
+            grid,
+            &self.shape,
+            self.motion,
+            self.center,
+            self.angle,
+        )?;
+        self.stencil_pose = Some(pose);
+        Ok(())
+    }
+
+    /// Before the fluid step: bring the stencil (and, with
+    /// [`Coupling::Multiplier`], the carried multiplier `f_lambda`) to the
+    /// current pose and add `f_lambda` (N/m^3) into the body-force fields
+    /// `fu`, `fv` (u and v points of `grid`). Adds nothing with
+    /// [`Coupling::Projection`]. Returns whether anything was added.
+    pub fn add_multiplier_force(
+        &mut self,
+        grid: &Grid,
+        fu: &mut Field,
+        fv: &mut Field,
+    ) -> Result<bool, RigidError> {
+        if self.coupling != Coupling::Multiplier {
+            return Ok(false);
+        }
+        self.sync_stencil(grid)?;
+        self.projector.add_multiplier_force(fu, fv)?;
+        let (f, t, _) = self.projector.multiplier_totals();
+        self.applied = Some((f, t));
+        Ok(true)
+    }
+
+    /// Net force (N/m), torque about the centre (N) and size `sum |f| h^2`
+    /// (N/m) of the carried multiplier, see [`RigidProjector::multiplier_totals`].
+    pub fn multiplier_totals(&self) -> ([f64; 2], f64, f64) {
+        self.projector.multiplier_totals()
     }
 
     /// Replace the wall repulsion parameters.
@@ -307,17 +440,18 @@ impl Particle {
     ) -> Result<ProjectionResult, RigidError> {
         positive("fluid density rho", rho)?;
         positive("time step dt", dt)?;
-        self.projector
-            .build_stencil(grid, &self.shape, self.center, self.angle)?;
+        self.sync_stencil(grid)?;
         let res = self.projector.project(self.motion, u, v, rho, dt)?;
         let m = self.mass(rho);
         let i = self.moment_of_inertia(rho);
-        self.holding_force = res.lambda_force;
-        self.holding_torque = res.lambda_torque;
+        // The carried multiplier acted on the fluid in this step too.
+        let (cf, ct) = self.applied.take().unwrap_or(([0.0; 2], 0.0));
+        self.holding_force = [res.lambda_force[0] + cf[0], res.lambda_force[1] + cf[1]];
+        self.holding_torque = res.lambda_torque + ct;
         for k in 0..2 {
-            self.force[k] = m * (res.velocity[k] - self.velocity[k]) / dt - res.lambda_force[k];
+            self.force[k] = m * (res.velocity[k] - self.velocity[k]) / dt - self.holding_force[k];
         }
-        self.torque = i * (res.omega - self.omega) / dt - res.lambda_torque;
+        self.torque = i * (res.omega - self.omega) / dt - self.holding_torque;
         self.velocity = res.velocity;
         self.omega = res.omega;
         let dvy = self.apply_wall_repulsion(grid, rho, dt)?;
