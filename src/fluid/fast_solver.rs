@@ -13,6 +13,7 @@
 //! complex values a row), so the Thomas sweeps run over all wavenumbers at once
 //! with unit stride.
 
+use super::simd::duplicated;
 use crate::grid::Field;
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -193,7 +194,8 @@ pub fn inverse_field(
 pub struct WallFactors {
     /// Off-diagonal `beta / h^2`.
     pub off: f64,
-    /// `1 / pivot`, `[row][k]`.
+    /// `1 / pivot`, `[row][k]`, each value twice (`[c0, c0, c1, c1, ...]`,
+    /// `2 nk` a row) to multiply interleaved complex rows lane by lane.
     pub inv: Vec<f64>,
     /// Whether the k = 0 row 0 is pinned (singular Poisson).
     pub pinned: bool,
@@ -227,7 +229,7 @@ impl WallFactors {
         }
         Self {
             off,
-            inv,
+            inv: duplicated(&inv),
             pinned: false,
             nk,
         }
@@ -255,16 +257,16 @@ impl WallFactors {
         }
         Self {
             off,
-            inv,
+            inv: duplicated(&inv),
             pinned,
             nk,
         }
     }
 
-    /// `inv` of row `j` (`nk` values).
+    /// `inv` of row `j` (`2 nk` values, duplicated).
     #[inline]
     pub fn row(&self, j: usize) -> &[f64] {
-        &self.inv[j * self.nk..(j + 1) * self.nk]
+        &self.inv[2 * j * self.nk..2 * (j + 1) * self.nk]
     }
 }
 

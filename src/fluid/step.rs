@@ -19,7 +19,7 @@ use super::fast_solver::{
     GhostY, RowBuffers, RowFft, WallFactors, YBoundary, YSolver, fill_ghosts, forward_field,
     inverse_field,
 };
-use super::simd::avx2_dispatch;
+use super::simd::{Lanes, as_f64, as_f64_mut, avx2_dispatch, complex_planes};
 use crate::grid::{Field, Grid};
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -120,6 +120,9 @@ struct WallSweeps {
     u: WallFactors,
     v: WallFactors,
     p: WallFactors,
+    /// `D_x^+` and `D_x^-` as planes for [`Lanes::cmul`].
+    dxp: DxPlanes,
+    dxm: DxPlanes,
     /// A zero spectral row, the value beyond the first or last row.
     zero: Vec<Complex64>,
 }
@@ -193,12 +196,12 @@ impl RhsInputs<'_> {
 
 /// Row `j` of `a` (`nk` values a row), mutable, and row `j + 1`, or `zero` past the end.
 #[inline]
-fn row_and_next<'a>(
-    a: &'a mut [Complex64],
+fn row_and_next<'a, T>(
+    a: &'a mut [T],
     nk: usize,
     j: usize,
-    zero: &'a [Complex64],
-) -> (&'a mut [Complex64], &'a [Complex64]) {
+    zero: &'a [T],
+) -> (&'a mut [T], &'a [T]) {
     let (lo, hi) = a.split_at_mut((j + 1) * nk);
     let next = if hi.len() >= nk { &hi[..nk] } else { zero };
     (&mut lo[j * nk..], next)
@@ -206,12 +209,12 @@ fn row_and_next<'a>(
 
 /// Row `j` of `a`, mutable, and row `j - 1`, or `zero` for `j = 0`.
 #[inline]
-fn row_and_prev<'a>(
-    a: &'a mut [Complex64],
+fn row_and_prev<'a, T>(
+    a: &'a mut [T],
     nk: usize,
     j: usize,
-    zero: &'a [Complex64],
-) -> (&'a mut [Complex64], &'a [Complex64]) {
+    zero: &'a [T],
+) -> (&'a mut [T], &'a [T]) {
     let (lo, hi) = a.split_at_mut(j * nk);
     let prev = if j == 0 { zero } else { &lo[(j - 1) * nk..] };
     (&mut hi[..nk], prev)
@@ -236,50 +239,94 @@ struct SweepCoef {
     scale: f64,
 }
 
-avx2_dispatch!(
-    /// Sweep 1, u row: `d_j = rhs_j - D_x^- p_j`, then `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`.
-    fn eliminate_u_row(s: &mut [Complex64], prev: &[Complex64], p: &[Complex64], dxm: &[Complex64], inv: &[f64], off: f64)
-        => eliminate_u_impl
-);
+/// Runs the block kernel `$f::<L>(args.., i)` over the f64 offsets `0..$m` of
+/// interleaved complex rows: blocks of 8 doubles (two AVX2 vectors), each
+/// closed by [`block_boundary`](super::simd::block_boundary), then single
+/// complex numbers for the tail.
+macro_rules! over_blocks {
+    ($m:expr, $f:ident $(::<$g:ident>)? ($($a:expr),* $(,)?)) => {{
+        let m = $m;
+        let mut i = 0;
+        while i + 8 <= m {
+            $f::<$($g,)? 8>($($a,)* i);
+            $crate::fluid::simd::block_boundary();
+            i += 8;
+        }
+        while i < m {
+            $f::<$($g,)? 2>($($a,)* i);
+            i += 2;
+        }
+    }};
+}
 
-#[inline(always)]
-fn eliminate_u_impl(
-    s: &mut [Complex64],
-    prev: &[Complex64],
-    p: &[Complex64],
-    dxm: &[Complex64],
-    inv: &[f64],
-    off: f64,
-) {
-    let n = s.len();
-    let (prev, p, dxm, inv) = (&prev[..n], &p[..n], &dxm[..n], &inv[..n]);
-    for k in 0..n {
-        let d = s[k] - dxm[k] * p[k];
-        s[k] = (d - prev[k] * off) * inv[k];
+/// A complex x-derivative factor `D_x^{+/-}` as the planes of [`Lanes::cmul`].
+struct DxPlanes {
+    re: Vec<f64>,
+    im: Vec<f64>,
+}
+
+impl DxPlanes {
+    fn new(d: &[Complex64]) -> Self {
+        let (re, im) = complex_planes(d);
+        Self { re, im }
+    }
+
+    /// `D x` for the `L` doubles of `x` at offset `i`.
+    #[inline(always)]
+    fn apply<const L: usize>(&self, x: Lanes<L>, i: usize) -> Lanes<L> {
+        x.cmul(Lanes::load(&self.re, i), Lanes::load(&self.im, i))
     }
 }
 
 avx2_dispatch!(
+    /// Sweep 1, u row: `d_j = rhs_j - D_x^- p_j`, then `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`.
+    /// All rows are f64 views of complex rows; `inv` duplicated.
+    fn eliminate_u_row(s: &mut [f64], prev: &[f64], p: &[f64], dxm: &DxPlanes, inv: &[f64], off: f64)
+        => eliminate_u_impl
+);
+
+#[inline(always)]
+fn eliminate_u_impl(s: &mut [f64], prev: &[f64], p: &[f64], dxm: &DxPlanes, inv: &[f64], off: f64) {
+    #[inline(always)]
+    fn block<const L: usize>(
+        s: &mut [f64],
+        prev: &[f64],
+        p: &[f64],
+        dxm: &DxPlanes,
+        inv: &[f64],
+        off: f64,
+        i: usize,
+    ) {
+        let d = Lanes::<L>::load(s, i) - dxm.apply(Lanes::load(p, i), i);
+        ((d - Lanes::load(prev, i) * off) * Lanes::load(inv, i)).store(s, i);
+    }
+    let m = s.len();
+    let (prev, p, inv) = (&prev[..m], &p[..m], &inv[..m]);
+    over_blocks!(m, block(s, prev, p, dxm, inv, off));
+}
+
+avx2_dispatch!(
     /// Sweep 1, v row: `d_j = rhs_j - (p_j - p_{j-1})/h`, then
-    /// `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`; `p = [p_j, p_{j-1}]`.
-    fn eliminate_v_row(s: &mut [Complex64], prev: &[Complex64], p: [&[Complex64]; 2], inv_h: f64, inv: &[f64], off: f64)
+    /// `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`; `p = [p_j, p_{j-1}]` (f64 views).
+    fn eliminate_v_row(s: &mut [f64], prev: &[f64], p: [&[f64]; 2], inv_h: f64, inv: &[f64], off: f64)
         => eliminate_v_impl
 );
 
 #[inline(always)]
 fn eliminate_v_impl(
-    s: &mut [Complex64],
-    prev: &[Complex64],
-    p: [&[Complex64]; 2],
+    s: &mut [f64],
+    prev: &[f64],
+    p: [&[f64]; 2],
     inv_h: f64,
     inv: &[f64],
     off: f64,
 ) {
-    let n = s.len();
-    let (prev, pc, pm, inv) = (&prev[..n], &p[0][..n], &p[1][..n], &inv[..n]);
-    for k in 0..n {
-        let d = s[k] - (pc[k] - pm[k]) * inv_h;
-        s[k] = (d - prev[k] * off) * inv[k];
+    let m = s.len();
+    let (prev, pc, pm, inv) = (&prev[..m], &p[0][..m], &p[1][..m], &inv[..m]);
+    // Real coefficients only: one plain vertical loop.
+    for i in 0..m {
+        let d = s[i] - (pc[i] - pm[i]) * inv_h;
+        s[i] = (d - prev[i] * off) * inv[i];
     }
 }
 
@@ -287,81 +334,108 @@ avx2_dispatch!(
     /// Sweep 2, row `j > 0`: back substitution of u* and v*
     /// (`x_j = d'_j - off inv_j x_{j+1}`), `div_j = D_x^+ u*_j + (v*_{j+1} - v*_j)/h`,
     /// and the top-down Poisson elimination `phi'_j = (rho/dt div_j - off phi'_{j+1}) inv_j`.
-    /// `cur = [u_j, v_j, phi_j]`, `up` = the same at `j + 1`, `inv = [u, v, Poisson]` factors.
-    fn descend_row(k: &SweepCoef, cur: [&mut [Complex64]; 3], up: [&[Complex64]; 3], inv: [&[f64]; 3], dxp: &[Complex64])
+    /// `cur = [u_j, v_j, phi_j]`, `up` = the same at `j + 1`, `inv = [u, v, Poisson]` factors
+    /// (f64 views, `inv` duplicated).
+    fn descend_row(k: &SweepCoef, cur: [&mut [f64]; 3], up: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxPlanes)
         => descend_impl::<true>
 );
 avx2_dispatch!(
     /// [`descend_row`] for row 0, whose lower v face is the wall (v = 0, not solved for).
-    fn descend_row_wall(k: &SweepCoef, cur: [&mut [Complex64]; 3], up: [&[Complex64]; 3], inv: [&[f64]; 3], dxp: &[Complex64])
+    fn descend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 3], up: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxPlanes)
         => descend_impl::<false>
 );
 
 #[inline(always)]
 fn descend_impl<const V: bool>(
     k: &SweepCoef,
-    cur: [&mut [Complex64]; 3],
-    up: [&[Complex64]; 3],
+    cur: [&mut [f64]; 3],
+    up: [&[f64]; 3],
     inv: [&[f64]; 3],
-    dxp: &[Complex64],
+    dxp: &DxPlanes,
 ) {
-    let [u, v, phi] = cur;
-    let n = u.len();
-    let (v, phi) = (&mut v[..n], &mut phi[..n]);
-    let (u_up, v_up, phi_up) = (&up[0][..n], &up[1][..n], &up[2][..n]);
-    let (inv_u, inv_v, inv_p, dxp) = (&inv[0][..n], &inv[1][..n], &inv[2][..n], &dxp[..n]);
-    for i in 0..n {
-        let uk = u[i] - u_up[i] * (k.off_u * inv_u[i]);
-        u[i] = uk;
-        let vk = if V {
-            let vk = v[i] - v_up[i] * (k.off_v * inv_v[i]);
-            v[i] = vk;
-            vk
-        } else {
-            v[i]
-        };
-        let div = dxp[i] * uk + (v_up[i] - vk) * k.inv_h;
-        phi[i] = (div * k.a - phi_up[i] * k.off_p) * inv_p[i];
+    #[inline(always)]
+    fn block<const V: bool, const L: usize>(
+        k: &SweepCoef,
+        [u, v, phi]: [&mut [f64]; 3],
+        [u_up, v_up, phi_up]: [&[f64]; 3],
+        [inv_u, inv_v, inv_p]: [&[f64]; 3],
+        dxp: &DxPlanes,
+        i: usize,
+    ) {
+        let uk = Lanes::<L>::load(u, i) - Lanes::load(u_up, i) * (Lanes::load(inv_u, i) * k.off_u);
+        uk.store(u, i);
+        let v_up = Lanes::load(v_up, i);
+        let mut vk = Lanes::load(v, i);
+        if V {
+            vk = vk - v_up * (Lanes::load(inv_v, i) * k.off_v);
+            vk.store(v, i);
+        }
+        let div = dxp.apply(uk, i) + (v_up - vk) * k.inv_h;
+        ((div * k.a - Lanes::load(phi_up, i) * k.off_p) * Lanes::load(inv_p, i)).store(phi, i);
     }
+    let [u, v, phi] = cur;
+    let m = u.len();
+    let (v, phi) = (&mut v[..m], &mut phi[..m]);
+    let up = up.map(|r| &r[..m]);
+    let inv = inv.map(|r| &r[..m]);
+    over_blocks!(
+        m,
+        block::<V>(k, [&mut *u, &mut *v, &mut *phi], up, inv, dxp)
+    );
 }
 
 avx2_dispatch!(
     /// Sweep 3, row `j > 0`: Poisson back substitution `phi_j = phi'_j - off inv_j phi_{j-1}`,
     /// `p_j += phi_j - (mu/2) div_j` with `div_j` from u*, v*, and the projection
     /// `u_j -= (dt/rho) D_x^- phi_j`, `v_j -= (dt/rho) (phi_j - phi_{j-1})/h`, both times `scale`.
-    /// `cur = [phi_j, u_j, v_j, p_j]`, `near = [phi_{j-1} (final), v*_{j+1}]`, `d = [D_x^+, D_x^-]`.
-    fn ascend_row(k: &SweepCoef, cur: [&mut [Complex64]; 4], near: [&[Complex64]; 2], inv_p: &[f64], d: [&[Complex64]; 2])
+    /// `cur = [phi_j, u_j, v_j, p_j]`, `near = [phi_{j-1} (final), v*_{j+1}]`, `d = [D_x^+, D_x^-]`
+    /// (f64 views, `inv_p` duplicated).
+    fn ascend_row(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxPlanes; 2])
         => ascend_impl::<true>
 );
 avx2_dispatch!(
     /// [`ascend_row`] for row 0, whose lower v face is the wall (left untouched).
-    fn ascend_row_wall(k: &SweepCoef, cur: [&mut [Complex64]; 4], near: [&[Complex64]; 2], inv_p: &[f64], d: [&[Complex64]; 2])
+    fn ascend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxPlanes; 2])
         => ascend_impl::<false>
 );
 
 #[inline(always)]
 fn ascend_impl<const V: bool>(
     k: &SweepCoef,
-    cur: [&mut [Complex64]; 4],
-    near: [&[Complex64]; 2],
+    cur: [&mut [f64]; 4],
+    near: [&[f64]; 2],
     inv_p: &[f64],
-    d: [&[Complex64]; 2],
+    d: [&DxPlanes; 2],
 ) {
-    let [phi, u, v, p] = cur;
-    let n = phi.len();
-    let (u, v, p) = (&mut u[..n], &mut v[..n], &mut p[..n]);
-    let (phi_dn, v_up, inv_p) = (&near[0][..n], &near[1][..n], &inv_p[..n]);
-    let (dxp, dxm) = (&d[0][..n], &d[1][..n]);
-    for i in 0..n {
-        let ph = phi[i] - phi_dn[i] * (k.off_p * inv_p[i]);
-        phi[i] = ph;
-        let div = dxp[i] * u[i] + (v_up[i] - v[i]) * k.inv_h;
-        p[i] += ph - div * k.hm;
-        u[i] = (u[i] - dxm[i] * ph * k.c) * k.scale;
+    #[inline(always)]
+    fn block<const V: bool, const L: usize>(
+        k: &SweepCoef,
+        [phi, u, v, p]: [&mut [f64]; 4],
+        [phi_dn, v_up]: [&[f64]; 2],
+        inv_p: &[f64],
+        [dxp, dxm]: [&DxPlanes; 2],
+        i: usize,
+    ) {
+        let phi_dn = Lanes::<L>::load(phi_dn, i);
+        let ph = Lanes::load(phi, i) - phi_dn * (Lanes::load(inv_p, i) * k.off_p);
+        ph.store(phi, i);
+        let (uk, vk) = (Lanes::load(u, i), Lanes::load(v, i));
+        let div = dxp.apply(uk, i) + (Lanes::load(v_up, i) - vk) * k.inv_h;
+        (Lanes::load(p, i) + (ph - div * k.hm)).store(p, i);
+        ((uk - dxm.apply(ph, i) * k.c) * k.scale).store(u, i);
         if V {
-            v[i] = (v[i] - (ph - phi_dn[i]) * k.ch) * k.scale;
+            ((vk - (ph - phi_dn) * k.ch) * k.scale).store(v, i);
         }
     }
+    let [phi, u, v, p] = cur;
+    let m = phi.len();
+    let (u, v, p) = (&mut u[..m], &mut v[..m], &mut p[..m]);
+    let near = near.map(|r| &r[..m]);
+    let inv_p = &inv_p[..m];
+    over_blocks!(
+        m,
+        block::<V>(k, [&mut *phi, &mut *u, &mut *v, &mut *p], near, inv_p, d)
+    );
 }
 
 impl FluidSolver {
@@ -398,6 +472,8 @@ impl FluidSolver {
             u: WallFactors::bottom_up(nx, ny, h, alpha, beta, -1.0),
             v: WallFactors::bottom_up(nx, ny - 1, h, alpha, beta, 0.0),
             p: WallFactors::top_down(nx, ny, h, 0.0, 1.0, 1.0),
+            dxp: DxPlanes::new(&dxp),
+            dxm: DxPlanes::new(&dxm),
             zero: vec![Complex64::new(0.0, 0.0); nk],
         });
         Self {
@@ -551,7 +627,7 @@ impl FluidSolver {
         let sw = self.sweeps.as_ref().expect("walls");
         let (fu, fv, fp) = (&sw.u, &sw.v, &sw.p);
         let zero = &sw.zero[..nk];
-        let (fft, dxm, dxp) = (&self.fft, &self.dxm[..nk], &self.dxp[..nk]);
+        let (fft, dxm, dxp) = (&self.fft, &sw.dxm, &sw.dxp);
         let stride = state.u.stride;
         let p_hat = &mut state.p_hat;
 
@@ -574,7 +650,8 @@ impl FluidSolver {
                     } else {
                         &done[(j - 1) * nk..j * nk]
                     };
-                    eliminate_u_row(s, prev, &ph[j * nk..(j + 1) * nk], dxm, fu.row(j), fu.off);
+                    let p = as_f64(&ph[j * nk..(j + 1) * nk]);
+                    eliminate_u_row(as_f64_mut(s), as_f64(prev), p, dxm, fu.row(j), fu.off);
                 }
             };
             let sweep_v = move || {
@@ -586,7 +663,8 @@ impl FluidSolver {
                     fft.forward_row(work, s, scratch);
                     // Row 0 of sv is the wall (zero): the first unknown has no predecessor.
                     let prev = &done[(j - 1) * nk..j * nk];
-                    let p = [&ph[j * nk..(j + 1) * nk], &ph[(j - 1) * nk..j * nk]];
+                    let p = [&ph[j * nk..(j + 1) * nk], &ph[(j - 1) * nk..j * nk]].map(as_f64);
+                    let (s, prev) = (as_f64_mut(s), as_f64(prev));
                     eliminate_v_row(s, prev, p, inv_h, fv.row(j - 1), fv.off);
                 }
             };
@@ -614,11 +692,13 @@ impl FluidSolver {
             let (phi, phi_up) = row_and_next(sphi, nk, j, zero);
             let (v, v_up) = row_and_next(sv, nk, j, zero);
             let inv = [fu.row(j), fv.row(j.max(1) - 1), fp.row(j)];
+            let up = [u_up, v_up, phi_up].map(as_f64);
+            let cur = [as_f64_mut(u), as_f64_mut(v), as_f64_mut(&mut *phi)];
             if j > 0 {
-                descend_row(&sc, [u, v, phi], [u_up, v_up, phi_up], inv, dxp);
+                descend_row(&sc, cur, up, inv, dxp);
             } else {
                 // v row 0 is the wall, v = 0.
-                descend_row_wall(&sc, [u, v, phi], [u_up, v_up, phi_up], inv, dxp);
+                descend_row_wall(&sc, cur, up, inv, dxp);
                 if fp.pinned {
                     phi[0] = Complex64::new(0.0, 0.0);
                 }
@@ -633,10 +713,17 @@ impl FluidSolver {
             let u = &mut su[j * nk..(j + 1) * nk];
             let p = &mut p_hat[j * nk..(j + 1) * nk];
             let d = [dxp, dxm];
+            let cur = [
+                as_f64_mut(phi),
+                as_f64_mut(&mut *u),
+                as_f64_mut(&mut *v),
+                as_f64_mut(p),
+            ];
+            let near = [phi_dn, v_up].map(as_f64);
             if j > 0 {
-                ascend_row(&sc, [phi, u, v, p], [phi_dn, v_up], fp.row(j), d);
+                ascend_row(&sc, cur, near, fp.row(j), d);
             } else {
-                ascend_row_wall(&sc, [phi, u, v, p], [phi_dn, v_up], fp.row(j), d);
+                ascend_row_wall(&sc, cur, near, fp.row(j), d);
             }
             if inline_fft {
                 let out = &mut state.u.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
