@@ -66,8 +66,8 @@ enum Command {
         /// fluid by the full immersed boundary method, as the paper does).
         #[arg(long, default_value = "energy")]
         method: String,
-        /// For --method ib: simulated time limit (ms).
-        #[arg(long, default_value_t = 2.0)]
+        /// For --method ib: simulated time limit (ms); the run stops earlier once settled.
+        #[arg(long, default_value_t = 10.0)]
         ib_max_ms: f64,
         /// Write shape.csv (and summary.json) here.
         #[arg(long)]
@@ -231,7 +231,8 @@ fn rest_shape_cmd(
             (
                 r.nodes,
                 serde_json::json!({"simulated_ms": r.time * 1e3, "steps": r.steps,
-                    "deflation_reached": r.deflation_reached}),
+                    "deflation_reached": r.deflation_reached, "converged": r.converged,
+                    "dt_s": r.dt, "grid": [r.grid.0, r.grid.1]}),
             )
         }
         other => {

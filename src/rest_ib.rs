@@ -4,39 +4,54 @@
 //!
 //! # Procedure ([`deflate_in_fluid_with`])
 //!
-//! 1. The cell (`k_l`, `k_b`, `k_s`, N, R0 of the given [`CellConfig`]) starts
-//!    as the *same* seeded circle as the minimiser,
-//!    [`seeded_circle`]`(R0, N, eps)` (`r = R0 (1 + eps cos 2 phi)`, default
-//!    `eps = 1e-3`), at the centre of a square box of quiescent fluid
+//! 1. The cell (`k_l`, `k_b`, `k_s`, N, R0 of the given [`CellConfig`], the
+//!    paper's constants unchanged) starts as the *same* seeded circle as the
+//!    minimiser, [`seeded_circle`]`(R0, N, eps)` (`r = R0 (1 + eps cos 2 phi)`,
+//!    default `eps = 1e-3`), at the centre of a square box of quiescent fluid
 //!    (periodic in x, walls at the top and bottom; the paper's fluid).
-//! 2. The target area of the penalty `G_s = k_s/2 ((s - s_e)/s_e)^2` is
-//!    ramped quasi-statically from the seeded polygon's area `s_0` down to
-//!    `s* pi R0^2` over `ramp_time` with the smoothstep
-//!    `s_e(t) = s_0 - (s_0 - s* pi R0^2) w(t / ramp_time)`,
-//!    `w(x) = 3x^2 - 2x^3`, and then held. (The constants are not changed:
-//!    only the target is moved, so the end state is the same critical point
-//!    of `E_l + E_b + G_s`.) Switching the target at once instead
-//!    (`ramp_time = 0`) starts with a penalty pressure
-//!    `k_s (s - s_e)/s_e^2 ~ 1e6 Pa`, which buckles the perfect circle into a
-//!    high mode (a symmetric multi-lobed star) before it can elongate; the
-//!    slow ramp keeps the compression small, so the membrane follows the
-//!    lowest (mode-2) buckling path, as the minimiser does.
+//! 2. The target area `s_e` of the penalty `G_s = k_s/2 ((s - s_e)/s_e)^2` is
+//!    set to `s* pi R0^2`, at once by default (`ramp_time = 0`), or ramped
+//!    from the seeded polygon's area `s_0` over `ramp_time` with the smoothstep
+//!    `s_e(t) = s_0 - (s_0 - s* pi R0^2) w(t / ramp_time)`, `w(x) = 3x^2 - 2x^3`,
+//!    and then held.
 //! 3. The cell moves by the explicit IB coupling (spread `-dE/dX`, fluid
 //!    step, interpolate, `X += dt U`) at the measured stable dt of
-//!    [`crate::membrane::coupling::explicit_stable_dt`] times `time.safety`.
+//!    [`crate::membrane::coupling::explicit_stable_dt`] times `time.safety`
+//!    (2.5e-8 s at s* = 0.481, 3.1e-8 s at 0.9 on the paper's grid).
 //!    An IB membrane is slightly permeable: fluid leaks through it at a rate
-//!    set by the pressure jump, so the enclosed area follows the (ramped)
-//!    penalty with a lag (the area lags by about the ramp rate times the
-//!    leak time, ~0.1 ms at the paper's grid).
-//! 4. After the ramp the run stops when the area is within `area_tol` of
+//!    set by the pressure jump, so the enclosed area follows the penalty
+//!    (`k_s (s - s_e)/s_e^2 ~ 1e6 Pa` at the start for s* = 0.481) with a
+//!    delay: at the paper's grid the area is within 0.5 % of `s_e` after
+//!    0.5 ms (s* = 0.481); at s* = 0.9 (smaller pressure) within 0.1 % after 3 ms.
+//! 4. The run stops (after the ramp) when the area is within `area_tol` of
 //!    `s* pi R0^2` and no node moved by more than `shape_tol` (m) over the
-//!    last `check_every` (s) of simulated time, or at `max_time`.
+//!    last `check_every` (s) of simulated time, or at `max_time`;
+//!    [`IbRestShape::converged`] says which.
 //!
-//! The steady state has zero node velocity, which for the (positive definite)
-//! IB mobility means zero node force: a critical point of the same energy as
-//! the minimiser. The box and grid only shape the path, not the end state, so
-//! a coarser grid and a smaller box than the paper's are used by default
-//! (see [`IbDeflateOptions`]).
+//! The steady state has zero node velocity, which for the IB mobility (nodes
+//! 1.5 h apart) means zero node force: a critical point of the same energy as
+//! the minimiser. The box only shapes the path, so the default box is 12.5 um
+//! (a quarter of the paper's 25 x 25 um area, 4x faster); the grid is the
+//! paper's (h = 0.156 um).
+//!
+//! # What was measured (paper constants, N = 76)
+//!
+//! * The area settles before the shape. Half a millisecond in (area 99.5 %
+//!   deflated) the cell is still a transient multi-lobed star (long axis
+//!   ~4.4-5.7 um); it then elongates and reaches the minimiser's outline. The
+//!   unseeded circle in the paper's 25 um box gets there as well (7.642 um
+//!   long, 2.02 um short, settled at 1.35 ms); the seed makes it slightly
+//!   faster. Default options: s* = 0.481: long 7.641 um, short 1.990 um,
+//!   biconcave, settled at 1.45 ms (minimiser 7.653 / 1.984 um, outlines
+//!   within 9 nm); s* = 0.9: long 6.808, short 3.948 um, settled at 3.05 ms
+//!   (minimiser 6.827 / 3.949 um, within 12 nm).
+//! * Ramping the target (0.3-1 ms) does not help: the lag of the leaky area
+//!   makes the pressure large anyway, the ring passes through crumpled
+//!   states (bending energy up to ~1e-8 J/m against 9.3e-11 at the minimum)
+//!   and settles more slowly (1 ms ramp: still 2.058 um short at 3 ms).
+//! * A coarser grid (3.2 cells/um, nodes 0.74 h apart) does not settle:
+//!   node-scale wrinkles are invisible to the grid, so they never relax
+//!   (long axis 5.7-6.8 um after 3-13 ms).
 
 use crate::config::{CellConfig, config_error};
 use crate::membrane::geometry;
@@ -47,15 +62,15 @@ use crate::simulation::{SimError, Simulation};
 #[derive(Debug, Clone, PartialEq)]
 pub struct IbDeflateOptions {
     /// Time (s) over which the target area is ramped from the start area to
-    /// `s* pi R0^2` (smoothstep); 0: at once.
+    /// `s* pi R0^2` (smoothstep); 0 (default): at once (see the module docs).
     pub ramp_time: f64,
     /// Simulated time limit (s), ramp included.
     pub max_time: f64,
-    /// Side of the square fluid box (um).
+    /// Side of the square fluid box (um); default 12.5 (the paper: 25).
     pub box_um: f64,
-    /// Grid cells per um (the paper: 6.4, h = 0.156 um).
+    /// Grid cells per um; default the paper's 6.4 (h = 0.156 um).
     pub cells_per_um: f64,
-    /// Amplitude `eps` of the mode-2 seed (as in the minimiser).
+    /// Amplitude `eps` of the mode-2 seed; default 1e-3, as in the minimiser.
     pub perturbation: f64,
     /// Relative area tolerance `|s/s_e - 1|` of the stop test.
     pub area_tol: f64,
@@ -68,10 +83,10 @@ pub struct IbDeflateOptions {
 impl Default for IbDeflateOptions {
     fn default() -> Self {
         Self {
-            ramp_time: 2e-3,
+            ramp_time: 0.0,
             max_time: 10e-3,
             box_um: 12.5,
-            cells_per_um: 3.2,
+            cells_per_um: 6.4,
             perturbation: 1e-3,
             area_tol: 1e-3,
             shape_tol: 1e-9,
@@ -124,6 +139,16 @@ fn smoothstep(x: f64) -> f64 {
 pub fn deflate_in_fluid_with(
     cell: &CellConfig,
     opt: &IbDeflateOptions,
+) -> Result<IbRestShape, SimError> {
+    deflate_in_fluid_watch(cell, opt, &mut |_| {})
+}
+
+/// [`deflate_in_fluid_with`], calling `watch` with the simulation at every
+/// stop test (every `opt.check_every` of simulated time).
+pub fn deflate_in_fluid_watch(
+    cell: &CellConfig,
+    opt: &IbDeflateOptions,
+    watch: &mut dyn FnMut(&Simulation),
 ) -> Result<IbRestShape, SimError> {
     let bad = |k: &str, v: f64| {
         if v.is_finite() && v >= 0.0 {
@@ -197,6 +222,7 @@ pub fn deflate_in_fluid_with(
                 .map(|(p, q)| (p[0] - q[0]).hypot(p[1] - q[1]))
                 .fold(0.0, f64::max);
             last = nodes.clone();
+            watch(&sim);
             if sim.time >= opt.ramp_time
                 && ((a - se) / se).abs() < opt.area_tol
                 && last_motion < opt.shape_tol
