@@ -354,6 +354,15 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
     for line in sim.describe_bodies() {
         eprintln!("  {line}");
     }
+    if sim.config.time.skip_stability_check
+        && let Some((name, lim)) = sim.dt_limits.iter().find(|l| sim.dt > l.1)
+    {
+        eprintln!(
+            "  warning: dt = {:.4e} ms is beyond the {name} limit {:.4e} ms (time.skip_stability_check)",
+            sim.dt * 1e3,
+            lim * 1e3
+        );
+    }
     if check {
         print!("{}", sim.config.to_toml());
         return Ok(0);
@@ -409,7 +418,7 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
     let summary = sim.summary(status, message.clone(), wall);
     write_json(&dir.join("summary.json"), &summary)?;
     eprintln!(
-        "{}: {} at t = {:.4} ms after {} steps in {:.1} s ({:.2} s per simulated ms); u_max = {:.5} m/s; output in {}",
+        "{}: {} at t = {:.4} ms after {} steps in {:.1} s ({:.2} s per simulated ms); u_max = {}; output in {}",
         summary.case,
         match status {
             RunStatus::Completed => "completed",
@@ -420,7 +429,11 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
         summary.steps,
         wall,
         summary.wall_seconds_per_ms,
-        summary.max_velocity_m_s,
+        if summary.max_velocity_m_s.is_finite() {
+            format!("{:.5} m/s", summary.max_velocity_m_s)
+        } else {
+            "not finite".into()
+        },
         dir.display()
     );
     if let Some(m) = message {

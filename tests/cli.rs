@@ -225,3 +225,37 @@ fn the_paper_channel_reaches_its_poiseuille_maximum() {
     assert_eq!(profile.lines().count(), 65);
     assert!((umax - 0.075).abs() / 0.075 < 0.005, "u_max {umax}");
 }
+
+/// A run that blows up stops with status "diverged", exit code 3, and keeps its outputs.
+#[test]
+fn a_diverging_run_exits_3_and_keeps_its_outputs() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write_config(
+        d.path(),
+        &format!(
+            "{SMALL}\n[[cell]]\ncenter_um = [5.0, 5.0]\nangle_deg = 45.0\nbending_multiple = 100.0\n"
+        ),
+    );
+    let out = d.path().join("out");
+    let o = rbcflow(&[
+        "run",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.membrane_coupling=\"explicit\"",
+        "--set",
+        "time.dt_ms=2e-3",
+        "--set",
+        "time.skip_stability_check=true",
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert!(stderr(&o).contains("warning: dt"), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "diverged");
+    assert!(summary["message"].as_str().unwrap().contains("cell0"));
+    for f in ["config.toml", "history.csv", "shapes.csv", "profile.csv"] {
+        assert!(out.join(f).exists(), "{f} kept");
+    }
+}
