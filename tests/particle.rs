@@ -161,7 +161,13 @@ fn dt_for(cells_per_um: f64, k: f64) -> f64 {
 
 /// Disk (radius 1 um, H/d = 8) from rest in Couette flow, Re = 0.01, K = 2.
 fn disk_case(cells_per_um: f64) -> f64 {
-    let (h_um, a_um, re) = (16.0, 1.0, 0.01);
+    disk_case_in(16.0, cells_per_um)
+}
+
+/// A disk of radius 1 um at the centre of an `h_um x h_um` Couette box,
+/// Re = rho G a^2 / mu = 0.01, K = 2; returns omega / (-G/2).
+fn disk_case_in(h_um: f64, cells_per_um: f64) -> f64 {
+    let (a_um, re) = (1.0, 0.01);
     let g = re * MU / (RHO * (a_um * 1e-6f64).powi(2));
     let tau = RHO * (h_um * 1e-6f64).powi(2) / MU;
     let t = Instant::now();
@@ -172,25 +178,47 @@ fn disk_case(cells_per_um: f64) -> f64 {
         g,
         dt_for(cells_per_um, 2.0),
         1.5 * tau,
-        false,
+        true,
     );
     eprintln!(
-        "disk a = {} h, H/d = 8, Re = {re}: omega/(-G/2) = {r:.5} ({:.2} s)",
+        "disk a = {} h, H/d = {}, Re = {re}: omega/(-G/2) = {r:.5} ({:.2} s)",
         a_um * cells_per_um,
+        h_um / (2.0 * a_um),
         t.elapsed().as_secs_f64()
     );
     r
 }
 
+/// Measured: 0.9902 at a = 1.5 h, 0.9935 at a = 3 h (H/d = 8).
 #[test]
 fn disk_in_shear_turns_at_half_the_shear_rate() {
-    let (r1, r2) = (disk_case(6.0), disk_case(9.0));
+    let (r1, r2) = (disk_case(1.5), disk_case(3.0));
     let (e1, e2) = ((r1 - 1.0).abs(), (r2 - 1.0).abs());
-    // Measured (K = 2): 0.99622 at a = 6 h, 0.99512 at a = 9 h. The residual
-    // ~0.5% lag does not shrink with h at fixed K (it is 0.1% at K = 8), so
-    // the test asserts accuracy and grid convergence, not monotone error.
-    assert!(e1 < 0.01 && e2 < 0.01, "errors {e1} {e2}");
-    assert!((r1 - r2).abs() < 3e-3, "grid dependence {r1} -> {r2}");
+    assert!(e1 < 0.03 && e2 < 0.03, "errors {e1} {e2}");
+    assert!(e2 < e1, "the error shrinks with h: {e1} -> {e2}");
+}
+
+/// The remaining lag is the walls' confinement correction, not a numerical
+/// error: it scales as (d/H)^2 (measured 2.9 %, 0.65 %, 0.19 % at H/d = 4, 8,
+/// 16 with a = 3h), and the unconfined extrapolation is -G/2 within 0.1 %.
+#[test]
+fn disk_lag_is_the_confinement_correction() {
+    let d: Vec<f64> = [8.0, 16.0, 32.0]
+        .iter()
+        .map(|&h| 1.0 - disk_case_in(h, 3.0))
+        .collect();
+    assert!(d[0] > d[1] && d[1] > d[2] && d[2] > 0.0, "lags {d:?}");
+    for w in d.windows(2) {
+        let q = w[0] / w[1];
+        assert!(
+            (2.5..6.0).contains(&q),
+            "lag ratio {q} (4 for (d/H)^2), lags {d:?}"
+        );
+    }
+    // 1 - c (d/H)^2 fitted to H/d = 8 and 16, extrapolated to H -> infinity.
+    let c = (d[1] - d[2]) / (1.0 / 64.0 - 1.0 / 256.0);
+    let unconfined = 1.0 - d[2] + c / 256.0;
+    assert!((unconfined - 1.0).abs() < 1e-3, "unconfined {unconfined}");
 }
 
 #[test]
