@@ -258,14 +258,16 @@ pub struct ParticleConfig {
     /// "free" or "horizontal" (x-translation and rotation only).
     #[serde(default = "default_motion")]
     pub motion: String,
-    /// "multiplier" (the rigid projection plus the carried Lagrange multiplier,
-    /// accurate at large viscous steps) or "projection" (the projection alone).
+    /// "projection" (the rigid projection after each fluid step) or
+    /// "multiplier" (plus the carried Lagrange multiplier: accurate for
+    /// Jeffery orbits at large viscous steps, but it locks particles in the
+    /// paper's Poiseuille cases; experimental, see the README).
     #[serde(default = "default_particle_coupling")]
     pub coupling: String,
 }
 
 fn default_particle_coupling() -> String {
-    "multiplier".into()
+    "projection".into()
 }
 
 fn default_motion() -> String {

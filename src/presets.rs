@@ -64,7 +64,7 @@ pub fn paper_particle(center_um: [f64; 2], angle_deg: f64, s: f64, motion: &str)
         center_um,
         angle_deg,
         motion: motion.into(),
-        coupling: "multiplier".into(),
+        coupling: "projection".into(),
     }
 }
 

@@ -90,6 +90,9 @@ fn disk_rotation(
         c = 0.5 * h_um
     );
     let mut sim = couette(h_um, h_um, cells_per_um, g, dt, &p, linear_start, true);
+    // The carried multiplier keeps the body its true size at K = 2 (the
+    // projection alone smears it, which hides the confinement correction).
+    sim.particles[0].set_coupling(Coupling::Multiplier);
     let n = (t_end / dt).ceil() as usize;
     let (mut sum, mut cnt) = (0.0, 0);
     for k in 0..n {
@@ -438,7 +441,7 @@ fn free_particle_in_poiseuille_stays_sane() {
 fn multiplier_memory_moves_no_momentum_when_free() {
     let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 5.0]\nangle_deg = 20.0\nmotion = \"free\"";
     let mut sim = poiseuille(p, 3.2);
-    assert_eq!(sim.particles[0].coupling(), Coupling::Multiplier);
+    sim.particles[0].set_coupling(Coupling::Multiplier);
     let n = (1.0e-4 / sim.dt) as usize;
     let (mut worst_f, mut worst_t, mut worst_p) = (0.0f64, 0.0f64, 0.0f64);
     let g = sim.grid.clone();

@@ -59,10 +59,14 @@ pub enum Motion {
 ///   the fluid and are neither corrected nor amplified).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Coupling {
-    /// The rigid projection alone (the smeared, memoryless scheme).
-    Projection,
-    /// Projection plus the carried multiplier `f_lambda` (default).
+    /// The rigid projection alone (the memoryless scheme; default). At large
+    /// `K = mu dt / (rho h^2)` the viscous step smears the body over about
+    /// sqrt(K) cells.
     #[default]
+    Projection,
+    /// Projection plus the carried multiplier `f_lambda` (experimental: exact
+    /// Jeffery periods at large K, but it locks a particle on the centreline
+    /// of the paper's Poiseuille flow, unlike the paper and the projection).
     Multiplier,
 }
 
