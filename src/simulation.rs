@@ -21,6 +21,10 @@ use crate::rigid::{Coupling, Motion, Particle, Shape};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
+/// particle coupled by the plain projection (an accuracy limit).
+pub const PARTICLE_MAX_K: f64 = 20.0;
+
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -167,6 +171,21 @@ impl Simulation {
             let viscous_time = rho * derived.height * derived.height / mu;
             dt_limits.push(("accuracy: viscous time / 200".into(), viscous_time / 200.0));
         }
+        if particles
+            .iter()
+            .any(|p| p.coupling() == Coupling::Projection)
+        {
+            // The implicit viscous step smears a projected particle over about
+            // sqrt(K) cells, K = mu dt / (rho h^2). Measured on
+            // particle-center-elliptic: at K = 82 the oscillation about the
+            // centreline is damped out within 150 ms; at K = 20 it persists
+            // (and grows slightly), as in the paper.
+            let h = derived.h;
+            dt_limits.push((
+                format!("accuracy: particle K = mu dt/(rho h^2) <= {PARTICLE_MAX_K}"),
+                PARTICLE_MAX_K * rho * h * h / mu,
+            ));
+        }
         let start = (safety * derived.dt_advective).min(1e-4);
         let semi_implicit = config.time.membrane_coupling == "semi-implicit";
         for c in cells.iter().filter(|_| !semi_implicit) {
@@ -184,10 +203,13 @@ impl Simulation {
             Some(ms) => {
                 let dt = ms * 1e-3;
                 let ib_only = |n: &str| n.starts_with("explicit IB");
-                if let Some((name, lim)) = dt_limits
-                    .iter()
-                    .find(|l| dt > l.1 && !(config.time.skip_stability_check && ib_only(&l.0)))
-                {
+                // Accuracy limits only guide the automatic choice.
+                let accuracy = |n: &str| n.starts_with("accuracy");
+                if let Some((name, lim)) = dt_limits.iter().find(|l| {
+                    dt > l.1
+                        && !accuracy(&l.0)
+                        && !(config.time.skip_stability_check && ib_only(&l.0))
+                }) {
                     return Err(config_error(
                         "time.dt_ms",
                         format!(
