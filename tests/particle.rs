@@ -156,7 +156,8 @@ fn jeffery_ratio(
 /// over the whole box, which relaxes the velocity inside the particle over
 /// about `sqrt(K)` cells before the projection restores it: the body is
 /// smeared by `O(sqrt(mu dt / rho))`, which made an ellipse tumble 6% fast at
-/// `K = 8` (and it grows with `K`). These tests keep `K <= 2`.
+/// `K = 8` (and it grows with `K`). The accuracy tests keep `K <= 2` unless
+/// they test the carried multiplier, which removes the smearing.
 fn dt_for(cells_per_um: f64, k: f64) -> f64 {
     let h = 1e-6 / cells_per_um;
     k * RHO * h * h / MU
