@@ -16,3 +16,5 @@ pub mod presets;
 pub mod rest_ib;
 pub mod rigid;
 pub mod simulation;
+#[cfg(test)]
+mod testutil;

@@ -126,16 +126,7 @@ pub fn weights(kind: KernelKind, s: f64) -> (i64, [f64; 4]) {
 mod tests {
     use super::*;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::testutil::Lcg;
 
     fn moments(kind: KernelKind, r: f64) -> (f64, f64) {
         let base = r.floor() as i64;

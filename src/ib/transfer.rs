@@ -254,26 +254,14 @@ pub fn support_hits_wall(grid: &Grid, nodes: &[[f64; 2]]) -> bool {
 mod tests {
     use super::*;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn sym(&mut self) -> f64 {
-            2.0 * self.next() - 1.0
-        }
-    }
+    use crate::testutil::Lcg;
 
     const KINDS: [KernelKind; 2] = [KernelKind::Cosine4, KernelKind::Standard4];
 
     fn random_field(f: &mut Field, rng: &mut Lcg) {
         for j in 0..f.rows {
             for x in f.row_mut(j) {
-                *x = rng.sym();
+                *x = rng.sym_amp(1.0);
             }
         }
     }
@@ -310,7 +298,10 @@ mod tests {
     }
 
     fn check_adjoint(g: &Grid, kind: KernelKind, nodes: &[[f64; 2]], rng: &mut Lcg) {
-        let forces: Vec<[f64; 2]> = nodes.iter().map(|_| [rng.sym(), rng.sym()]).collect();
+        let forces: Vec<[f64; 2]> = nodes
+            .iter()
+            .map(|_| [rng.sym_amp(1.0), rng.sym_amp(1.0)])
+            .collect();
         let (mut u, mut v) = (g.new_u(), g.new_v());
         random_field(&mut u, rng);
         random_field(&mut v, rng);
@@ -378,7 +369,10 @@ mod tests {
                     (2.0 * h, g.ly() - 2.0 * h)
                 };
                 let nodes = random_nodes(&g, 100, lo, hi, &mut rng);
-                let forces: Vec<[f64; 2]> = nodes.iter().map(|_| [rng.sym(), rng.sym()]).collect();
+                let forces: Vec<[f64; 2]> = nodes
+                    .iter()
+                    .map(|_| [rng.sym_amp(1.0), rng.sym_amp(1.0)])
+                    .collect();
                 let (mut fu, mut fv) = (g.new_u(), g.new_v());
                 spread(&g, kind, &nodes, &forces, &mut fu, &mut fv).unwrap();
                 let fx: f64 = forces.iter().map(|f| f[0]).sum();

@@ -378,16 +378,7 @@ mod tests {
     use super::*;
     use crate::membrane::rest_shape::rest_shape;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn sym(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            2.0 * ((self.0 >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-        }
-    }
+    use crate::testutil::Lcg;
 
     /// The s* = 0.481 rest shape, moved off the origin and randomly perturbed
     /// by up to 0.1 l0 per coordinate.
@@ -398,8 +389,8 @@ mod tests {
             .iter()
             .map(|q| {
                 [
-                    q[0] + 3e-6 + 0.1 * p.l0 * rng.sym(),
-                    q[1] - 1e-6 + 0.1 * p.l0 * rng.sym(),
+                    q[0] + 3e-6 + 0.1 * p.l0 * rng.sym_amp(1.0),
+                    q[1] - 1e-6 + 0.1 * p.l0 * rng.sym_amp(1.0),
                 ]
             })
             .collect()
@@ -513,7 +504,7 @@ mod tests {
         assert!(asym < 1e-6 * kmax, "asymmetry {asym:e} vs {kmax:e}");
         // Directional check with an independent step and direction.
         let mut rng = Lcg(77);
-        let dir: Vec<f64> = (0..n2).map(|_| rng.sym()).collect();
+        let dir: Vec<f64> = (0..n2).map(|_| rng.sym_amp(1.0)).collect();
         let eps = 3e-4 * p.l0;
         let shift = |s: f64| -> Vec<[f64; 2]> {
             x.iter()

@@ -655,20 +655,7 @@ fn solve_spd<const N: usize>(m: [[f64; N]; N], b: [f64; N]) -> Option<[f64; N]> 
 mod tests {
     use super::*;
 
-    /// Tiny LCG, uniform in [0, 1).
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-        fn sym(&mut self, amp: f64) -> f64 {
-            amp * (2.0 * self.next() - 1.0)
-        }
-    }
+    use crate::testutil::Lcg;
 
     const H: f64 = 1.5625e-7;
 
@@ -702,12 +689,12 @@ mod tests {
         let mut v = g.new_v();
         for j in 0..g.ny {
             for i in 0..g.nx {
-                *u.at_mut(i, j) = rng.sym(amp);
+                *u.at_mut(i, j) = rng.sym_amp(amp);
             }
         }
         for j in 1..g.ny {
             for i in 0..g.nx {
-                *v.at_mut(i, j) = rng.sym(amp);
+                *v.at_mut(i, j) = rng.sym_amp(amp);
             }
         }
         (u, v)
@@ -770,7 +757,7 @@ mod tests {
         ];
         for shape in shapes() {
             for &c in &centres {
-                let angle = rng.sym(3.0);
+                let angle = rng.sym_amp(3.0);
                 let (u0, v0) = random_fields(&g, &mut rng, 0.1);
                 let (mut u, mut v) = (u0.clone(), v0.clone());
                 let n = proj.build_stencil(&g, &shape, c, angle).unwrap();
@@ -828,7 +815,7 @@ mod tests {
         for shape in shapes() {
             for &cx in &[0.6 * g.lx(), 0.4 * H] {
                 let c = [cx, 0.5 * g.ly()];
-                let angle = rng.sym(3.0);
+                let angle = rng.sym_amp(3.0);
                 let vel = [0.03, -0.02];
                 let om = 2.0e4; // omega R ~ 0.07 m/s
                 let mut u = g.new_u();

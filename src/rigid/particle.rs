@@ -552,16 +552,7 @@ mod tests {
     const RHO: f64 = 1000.0;
     const DT: f64 = 1e-6;
 
-    struct Lcg(u64);
-    impl Lcg {
-        fn sym(&mut self, amp: f64) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            amp * (2.0 * ((self.0 >> 11) as f64 / (1u64 << 53) as f64) - 1.0)
-        }
-    }
+    use crate::testutil::Lcg;
 
     fn grid() -> Grid {
         Grid::new(96, 48, H, false)
@@ -666,12 +657,12 @@ mod tests {
         for _ in 0..300 {
             for j in 0..g.ny {
                 for i in 0..g.nx {
-                    *u.at_mut(i, j) = 0.05 + rng.sym(0.02);
+                    *u.at_mut(i, j) = 0.05 + rng.sym_amp(0.02);
                 }
             }
             for j in 1..g.ny {
                 for i in 0..g.nx {
-                    *v.at_mut(i, j) = -0.03 + rng.sym(0.02);
+                    *v.at_mut(i, j) = -0.03 + rng.sym_amp(0.02);
                 }
             }
             let res = p.constrain(&g, &mut u, &mut v, RHO, DT).unwrap();

@@ -1,0 +1,20 @@
+//! Helpers shared by the unit tests.
+
+/// A tiny deterministic linear congruential generator for test data.
+pub struct Lcg(pub u64);
+
+impl Lcg {
+    /// Uniform in [0, 1).
+    pub fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in [-amp, amp).
+    pub fn sym_amp(&mut self, amp: f64) -> f64 {
+        amp * (2.0 * self.next() - 1.0)
+    }
+}
