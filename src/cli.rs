@@ -355,7 +355,10 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
         eprintln!("  {line}");
     }
     if sim.config.time.skip_stability_check
-        && let Some((name, lim)) = sim.dt_limits.iter().find(|l| sim.dt > l.1)
+        && let Some((name, lim)) = sim
+            .dt_limits
+            .iter()
+            .find(|l| sim.dt > l.1 && !l.0.starts_with("info"))
     {
         eprintln!(
             "  warning: dt = {:.4e} ms is beyond the {name} limit {:.4e} ms (time.skip_stability_check)",

@@ -188,7 +188,7 @@ impl Simulation {
         }
         let start = (safety * derived.dt_advective).min(1e-4);
         let semi_implicit = config.time.membrane_coupling == "semi-implicit";
-        for c in cells.iter().filter(|_| !semi_implicit) {
+        for c in &cells {
             let lim = explicit_stable_dt(
                 &grid,
                 rho,
@@ -196,9 +196,23 @@ impl Simulation {
                 c,
                 config.time.dt_ms.map_or(start, |d| d * 1e-3),
             );
-            dt_limits.push((format!("explicit IB coupling ({})", c.name), lim));
+            // Reported either way; it binds only the explicit coupling.
+            let name = if semi_implicit {
+                format!(
+                    "info: explicit IB coupling ({}), not binding when semi-implicit",
+                    c.name
+                )
+            } else {
+                format!("explicit IB coupling ({})", c.name)
+            };
+            dt_limits.push((name, lim));
         }
-        let limit = dt_limits.iter().map(|l| l.1).fold(f64::INFINITY, f64::min);
+        let binding = |n: &str| !n.starts_with("info");
+        let limit = dt_limits
+            .iter()
+            .filter(|l| binding(&l.0))
+            .map(|l| l.1)
+            .fold(f64::INFINITY, f64::min);
         let dt = match config.time.dt_ms {
             Some(ms) => {
                 let dt = ms * 1e-3;
@@ -207,6 +221,7 @@ impl Simulation {
                 let accuracy = |n: &str| n.starts_with("accuracy");
                 if let Some((name, lim)) = dt_limits.iter().find(|l| {
                     dt > l.1
+                        && binding(&l.0)
                         && !accuracy(&l.0)
                         && !(config.time.skip_stability_check && ib_only(&l.0))
                 }) {
