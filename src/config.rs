@@ -334,10 +334,14 @@ impl Config {
         for s in sets {
             apply_override(&mut table, s)?;
         }
-        let text = toml::to_string(&table).map_err(|e| err("", e.to_string()))?;
-        toml::from_str::<Config>(&text).map_err(|e| {
-            let msg = e.message().to_string();
-            err(key_hint(&msg), msg)
+        // Deserialise with the path of the offending key kept for the message.
+        serde_path_to_error::deserialize::<_, Config>(toml::Value::Table(table)).map_err(|e| {
+            let path = e.path().to_string().replace('[', ".").replace(']', "");
+            let inner = e.into_inner().to_string();
+            // The value deserialiser appends its own "in `...`" line: keep the first.
+            let msg = inner.lines().next().unwrap_or("").to_string();
+            let key = if path == "." { key_hint(&msg) } else { path };
+            err(key, msg)
         })
     }
 

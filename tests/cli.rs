@@ -55,7 +55,12 @@ fn rejects(sets: &[&str], key: &str) {
 
 #[test]
 fn bad_inputs_exit_2_naming_the_key() {
-    rejects(&["fluid.colour=3"], "colour");
+    rejects(&["fluid.colour=3"], "`fluid.colour`");
+    rejects(&["time.end_ms=abc"], "`time.end_ms`");
+    rejects(
+        &["cell=[{center_um=[5.0,5.0], nodes=-3}]"],
+        "`cell.0.nodes`",
+    );
     rejects(&["time.dt_ms=1.0"], "time.dt_ms");
     rejects(&["fluid.density_kg_m3=-1"], "fluid.density_kg_m3");
     rejects(&["fluid.viscosity_pa_s=0"], "fluid.viscosity_pa_s");
