@@ -164,7 +164,8 @@ fn step_mobility_is_symmetric_without_walls() {
     let periodic = asym(true);
     assert!(periodic < 1e-12, "periodic asymmetry {periodic:e}");
     let walls = asym(false);
-    assert!(walls < 0.2, "walled asymmetry {walls:e}");
+    eprintln!("step mobility asymmetry: periodic {periodic:e}, walls {walls:e}");
+    assert!(walls < 0.03, "walled asymmetry {walls:e}");
 }
 
 /// The semi-implicit coupling agrees with the explicit one (issue 5's check,
