@@ -266,13 +266,15 @@ impl Simulation {
                 .map(|c| geometry::perimeter(&c.nodes))
                 .fold(0.0, f64::max);
             let w = GreenMobility::half_width_for(&grid, widest);
+            let mut linear = StepMobility::new(&grid, rho, mu, dt);
+            let green = GreenMobility::new(&grid, &mut linear, w);
             (
                 cells
                     .iter()
                     .map(|_| SemiImplicit::new(RefreshRule::default(), dt))
                     .collect(),
-                Some(StepMobility::new(&grid, rho, mu, dt)),
-                Some(GreenMobility::new(&grid, rho, mu, dt, w)),
+                Some(linear),
+                Some(green),
             )
         } else {
             (vec![], None, None)

@@ -120,10 +120,10 @@ fn green_mobility_equals_direct_solves() {
     let cell = paper_cell([1.0e-6, 4.3e-6]);
     let n2 = 2 * cell.nodes.len();
     let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
-    let mut green = GreenMobility::new(&grid, rho, mu, dt, w);
+    let mut direct = StepMobility::new(&grid, rho, mu, dt);
+    let mut green = GreenMobility::new(&grid, &mut direct, w);
     let mut m = vec![0.0; n2 * n2];
     green.assemble(&cell, &mut m);
-    let mut direct = StepMobility::new(&grid, rho, mu, dt);
     let mut f = vec![[0.0; 2]; n2 / 2];
     let mut out = vec![[0.0; 2]; n2 / 2];
     let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
@@ -149,7 +149,8 @@ fn step_mobility_is_symmetric_without_walls() {
         let cell = paper_cell([5.0e-6, 5.0e-6]);
         let n2 = 2 * cell.nodes.len();
         let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
-        let mut green = GreenMobility::new(&grid, rho, mu, dt, w);
+        let mut mob = StepMobility::new(&grid, rho, mu, dt);
+        let mut green = GreenMobility::new(&grid, &mut mob, w);
         let mut m = vec![0.0; n2 * n2];
         green.assemble(&cell, &mut m);
         let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));

@@ -47,13 +47,13 @@ fn comp(c: usize) -> Comp {
 }
 
 impl GreenMobility {
-    /// Tabulate the responses over column offsets `|di| <= half_width` (cells).
+    /// Tabulate the responses of the linear step `mob` (the one the coupling
+    /// uses) over column offsets `|di| <= half_width` (cells).
     #[allow(clippy::needless_range_loop)] // rows index two parallel tables
-    pub fn new(grid: &Grid, rho: f64, mu: f64, dt: f64, half_width: usize) -> Self {
+    pub fn new(grid: &Grid, mob: &mut StepMobility, half_width: usize) -> Self {
         let w = half_width.min(grid.nx / 2);
         let rows = [grid.ny, grid.v_rows()];
         let block = (rows[0] + rows[1]) * (2 * w + 1 + 2 * PAD);
-        let mut mob = StepMobility::new(grid, rho, mu, dt);
         let mut fu = grid.new_u();
         let mut fv = grid.new_v();
         let mut offsets: [Vec<Option<usize>>; 2] = [vec![None; rows[0]], vec![None; rows[1]]];
