@@ -90,10 +90,12 @@ enum Command {
         /// Repetitions (the median is reported).
         #[arg(long, default_value_t = 15)]
         reps: usize,
-        /// Worker threads.
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// Print one JSON object.
+        /// Worker threads; a list such as `1,2` times each count in turn
+        /// within every repetition, so that they are compared under the same
+        /// machine load (one line or JSON object per count).
+        #[arg(long, value_delimiter = ',', default_value = "1")]
+        threads: Vec<usize>,
+        /// Print one JSON object (per thread count).
         #[arg(long)]
         json: bool,
         /// Instead: time `rbc-center-s0.481-kb100` with both membrane couplings
@@ -167,7 +169,12 @@ fn dispatch(cli: Cli) -> Result<i32> {
             threads,
             json,
             ..
-        } => bench_couplings(ms, threads, json),
+        } => match threads[..] {
+            [t] => bench_couplings(ms, t, json),
+            _ => {
+                Err(CliError::Input("--couplings-ms takes a single --threads count".into()).into())
+            }
+        },
         Command::Bench {
             nx,
             ny,
@@ -176,7 +183,7 @@ fn dispatch(cli: Cli) -> Result<i32> {
             threads,
             json,
             ..
-        } => bench(nx, ny, steps, reps, threads, json),
+        } => bench(nx, ny, steps, reps, &threads, json),
         Command::RestShape {
             swelling_ratio,
             bending_multiple,
@@ -464,7 +471,7 @@ fn bench(
     ny: usize,
     steps: usize,
     reps: usize,
-    threads: usize,
+    threads: &[usize],
     json: bool,
 ) -> Result<i32> {
     if nx < 8 || !nx.is_multiple_of(2) || ny < 8 {
@@ -476,55 +483,92 @@ fn bench(
     if steps == 0 || reps == 0 {
         return Err(CliError::Input("--steps and --reps must be at least 1".into()).into());
     }
-    let pool = thread_pool(Some(threads))?;
-    let (ms_step, ms_floor) = pool.install(|| {
-        let h = 1e-5 / ny as f64;
-        let grid = Grid::new(nx, ny, h, false);
-        let params = FluidParams {
-            density: 1000.0,
-            viscosity: 1.2e-3,
-            dt: 1e-6,
-            body_force_x: 7.2e6,
-            wall_bottom: 0.0,
-            wall_top: 0.0,
-            advection: true,
-        };
-        let mut solver = FluidSolver::new(&grid, params);
+    if threads.is_empty() {
+        return Err(CliError::Input("--threads needs at least one count".into()).into());
+    }
+    let h = 1e-5 / ny as f64;
+    let grid = Grid::new(nx, ny, h, false);
+    let params = FluidParams {
+        density: 1000.0,
+        viscosity: 1.2e-3,
+        dt: 1e-6,
+        body_force_x: 7.2e6,
+        wall_bottom: 0.0,
+        wall_top: 0.0,
+        advection: true,
+    };
+    // One pool, solver and state per thread count, all warmed up first.
+    let mut cases = Vec::with_capacity(threads.len());
+    for &t in threads {
+        let pool = thread_pool(Some(t))?;
+        let mut solver = FluidSolver::new(&grid, params.clone());
         let mut state = FluidState::at_rest(&grid);
-        for _ in 0..20 {
-            solver.step(&mut state, None);
-        }
-        let mut t_step = vec![];
-        let mut t_floor = vec![];
-        let mut scratch = state.clone();
-        for _ in 0..reps {
-            let t0 = Instant::now();
-            for _ in 0..steps {
+        pool.install(|| {
+            for _ in 0..20 {
                 solver.step(&mut state, None);
             }
-            t_step.push(t0.elapsed().as_secs_f64() * 1e3 / steps as f64);
-            let t0 = Instant::now();
-            for _ in 0..steps {
-                solver.transform_floor(&mut scratch);
-            }
-            t_floor.push(t0.elapsed().as_secs_f64() * 1e3 / steps as f64);
+        });
+        let scratch = state.clone();
+        cases.push((pool, solver, state, scratch));
+    }
+    // t[case][rep] for the step and the floor.
+    let mut t_step = vec![Vec::with_capacity(reps); threads.len()];
+    let mut t_floor = vec![Vec::with_capacity(reps); threads.len()];
+    for _ in 0..reps {
+        for (c, (pool, solver, state, scratch)) in cases.iter_mut().enumerate() {
+            let (ms_step, ms_floor) = pool.install(|| {
+                let t0 = Instant::now();
+                for _ in 0..steps {
+                    solver.step(state, None);
+                }
+                let ms_step = t0.elapsed().as_secs_f64() * 1e3 / steps as f64;
+                let t0 = Instant::now();
+                for _ in 0..steps {
+                    solver.transform_floor(scratch);
+                }
+                (ms_step, t0.elapsed().as_secs_f64() * 1e3 / steps as f64)
+            });
+            t_step[c].push(ms_step);
+            t_floor[c].push(ms_floor);
         }
-        (median(&mut t_step), median(&mut t_floor))
-    });
-    let ratio = ms_step / ms_floor;
-    if json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "nx": nx, "ny": ny, "threads": threads, "steps": steps, "reps": reps,
+    }
+    for (c, &t) in threads.iter().enumerate() {
+        // Per-repetition ratios: the step against the floor timed right after
+        // it, and against the first thread count in the same repetition.
+        let mut ratio: Vec<f64> = t_step[c]
+            .iter()
+            .zip(&t_floor[c])
+            .map(|(s, f)| s / f)
+            .collect();
+        let mut speedup: Vec<f64> = t_step[0]
+            .iter()
+            .zip(&t_step[c])
+            .map(|(a, b)| a / b)
+            .collect();
+        let ratio = median(&mut ratio);
+        let speedup = median(&mut speedup);
+        let ms_step = median(&mut t_step[c]);
+        let ms_floor = median(&mut t_floor[c]);
+        if json {
+            let mut v = serde_json::json!({
+                "nx": nx, "ny": ny, "threads": t, "steps": steps, "reps": reps,
                 "ms_per_step": ms_step, "fft_floor_ms": ms_floor, "ratio_to_floor": ratio,
-            })
-        );
-    } else {
-        println!(
-            "fluid step {nx} x {ny}, {threads} thread(s): {ms_step:.4} ms/step (median of {reps} x {steps}); \
-             FFT floor (4 batched real FFTs) {ms_floor:.4} ms; ratio {ratio:.2}"
-        );
+            });
+            if threads.len() > 1 {
+                v["speedup_vs_first"] = serde_json::json!(speedup);
+            }
+            println!("{v}");
+        } else {
+            let vs = if threads.len() > 1 && c > 0 {
+                format!("; {speedup:.2}x the step with {} thread(s)", threads[0])
+            } else {
+                String::new()
+            };
+            println!(
+                "fluid step {nx} x {ny}, {t} thread(s): {ms_step:.4} ms/step (median of {reps} x {steps}); \
+                 FFT floor (4 batched real FFTs) {ms_floor:.4} ms; ratio {ratio:.2}{vs}"
+            );
+        }
     }
     Ok(0)
 }

@@ -73,7 +73,34 @@ avx2_dispatch!(fn rhs_u_noadv(r: &UStencil, k: &RhsCoef, extra: f64, np: &mut [f
 avx2_dispatch!(fn rhs_v_adv(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &mut [f64]) => rhs_v_impl::<true>);
 avx2_dispatch!(fn rhs_v_noadv(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &mut [f64]) => rhs_v_impl::<false>);
 
+/// Per-point coefficients of the row kernels, folded once per row:
+/// `val = self_c c + nb (e + w + n + s) + extra + new_c N + old_c N_old`
+/// with `N = q [products of sums]` (the `1/2` of each average folded into `q`).
+struct Folded {
+    self_c: f64,
+    nb: f64,
+    q: f64,
+    new_c: f64,
+    old_c: f64,
+}
+
+impl Folded {
+    #[inline(always)]
+    fn new(k: &RhsCoef) -> Self {
+        let nb = k.hm * k.inv_h2;
+        Self {
+            self_c: k.a - 4.0 * nb,
+            nb,
+            q: 0.25 * k.inv_h,
+            new_c: -k.rho * k.w_new,
+            old_c: k.rho * k.w_old,
+        }
+    }
+}
+
 /// The u row kernel without the force, advection on or off at compile time.
+/// `N_u = ((u_e^2 - u_w^2) + (u_n v_n - u_s v_s))/h` is evaluated as
+/// `(1/4h) [(e - w)(e + 2c + w) + (c + n)(v_n,i-1 + v_n,i) - (s + c)(v_s,i-1 + v_s,i)]`.
 #[inline(always)]
 fn rhs_u_impl<const ADV: bool>(
     r: &UStencil,
@@ -91,21 +118,18 @@ fn rhs_u_impl<const ADV: bool>(
         &r.vn[..n + 2],
     );
     let np = &mut np[..n + 2];
+    let f = Folded::new(k);
     for i in 0..n {
         let c = uc[i + 1];
         let (e, w) = (uc[i + 2], uc[i]);
         let (no, so) = (up[i + 1], um[i + 1]);
-        let lap = (e + w + no + so - 4.0 * c) * k.inv_h2;
-        let mut val = k.a * c + k.hm * lap + extra;
+        let mut val = f.self_c * c + f.nb * ((e + w) + (no + so)) + extra;
         if ADV {
-            let ue = 0.5 * (c + e);
-            let uw = 0.5 * (w + c);
-            let un = 0.5 * (c + no);
-            let us = 0.5 * (so + c);
-            let vnn = 0.5 * (vn[i] + vn[i + 1]);
-            let vss = 0.5 * (vs[i] + vs[i + 1]);
-            let nn = (ue * ue - uw * uw + un * vnn - us * vss) * k.inv_h;
-            val -= k.rho * (k.w_new * nn - k.w_old * np[i + 1]);
+            let xx = (e - w) * ((e + w) + (c + c));
+            let yn = (c + no) * (vn[i] + vn[i + 1]);
+            let ys = (so + c) * (vs[i] + vs[i + 1]);
+            let nn = (xx + (yn - ys)) * f.q;
+            val += f.new_c * nn + f.old_c * np[i + 1];
             np[i + 1] = nn;
         }
         out[i] = val;
@@ -127,6 +151,8 @@ pub fn rhs_v_row(r: &VStencil, k: &RhsCoef, f: Option<&[f64]>, np: &mut [f64], o
 }
 
 /// The v row kernel without the force, advection on or off at compile time.
+/// `N_v = ((u_e v_e - u_w v_w) + (v_n^2 - v_s^2))/h` is evaluated as
+/// `(1/4h) [(u_s,i+1 + u_n,i+1)(c + e) - (u_s,i + u_n,i)(w + c) + (n - s)(n + 2c + s)]`.
 #[inline(always)]
 fn rhs_v_impl<const ADV: bool>(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &mut [f64]) {
     let n = out.len();
@@ -138,21 +164,18 @@ fn rhs_v_impl<const ADV: bool>(r: &VStencil, k: &RhsCoef, np: &mut [f64], out: &
         &r.un[..n + 2],
     );
     let np = &mut np[..n + 2];
+    let f = Folded::new(k);
     for i in 0..n {
         let c = vc[i + 1];
         let (e, w) = (vc[i + 2], vc[i]);
         let (no, so) = (vp[i + 1], vm[i + 1]);
-        let lap = (e + w + no + so - 4.0 * c) * k.inv_h2;
-        let mut val = k.a * c + k.hm * lap;
+        let mut val = f.self_c * c + f.nb * ((e + w) + (no + so));
         if ADV {
-            let ue = 0.5 * (us[i + 2] + un[i + 2]);
-            let uw = 0.5 * (us[i + 1] + un[i + 1]);
-            let ve = 0.5 * (c + e);
-            let vw = 0.5 * (w + c);
-            let vnn = 0.5 * (c + no);
-            let vss = 0.5 * (so + c);
-            let nn = (ue * ve - uw * vw + vnn * vnn - vss * vss) * k.inv_h;
-            val -= k.rho * (k.w_new * nn - k.w_old * np[i + 1]);
+            let xe = (us[i + 2] + un[i + 2]) * (c + e);
+            let xw = (us[i + 1] + un[i + 1]) * (w + c);
+            let yy = (no - so) * ((no + so) + (c + c));
+            let nn = ((xe - xw) + yy) * f.q;
+            val += f.new_c * nn + f.old_c * np[i + 1];
             np[i + 1] = nn;
         }
         out[i] = val;

@@ -13,7 +13,6 @@
 //! complex values a row), so the Thomas sweeps run over all wavenumbers at once
 //! with unit stride.
 
-use super::simd::duplicated;
 use crate::grid::Field;
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -114,6 +113,11 @@ impl RowBuffers {
             .enumerate()
     }
 
+    /// Scratch values per row.
+    pub fn scratch_len(&self) -> usize {
+        self.scratch_len
+    }
+
     /// The work row and scratch row of row 0 (for serial, row-at-a-time transforms).
     pub fn first(&mut self) -> (&mut [f64], &mut [Complex64]) {
         (
@@ -194,8 +198,8 @@ pub fn inverse_field(
 pub struct WallFactors {
     /// Off-diagonal `beta / h^2`.
     pub off: f64,
-    /// `1 / pivot`, `[row][k]`, each value twice (`[c0, c0, c1, c1, ...]`,
-    /// `2 nk` a row) to multiply interleaved complex rows lane by lane.
+    /// `1 / pivot`, `[row][k]`, `nk` a row (the kernels duplicate each
+    /// value in registers to multiply interleaved complex rows lane by lane).
     pub inv: Vec<f64>,
     /// Whether the k = 0 row 0 is pinned (singular Poisson).
     pub pinned: bool,
@@ -229,7 +233,7 @@ impl WallFactors {
         }
         Self {
             off,
-            inv: duplicated(&inv),
+            inv,
             pinned: false,
             nk,
         }
@@ -257,16 +261,22 @@ impl WallFactors {
         }
         Self {
             off,
-            inv: duplicated(&inv),
+            inv,
             pinned,
             nk,
         }
     }
 
-    /// `inv` of row `j` (`2 nk` values, duplicated).
+    /// `inv` of row `j` for the wavenumbers `k0..k1`.
+    #[inline]
+    pub fn row_part(&self, j: usize, k0: usize, k1: usize) -> &[f64] {
+        &self.row(j)[k0..k1]
+    }
+
+    /// `inv` of row `j` (`nk` values).
     #[inline]
     pub fn row(&self, j: usize) -> &[f64] {
-        &self.inv[2 * j * self.nk..2 * (j + 1) * self.nk]
+        &self.inv[j * self.nk..(j + 1) * self.nk]
     }
 }
 

@@ -5,5 +5,6 @@ pub mod advection;
 pub mod fast_solver;
 mod simd;
 pub mod step;
+mod team;
 
 pub use step::{FluidParams, FluidSolver, FluidState};

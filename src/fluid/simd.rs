@@ -68,6 +68,14 @@ impl<const L: usize> Lanes<L> {
         Self(s[i..i + L].try_into().expect("L values"))
     }
 
+    /// A real per-wavenumber coefficient row `c` (one value per complex
+    /// number) at the lanes of the complex offset `i`: `[c_{i/2}, c_{i/2}, c_{i/2+1}, ...]`.
+    #[inline(always)]
+    pub fn load_dup(c: &[f64], i: usize) -> Self {
+        let c = &c[i / 2..i / 2 + L / 2];
+        Self(std::array::from_fn(|j| c[j / 2]))
+    }
+
     /// Store into `s[i..i + L]`.
     #[inline(always)]
     pub fn store(self, s: &mut [f64], i: usize) {
@@ -120,12 +128,6 @@ lanes_op!(Mul, mul, *);
 pub fn block_boundary() {
     // SAFETY: an empty instruction sequence that reads and writes nothing.
     unsafe { std::arch::asm!("", options(nomem, nostack, preserves_flags)) }
-}
-
-/// Duplicate every real per-wavenumber coefficient: `[c0, c0, c1, c1, ...]`,
-/// the layout that multiplies an interleaved complex row lane by lane.
-pub fn duplicated(c: &[f64]) -> Vec<f64> {
-    c.iter().flat_map(|&x| [x, x]).collect()
 }
 
 /// The planes `([Re d, Re d], [-Im d, Im d])` per complex factor `d`, for [`Lanes::cmul`].

@@ -20,6 +20,7 @@ use super::fast_solver::{
     inverse_field,
 };
 use super::simd::{Lanes, as_f64, as_f64_mut, avx2_dispatch, complex_planes};
+use super::team::{Shared, SpinBarrier, share};
 use crate::grid::{Field, Grid};
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -127,10 +128,36 @@ struct WallSweeps {
     zero: Vec<Complex64>,
 }
 
+/// The values of a [`Field`], ghosts included, as a plain slice (also what
+/// the workers of a parallel step read through a [`Shared`] view).
+#[derive(Clone, Copy)]
+struct Rows<'a> {
+    data: &'a [f64],
+    stride: usize,
+    rows: usize,
+}
+
+impl<'a> Rows<'a> {
+    fn of(f: &'a Field) -> Self {
+        Self {
+            data: &f.data,
+            stride: f.stride,
+            rows: f.rows,
+        }
+    }
+
+    /// Stored row `stored` with its ghost cells: interior row `stored - 1`
+    /// (`stored = 0` and `rows + 1` are the ghost rows).
+    #[inline]
+    fn padded(&self, stored: usize) -> &'a [f64] {
+        &self.data[stored * self.stride..(stored + 1) * self.stride]
+    }
+}
+
 /// Everything the explicit right-hand side of one row needs.
 struct RhsInputs<'a> {
-    u: &'a Field,
-    v: &'a Field,
+    u: Rows<'a>,
+    v: Rows<'a>,
     coef: RhsCoef,
     /// Body force along x (N/m^3).
     fx: f64,
@@ -141,13 +168,6 @@ struct RhsInputs<'a> {
 }
 
 impl RhsInputs<'_> {
-    /// Stored row `stored` of `f` with its ghost cells: interior row `stored - 1`
-    /// (`stored = 0` and `rows + 1` are the ghost rows).
-    #[inline]
-    fn padded(f: &Field, stored: usize) -> &[f64] {
-        &f.data[stored * f.stride..(stored + 1) * f.stride]
-    }
-
     /// Right-hand side of u row `j` into `out` (`nx`); `np` is the padded
     /// row of N(u) at u points (old on entry, new on exit).
     #[inline]
@@ -155,11 +175,11 @@ impl RhsInputs<'_> {
         let (u, v) = (self.u, self.v);
         // Padded rows: u_{j-1}, u_j, u_{j+1}, v_j, v_{j+1}.
         let rows = UStencil {
-            um: Self::padded(u, j),
-            uc: Self::padded(u, j + 1),
-            up: Self::padded(u, j + 2),
-            vs: Self::padded(v, j + 1),
-            vn: Self::padded(v, j + 2),
+            um: u.padded(j),
+            uc: u.padded(j + 1),
+            up: u.padded(j + 2),
+            vs: v.padded(j + 1),
+            vn: v.padded(j + 2),
         };
         let mut extra = self.fx;
         if j == 0 {
@@ -184,11 +204,11 @@ impl RhsInputs<'_> {
         let (u, v) = (self.u, self.v);
         // Padded rows: v_{j-1}, v_j, v_{j+1}, u_{j-1}, u_j.
         let rows = VStencil {
-            vm: Self::padded(v, j),
-            vc: Self::padded(v, j + 1),
-            vp: Self::padded(v, j + 2),
-            us: Self::padded(u, j),
-            un: Self::padded(u, j + 1),
+            vm: v.padded(j),
+            vc: v.padded(j + 1),
+            vp: v.padded(j + 2),
+            us: u.padded(j),
+            un: u.padded(j + 1),
         };
         rhs_v_row(&rows, &self.coef, self.force.map(|f| f.1.row(j)), np, out);
     }
@@ -271,37 +291,62 @@ impl DxPlanes {
         Self { re, im }
     }
 
+    /// The factors of wavenumbers `k0..k1`.
+    #[inline]
+    fn view(&self, k0: usize, k1: usize) -> DxView<'_> {
+        DxView {
+            re: &self.re[2 * k0..2 * k1],
+            im: &self.im[2 * k0..2 * k1],
+        }
+    }
+}
+
+/// [`DxPlanes`] of a range of wavenumbers, offsets counted from its start.
+#[derive(Clone, Copy)]
+struct DxView<'a> {
+    re: &'a [f64],
+    im: &'a [f64],
+}
+
+impl DxView<'_> {
     /// `D x` for the `L` doubles of `x` at offset `i`.
     #[inline(always)]
     fn apply<const L: usize>(&self, x: Lanes<L>, i: usize) -> Lanes<L> {
-        x.cmul(Lanes::load(&self.re, i), Lanes::load(&self.im, i))
+        x.cmul(Lanes::load(self.re, i), Lanes::load(self.im, i))
     }
 }
 
 avx2_dispatch!(
     /// Sweep 1, u row: `d_j = rhs_j - D_x^- p_j`, then `d'_j = (d_j - off d'_{j-1}) inv_j` in `s`.
-    /// All rows are f64 views of complex rows; `inv` duplicated.
-    fn eliminate_u_row(s: &mut [f64], prev: &[f64], p: &[f64], dxm: &DxPlanes, inv: &[f64], off: f64)
+    /// All rows are f64 views of complex rows; `inv` has one value per wavenumber.
+    fn eliminate_u_row(s: &mut [f64], prev: &[f64], p: &[f64], dxm: &DxView<'_>, inv: &[f64], off: f64)
         => eliminate_u_impl
 );
 
 #[inline(always)]
-fn eliminate_u_impl(s: &mut [f64], prev: &[f64], p: &[f64], dxm: &DxPlanes, inv: &[f64], off: f64) {
+fn eliminate_u_impl(
+    s: &mut [f64],
+    prev: &[f64],
+    p: &[f64],
+    dxm: &DxView<'_>,
+    inv: &[f64],
+    off: f64,
+) {
     #[inline(always)]
     fn block<const L: usize>(
         s: &mut [f64],
         prev: &[f64],
         p: &[f64],
-        dxm: &DxPlanes,
+        dxm: &DxView<'_>,
         inv: &[f64],
         off: f64,
         i: usize,
     ) {
         let d = Lanes::<L>::load(s, i) - dxm.apply(Lanes::load(p, i), i);
-        ((d - Lanes::load(prev, i) * off) * Lanes::load(inv, i)).store(s, i);
+        ((d - Lanes::load(prev, i) * off) * Lanes::load_dup(inv, i)).store(s, i);
     }
     let m = s.len();
-    let (prev, p, inv) = (&prev[..m], &p[..m], &inv[..m]);
+    let (prev, p, inv) = (&prev[..m], &p[..m], &inv[..m / 2]);
     over_blocks!(m, block(s, prev, p, dxm, inv, off));
 }
 
@@ -321,13 +366,23 @@ fn eliminate_v_impl(
     inv: &[f64],
     off: f64,
 ) {
-    let m = s.len();
-    let (prev, pc, pm, inv) = (&prev[..m], &p[0][..m], &p[1][..m], &inv[..m]);
-    // Real coefficients only: one plain vertical loop.
-    for i in 0..m {
-        let d = s[i] - (pc[i] - pm[i]) * inv_h;
-        s[i] = (d - prev[i] * off) * inv[i];
+    #[inline(always)]
+    fn block<const L: usize>(
+        s: &mut [f64],
+        prev: &[f64],
+        [pc, pm]: [&[f64]; 2],
+        inv_h: f64,
+        inv: &[f64],
+        off: f64,
+        i: usize,
+    ) {
+        let d = Lanes::<L>::load(s, i) - (Lanes::load(pc, i) - Lanes::load(pm, i)) * inv_h;
+        ((d - Lanes::load(prev, i) * off) * Lanes::load_dup(inv, i)).store(s, i);
     }
+    let m = s.len();
+    let (prev, inv) = (&prev[..m], &inv[..m / 2]);
+    let p = p.map(|r| &r[..m]);
+    over_blocks!(m, block(s, prev, p, inv_h, inv, off));
 }
 
 avx2_dispatch!(
@@ -335,13 +390,13 @@ avx2_dispatch!(
     /// (`x_j = d'_j - off inv_j x_{j+1}`), `div_j = D_x^+ u*_j + (v*_{j+1} - v*_j)/h`,
     /// and the top-down Poisson elimination `phi'_j = (rho/dt div_j - off phi'_{j+1}) inv_j`.
     /// `cur = [u_j, v_j, phi_j]`, `up` = the same at `j + 1`, `inv = [u, v, Poisson]` factors
-    /// (f64 views, `inv` duplicated).
-    fn descend_row(k: &SweepCoef, cur: [&mut [f64]; 3], up: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxPlanes)
+    /// (f64 views of the complex rows; `inv` one value per wavenumber).
+    fn descend_row(k: &SweepCoef, cur: [&mut [f64]; 3], up: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxView<'_>)
         => descend_impl::<true>
 );
 avx2_dispatch!(
     /// [`descend_row`] for row 0, whose lower v face is the wall (v = 0, not solved for).
-    fn descend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 3], up: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxPlanes)
+    fn descend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 3], up: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxView<'_>)
         => descend_impl::<false>
 );
 
@@ -351,7 +406,7 @@ fn descend_impl<const V: bool>(
     cur: [&mut [f64]; 3],
     up: [&[f64]; 3],
     inv: [&[f64]; 3],
-    dxp: &DxPlanes,
+    dxp: &DxView<'_>,
 ) {
     #[inline(always)]
     fn block<const V: bool, const L: usize>(
@@ -359,25 +414,26 @@ fn descend_impl<const V: bool>(
         [u, v, phi]: [&mut [f64]; 3],
         [u_up, v_up, phi_up]: [&[f64]; 3],
         [inv_u, inv_v, inv_p]: [&[f64]; 3],
-        dxp: &DxPlanes,
+        dxp: &DxView<'_>,
         i: usize,
     ) {
-        let uk = Lanes::<L>::load(u, i) - Lanes::load(u_up, i) * (Lanes::load(inv_u, i) * k.off_u);
+        let uk =
+            Lanes::<L>::load(u, i) - Lanes::load(u_up, i) * (Lanes::load_dup(inv_u, i) * k.off_u);
         uk.store(u, i);
         let v_up = Lanes::load(v_up, i);
         let mut vk = Lanes::load(v, i);
         if V {
-            vk = vk - v_up * (Lanes::load(inv_v, i) * k.off_v);
+            vk = vk - v_up * (Lanes::load_dup(inv_v, i) * k.off_v);
             vk.store(v, i);
         }
         let div = dxp.apply(uk, i) + (v_up - vk) * k.inv_h;
-        ((div * k.a - Lanes::load(phi_up, i) * k.off_p) * Lanes::load(inv_p, i)).store(phi, i);
+        ((div * k.a - Lanes::load(phi_up, i) * k.off_p) * Lanes::load_dup(inv_p, i)).store(phi, i);
     }
     let [u, v, phi] = cur;
     let m = u.len();
     let (v, phi) = (&mut v[..m], &mut phi[..m]);
     let up = up.map(|r| &r[..m]);
-    let inv = inv.map(|r| &r[..m]);
+    let inv = inv.map(|r| &r[..m / 2]);
     over_blocks!(
         m,
         block::<V>(k, [&mut *u, &mut *v, &mut *phi], up, inv, dxp)
@@ -389,13 +445,13 @@ avx2_dispatch!(
     /// `p_j += phi_j - (mu/2) div_j` with `div_j` from u*, v*, and the projection
     /// `u_j -= (dt/rho) D_x^- phi_j`, `v_j -= (dt/rho) (phi_j - phi_{j-1})/h`, both times `scale`.
     /// `cur = [phi_j, u_j, v_j, p_j]`, `near = [phi_{j-1} (final), v*_{j+1}]`, `d = [D_x^+, D_x^-]`
-    /// (f64 views, `inv_p` duplicated).
-    fn ascend_row(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxPlanes; 2])
+    /// (f64 views of the complex rows; `inv_p` one value per wavenumber).
+    fn ascend_row(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxView<'_>; 2])
         => ascend_impl::<true>
 );
 avx2_dispatch!(
     /// [`ascend_row`] for row 0, whose lower v face is the wall (left untouched).
-    fn ascend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxPlanes; 2])
+    fn ascend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxView<'_>; 2])
         => ascend_impl::<false>
 );
 
@@ -405,7 +461,7 @@ fn ascend_impl<const V: bool>(
     cur: [&mut [f64]; 4],
     near: [&[f64]; 2],
     inv_p: &[f64],
-    d: [&DxPlanes; 2],
+    d: [&DxView<'_>; 2],
 ) {
     #[inline(always)]
     fn block<const V: bool, const L: usize>(
@@ -413,11 +469,11 @@ fn ascend_impl<const V: bool>(
         [phi, u, v, p]: [&mut [f64]; 4],
         [phi_dn, v_up]: [&[f64]; 2],
         inv_p: &[f64],
-        [dxp, dxm]: [&DxPlanes; 2],
+        [dxp, dxm]: [&DxView<'_>; 2],
         i: usize,
     ) {
         let phi_dn = Lanes::<L>::load(phi_dn, i);
-        let ph = Lanes::load(phi, i) - phi_dn * (Lanes::load(inv_p, i) * k.off_p);
+        let ph = Lanes::load(phi, i) - phi_dn * (Lanes::load_dup(inv_p, i) * k.off_p);
         ph.store(phi, i);
         let (uk, vk) = (Lanes::load(u, i), Lanes::load(v, i));
         let div = dxp.apply(uk, i) + (Lanes::load(v_up, i) - vk) * k.inv_h;
@@ -431,7 +487,7 @@ fn ascend_impl<const V: bool>(
     let m = phi.len();
     let (u, v, p) = (&mut u[..m], &mut v[..m], &mut p[..m]);
     let near = near.map(|r| &r[..m]);
-    let inv_p = &inv_p[..m];
+    let inv_p = &inv_p[..m / 2];
     over_blocks!(
         m,
         block::<V>(k, [&mut *phi, &mut *u, &mut *v, &mut *p], near, inv_p, d)
@@ -565,8 +621,8 @@ impl FluidSolver {
     /// Inputs of the explicit right-hand sides (ghosts of `u`, `v` filled).
     fn rhs_inputs<'a>(
         &self,
-        u: &'a Field,
-        v: &'a Field,
+        u: Rows<'a>,
+        v: Rows<'a>,
         has_prev: bool,
         force: Option<(&'a Field, &'a Field)>,
     ) -> RhsInputs<'a> {
@@ -593,12 +649,29 @@ impl FluidSolver {
         }
     }
 
+    /// The scalars of the fused sweeps for the current state.
+    fn sweep_coef(&self, coef: &RhsCoef) -> SweepCoef {
+        let sw = self.sweeps.as_ref().expect("walls");
+        let c = self.params.dt / self.params.density;
+        SweepCoef {
+            a: coef.a,
+            inv_h: coef.inv_h,
+            off_u: sw.u.off,
+            off_v: sw.v.off,
+            off_p: sw.p.off,
+            c,
+            ch: c * coef.inv_h,
+            hm: coef.hm,
+            scale: 1.0 / self.grid.nx as f64,
+        }
+    }
+
     /// The step between walls as three sweeps over the rows of the spectral
     /// arrays (`[row][k]`), each row read once a sweep while it is in cache:
     ///
-    /// 1. ascending `j` (u and v independently, in parallel): right-hand side
-    ///    of the row, its FFT, `- grad p^{n-1/2}`, and the forward elimination
-    ///    of the Helmholtz Thomas solve, `d'_j = (d_j - off d'_{j-1}) inv_j`;
+    /// 1. ascending `j` (u and v independently): right-hand side of the row,
+    ///    its FFT, `- grad p^{n-1/2}`, and the forward elimination of the
+    ///    Helmholtz Thomas solve, `d'_j = (d_j - off d'_{j-1}) inv_j`;
     /// 2. descending `j`: back substitution `x_j = d'_j - off inv_j x_{j+1}` of
     ///    u* row j and v* row j; with u*_j, v*_j, v*_{j+1} final, the divergence
     ///    `div_j = D_x^+ u*_j + (v*_{j+1} - v*_j)/h` and the elimination of the
@@ -608,85 +681,80 @@ impl FluidSolver {
     ///    the pressure update `p_j += phi_j - (mu/2) div_j` (div recomputed from
     ///    u*, v* before they are corrected), the projection
     ///    `u_j -= (dt/rho) D_x^- phi_j`, `v_j -= (dt/rho) (phi_j - phi_{j-1})/h`,
-    ///    all times the `1/nx` of the inverse FFT; with one thread the finished
-    ///    rows are transformed back at once, with more all rows in parallel after.
+    ///    all times the `1/nx` of the inverse FFT, and the inverse FFTs of the
+    ///    finished rows.
+    ///
+    /// With one thread that is [`FluidSolver::step_walls_serial`]; with more,
+    /// [`FluidSolver::step_walls_team`] does the same arithmetic (bit for bit)
+    /// in three phases split between the threads.
     ///
     /// The wall rows 0 and ny of `sv` stay zero throughout: they are the
     /// v = 0 boundary values the divergence of the wall cells reads.
     fn step_walls(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
         self.fill_velocity_ghosts(state);
+        let team = rayon::current_num_threads();
+        if team > 1 && team <= self.grid.ny {
+            self.step_walls_team(state, force, team);
+        } else {
+            self.step_walls_serial(state, force);
+        }
+        if self.params.advection {
+            state.has_prev = true;
+        }
+    }
+
+    /// [`FluidSolver::step_walls`] on one thread, all three sweeps row by row.
+    fn step_walls_serial(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
         let (nx, ny) = (self.grid.nx, self.grid.ny);
         let nk = nx / 2 + 1;
-        let rhs = self.rhs_inputs(&state.u, &state.v, state.has_prev, force);
-        let coef = &rhs.coef;
-        let (a, hm, inv_h) = (coef.a, coef.hm, coef.inv_h);
-        let c = self.params.dt / self.params.density;
-        let ch = c * inv_h;
-        let inline_fft = rayon::current_num_threads() == 1;
-        let scale = 1.0 / nx as f64;
+        let rhs = self.rhs_inputs(
+            Rows::of(&state.u),
+            Rows::of(&state.v),
+            state.has_prev,
+            force,
+        );
+        let sc = self.sweep_coef(&rhs.coef);
         let sw = self.sweeps.as_ref().expect("walls");
         let (fu, fv, fp) = (&sw.u, &sw.v, &sw.p);
         let zero = &sw.zero[..nk];
-        let (fft, dxm, dxp) = (&self.fft, &sw.dxm, &sw.dxp);
+        let fft = &self.fft;
+        let (dxm, dxp) = (&sw.dxm.view(0, nk), &sw.dxp.view(0, nk));
         let stride = state.u.stride;
         let p_hat = &mut state.p_hat;
+        let (su, sv, sphi) = (&mut self.su, &mut self.sv, &mut self.sphi);
 
         // Sweep 1: u rows 0..ny and v rows 1..ny, bottom up.
         {
-            let ph = &*p_hat;
-            let (su, sv) = (&mut self.su, &mut self.sv);
-            let (buf_u, buf_v) = (&mut self.buf_u, &mut self.buf_v);
-            let (nu_prev, nv_prev) = (&mut state.nu_prev.data, &mut state.nv_prev.data);
-            let rhs = &rhs;
-            let sweep_u = move || {
-                let (work, scratch) = buf_u.first();
-                for j in 0..ny {
-                    rhs.u_row(j, &mut nu_prev[(j + 1) * stride..(j + 2) * stride], work);
-                    let (done, rest) = su.split_at_mut(j * nk);
-                    let s = &mut rest[..nk];
-                    fft.forward_row(work, s, scratch);
-                    let prev = if j == 0 {
-                        zero
-                    } else {
-                        &done[(j - 1) * nk..j * nk]
-                    };
-                    let p = as_f64(&ph[j * nk..(j + 1) * nk]);
-                    eliminate_u_row(as_f64_mut(s), as_f64(prev), p, dxm, fu.row(j), fu.off);
-                }
-            };
-            let sweep_v = move || {
-                let (work, scratch) = buf_v.first();
-                for j in 1..ny {
-                    rhs.v_row(j, &mut nv_prev[(j + 1) * stride..(j + 2) * stride], work);
-                    let (done, rest) = sv.split_at_mut(j * nk);
-                    let s = &mut rest[..nk];
-                    fft.forward_row(work, s, scratch);
-                    // Row 0 of sv is the wall (zero): the first unknown has no predecessor.
-                    let prev = &done[(j - 1) * nk..j * nk];
-                    let p = [&ph[j * nk..(j + 1) * nk], &ph[(j - 1) * nk..j * nk]].map(as_f64);
-                    let (s, prev) = (as_f64_mut(s), as_f64(prev));
-                    eliminate_v_row(s, prev, p, inv_h, fv.row(j - 1), fv.off);
-                }
-            };
-            rayon::join(sweep_u, sweep_v);
-        }
-        if coef.adv {
-            state.has_prev = true;
+            let (work, scratch) = self.buf_u.first();
+            let nu_prev = &mut state.nu_prev.data;
+            for j in 0..ny {
+                rhs.u_row(j, &mut nu_prev[(j + 1) * stride..(j + 2) * stride], work);
+                let (done, rest) = su.split_at_mut(j * nk);
+                let s = &mut rest[..nk];
+                fft.forward_row(work, s, scratch);
+                let prev = if j == 0 {
+                    zero
+                } else {
+                    &done[(j - 1) * nk..j * nk]
+                };
+                let p = as_f64(&p_hat[j * nk..(j + 1) * nk]);
+                eliminate_u_row(as_f64_mut(s), as_f64(prev), p, dxm, fu.row(j), fu.off);
+            }
+            let nv_prev = &mut state.nv_prev.data;
+            for j in 1..ny {
+                rhs.v_row(j, &mut nv_prev[(j + 1) * stride..(j + 2) * stride], work);
+                let (done, rest) = sv.split_at_mut(j * nk);
+                let s = &mut rest[..nk];
+                fft.forward_row(work, s, scratch);
+                // Row 0 of sv is the wall (zero): the first unknown has no predecessor.
+                let prev = &done[(j - 1) * nk..j * nk];
+                let p = [&p_hat[j * nk..(j + 1) * nk], &p_hat[(j - 1) * nk..j * nk]].map(as_f64);
+                let (s, prev) = (as_f64_mut(s), as_f64(prev));
+                eliminate_v_row(s, prev, p, sc.inv_h, fv.row(j - 1), fv.off);
+            }
         }
 
         // Sweep 2: top down.
-        let (su, sv, sphi) = (&mut self.su, &mut self.sv, &mut self.sphi);
-        let sc = SweepCoef {
-            a,
-            inv_h,
-            off_u: fu.off,
-            off_v: fv.off,
-            off_p: fp.off,
-            c,
-            ch,
-            hm,
-            scale,
-        };
         for j in (0..ny).rev() {
             let (u, u_up) = row_and_next(su, nk, j, zero);
             let (phi, phi_up) = row_and_next(sphi, nk, j, zero);
@@ -705,14 +773,13 @@ impl FluidSolver {
             }
         }
 
-        // Sweep 3: bottom up.
+        // Sweep 3: bottom up, each finished row transformed back at once.
         let (_, scratch) = self.buf_u.first();
         for j in 0..ny {
             let (phi, phi_dn) = row_and_prev(sphi, nk, j, zero);
             let (v, v_up) = row_and_next(sv, nk, j, zero);
             let u = &mut su[j * nk..(j + 1) * nk];
             let p = &mut p_hat[j * nk..(j + 1) * nk];
-            let d = [dxp, dxm];
             let cur = [
                 as_f64_mut(phi),
                 as_f64_mut(&mut *u),
@@ -721,36 +788,238 @@ impl FluidSolver {
             ];
             let near = [phi_dn, v_up].map(as_f64);
             if j > 0 {
-                ascend_row(&sc, cur, near, fp.row(j), d);
+                ascend_row(&sc, cur, near, fp.row(j), [dxp, dxm]);
             } else {
-                ascend_row_wall(&sc, cur, near, fp.row(j), d);
+                ascend_row_wall(&sc, cur, near, fp.row(j), [dxp, dxm]);
             }
-            if inline_fft {
-                let out = &mut state.u.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
-                fft.inverse_row(u, out, scratch);
-                if j > 0 {
-                    let out = &mut state.v.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
-                    fft.inverse_row(v, out, scratch);
+            let out = &mut state.u.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
+            fft.inverse_row(u, out, scratch);
+            if j > 0 {
+                let out = &mut state.v.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
+                fft.inverse_row(v, out, scratch);
+            }
+        }
+    }
+
+    /// [`FluidSolver::step_walls`] on the `team` threads of the current pool,
+    /// in one `rayon::broadcast` with three phases separated by barriers:
+    ///
+    /// - rows: the right-hand sides and forward FFTs of the `2 ny - 1` u and
+    ///   v rows, in contiguous blocks, one per thread;
+    /// - wavenumbers: each thread takes one block of `k` and runs the three
+    ///   sweeps on it (elimination of u and v, then sweeps 2 and 3 without
+    ///   the transforms); per `k` these are independent, and a block of all
+    ///   rows stays in the thread's cache between the sweeps;
+    /// - rows again: the inverse FFTs.
+    ///
+    /// Every value is computed by the same operations as on one thread, so
+    /// the result does not depend on the number of threads. Do not call this
+    /// from inside another parallel job of the same pool: the barriers need
+    /// every thread of the pool to take part.
+    fn step_walls_team(
+        &mut self,
+        state: &mut FluidState,
+        force: Option<(&Field, &Field)>,
+        team: usize,
+    ) {
+        let (nx, ny) = (self.grid.nx, self.grid.ny);
+        let nk = nx / 2 + 1;
+        let stride = state.u.stride;
+        let (u_rows, v_rows) = (state.u.rows, state.v.rows);
+        let has_prev = state.has_prev;
+        let sc = self.sweep_coef(&self.rhs_coef(has_prev));
+        // The arrays the workers write, viewed raw for the duration of the step.
+        let su = Shared::new(&mut self.su);
+        let sv = Shared::new(&mut self.sv);
+        let sphi = Shared::new(&mut self.sphi);
+        let p_hat = Shared::new(&mut state.p_hat);
+        let uf = Shared::new(&mut state.u.data);
+        let vf = Shared::new(&mut state.v.data);
+        let nu_prev = Shared::new(&mut state.nu_prev.data);
+        let nv_prev = Shared::new(&mut state.nv_prev.data);
+        let scratch_len = self.buf_u.scratch_len();
+        let work = Shared::new(&mut self.buf_u.work);
+        let scratch = Shared::new(&mut self.buf_u.scratch);
+        let this = &*self;
+        let sw = this.sweeps.as_ref().expect("walls");
+        let (fu, fv, fp) = (&sw.u, &sw.v, &sw.p);
+        let fft = &this.fft;
+        let barrier = SpinBarrier::new(team);
+        // Row tasks: u rows 0..ny, then v rows 1..ny.
+        let tasks = 2 * ny - 1;
+        let row_of = |task: usize| {
+            if task < ny {
+                (true, task)
+            } else {
+                (false, task - ny + 1)
+            }
+        };
+
+        rayon::broadcast(|ctx| {
+            let t = ctx.index();
+            // SAFETY (whole closure): worker `t` uses work row `t` and scratch
+            // row `t` only (t < team <= ny rows exist); in the row phases it
+            // writes only the rows of its tasks (su/sv/nu_prev/nv_prev rows in
+            // phase 1, u/v field rows and su/sv rows in phase 3) and, in
+            // phase 1, only reads the u and v fields, which nobody writes then;
+            // in the wavenumber phase it touches only its k block of every row
+            // of su, sv, sphi and p_hat. The barriers order the phases.
+            let (work, scratch) = unsafe {
+                (
+                    work.slice_mut(t * nx, nx),
+                    scratch.slice_mut(t * scratch_len, scratch_len),
+                )
+            };
+            let (lo, hi) = share(tasks, t, team, 1);
+
+            // Phase 1: right-hand sides and forward FFTs.
+            {
+                let u = Rows {
+                    // SAFETY: see above (read-only in this phase).
+                    data: unsafe { uf.all() },
+                    stride,
+                    rows: u_rows,
+                };
+                let v = Rows {
+                    // SAFETY: see above (read-only in this phase).
+                    data: unsafe { vf.all() },
+                    stride,
+                    rows: v_rows,
+                };
+                let rhs = this.rhs_inputs(u, v, has_prev, force);
+                for task in lo..hi {
+                    match row_of(task) {
+                        (true, j) => {
+                            // SAFETY: row j of nu_prev and su belong to this task.
+                            let (np, s) = unsafe {
+                                (
+                                    nu_prev.slice_mut((j + 1) * stride, stride),
+                                    su.slice_mut(j * nk, nk),
+                                )
+                            };
+                            rhs.u_row(j, np, work);
+                            fft.forward_row(work, s, scratch);
+                        }
+                        (false, j) => {
+                            // SAFETY: row j of nv_prev and sv belong to this task.
+                            let (np, s) = unsafe {
+                                (
+                                    nv_prev.slice_mut((j + 1) * stride, stride),
+                                    sv.slice_mut(j * nk, nk),
+                                )
+                            };
+                            rhs.v_row(j, np, work);
+                            fft.forward_row(work, s, scratch);
+                        }
+                    }
                 }
             }
-        }
-        if !inline_fft {
-            // Two threads or more: the inverse transforms of all rows in parallel.
-            let (buf_u, buf_v) = (&mut self.buf_u, &mut self.buf_v);
-            let (u, v) = (&mut state.u, &mut state.v);
-            let sv = &mut sv[nk..];
-            rayon::join(
-                || inverse_field(fft, su, 0, ny, u, 1.0, buf_u),
-                || inverse_field(fft, sv, 1, ny - 1, v, 1.0, buf_v),
-            );
-        }
+            barrier.wait();
+
+            // Phase 2: the three sweeps on the wavenumbers k0..k1.
+            let (k0, k1) = share(nk, t, team, 4);
+            if k1 > k0 {
+                let m = k1 - k0;
+                let zero = &sw.zero[..m];
+                let (dxm, dxp) = (&sw.dxm.view(k0, k1), &sw.dxp.view(k0, k1));
+                // SAFETY: every slice below is the block k0..k1 of one row.
+                let seg = |a: Shared<Complex64>, j: usize| unsafe { a.slice_mut(j * nk + k0, m) };
+                let seg_ro = |a: Shared<Complex64>, j: usize| unsafe { a.slice(j * nk + k0, m) };
+                for j in 0..ny {
+                    let prev = if j == 0 { zero } else { seg_ro(su, j - 1) };
+                    let p = as_f64(seg_ro(p_hat, j));
+                    eliminate_u_row(
+                        as_f64_mut(seg(su, j)),
+                        as_f64(prev),
+                        p,
+                        dxm,
+                        fu.row_part(j, k0, k1),
+                        fu.off,
+                    );
+                }
+                for j in 1..ny {
+                    let p = [seg_ro(p_hat, j), seg_ro(p_hat, j - 1)].map(as_f64);
+                    let prev = as_f64(seg_ro(sv, j - 1));
+                    eliminate_v_row(
+                        as_f64_mut(seg(sv, j)),
+                        prev,
+                        p,
+                        sc.inv_h,
+                        fv.row_part(j - 1, k0, k1),
+                        fv.off,
+                    );
+                }
+                for j in (0..ny).rev() {
+                    let next =
+                        |a: Shared<Complex64>| if j + 1 < ny { seg_ro(a, j + 1) } else { zero };
+                    let up = [next(su), seg_ro(sv, j + 1), next(sphi)].map(as_f64);
+                    let phi = seg(sphi, j);
+                    let cur = [
+                        as_f64_mut(seg(su, j)),
+                        as_f64_mut(seg(sv, j)),
+                        as_f64_mut(&mut *phi),
+                    ];
+                    let inv = [
+                        fu.row_part(j, k0, k1),
+                        fv.row_part(j.max(1) - 1, k0, k1),
+                        fp.row_part(j, k0, k1),
+                    ];
+                    if j > 0 {
+                        descend_row(&sc, cur, up, inv, dxp);
+                    } else {
+                        descend_row_wall(&sc, cur, up, inv, dxp);
+                        if fp.pinned && k0 == 0 {
+                            phi[0] = Complex64::new(0.0, 0.0);
+                        }
+                    }
+                }
+                for j in 0..ny {
+                    let near = [
+                        if j == 0 { zero } else { seg_ro(sphi, j - 1) },
+                        seg_ro(sv, j + 1),
+                    ]
+                    .map(as_f64);
+                    let cur = [
+                        as_f64_mut(seg(sphi, j)),
+                        as_f64_mut(seg(su, j)),
+                        as_f64_mut(seg(sv, j)),
+                        as_f64_mut(seg(p_hat, j)),
+                    ];
+                    if j > 0 {
+                        ascend_row(&sc, cur, near, fp.row_part(j, k0, k1), [dxp, dxm]);
+                    } else {
+                        ascend_row_wall(&sc, cur, near, fp.row_part(j, k0, k1), [dxp, dxm]);
+                    }
+                }
+            }
+            barrier.wait();
+
+            // Phase 3: inverse FFTs.
+            for task in lo..hi {
+                let (is_u, j) = row_of(task);
+                let (spec, field) = if is_u { (su, uf) } else { (sv, vf) };
+                // SAFETY: spectral row j and field row j belong to this task.
+                let (s, out) = unsafe {
+                    (
+                        spec.slice_mut(j * nk, nk),
+                        field.slice_mut((j + 1) * stride + 1, nx),
+                    )
+                };
+                fft.inverse_row(s, out, scratch);
+            }
+        });
     }
 
     /// The step pass by pass over whole spectral arrays (any y boundary; the
     /// periodic-y path, and the reference the fused sweeps are tested against).
     fn step_passes(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
         self.fill_velocity_ghosts(state);
-        let rhs = self.rhs_inputs(&state.u, &state.v, state.has_prev, force);
+        let rhs = self.rhs_inputs(
+            Rows::of(&state.u),
+            Rows::of(&state.v),
+            state.has_prev,
+            force,
+        );
         let g = &self.grid;
         let p = &self.params;
         let (nx, ny) = (g.nx, g.ny);
@@ -1065,6 +1334,52 @@ mod tests {
                 }
             });
             check_close(&g, &mut fused, &a, &mut passes, &b);
+        }
+    }
+
+    /// The parallel step does per value the same arithmetic as the serial
+    /// one: identical results with 1, 2 and 3 threads (3 does not divide the
+    /// 2 ny - 1 row tasks or the wavenumbers evenly).
+    #[test]
+    fn team_step_is_bitwise_the_serial_step() {
+        let (nx, ny) = (40, 12);
+        let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 5e-8,
+            body_force_x: 7.2e6,
+            wall_bottom: 0.02,
+            wall_top: -0.03,
+            advection: true,
+        };
+        let mut fu = g.new_u();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (x, y) = g.u_pos(i, j);
+                *fu.at_mut(i, j) = 2e7 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
+            }
+        }
+        let fv = g.new_v();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut solver = FluidSolver::new(&g, params.clone());
+            let mut state = FluidState::at_rest(&g);
+            pool.install(|| {
+                for _ in 0..25 {
+                    solver.step(&mut state, Some((&fu, &fv)));
+                }
+            });
+            let p = solver.pressure(&state);
+            (state.u.data, state.v.data, p.data)
+        };
+        let one = run(1);
+        assert!(one.1.iter().any(|&x| x != 0.0), "the flow must be 2D");
+        for threads in [2, 3] {
+            assert!(run(threads) == one, "{threads} threads differ from 1");
         }
     }
 
