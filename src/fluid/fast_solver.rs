@@ -203,6 +203,8 @@ pub struct WallFactors {
     pub inv: Vec<f64>,
     /// Whether the k = 0 row 0 is pinned (singular Poisson).
     pub pinned: bool,
+    /// Elimination order: ascending rows (`bottom_up`) or descending.
+    pub ascending: bool,
     nk: usize,
 }
 
@@ -220,51 +222,117 @@ impl WallFactors {
             alpha != 0.0,
             "bottom-up factors are for the regular Helmholtz problems"
         );
-        let nk = nx / 2 + 1;
-        let off = beta / (h * h);
-        let mut inv = vec![0.0; n * nk];
-        for k in 0..nk {
-            let lx = lambda_x(k, nx, h);
-            let d = |j| Self::diag(alpha, beta, h, lx, end_extra, j == 0 || j == n - 1);
-            inv[k] = 1.0 / d(0);
-            for j in 1..n {
-                inv[j * nk + k] = 1.0 / (d(j) - off * (off * inv[(j - 1) * nk + k]));
-            }
-        }
-        Self {
-            off,
-            inv,
-            pinned: false,
-            nk,
-        }
+        Self::block(nx, n, h, alpha, beta, [end_extra; 2], true, false)
     }
 
     /// Factors for elimination in descending row order, row 0 pinned at `k = 0`
     /// when the problem is singular.
     pub fn top_down(nx: usize, n: usize, h: f64, alpha: f64, beta: f64, end_extra: f64) -> Self {
+        let pinned = alpha == 0.0 && end_extra == 1.0;
+        Self::block(nx, n, h, alpha, beta, [end_extra; 2], false, pinned)
+    }
+
+    /// Factors of a block of `n` rows whose first and last rows get the
+    /// diagonal extras `extra = [first, last]` (at a wall -1 for u's ghost,
+    /// +1 for the Neumann Poisson problem; 0 where the block is cut from a
+    /// neighbour row whose coupling the caller carries on the right-hand
+    /// side), eliminated in ascending or descending row order; `pin` pins
+    /// row 0 at `k = 0` (descending order only: it is eliminated last).
+    #[allow(clippy::too_many_arguments)]
+    pub fn block(
+        nx: usize,
+        n: usize,
+        h: f64,
+        alpha: f64,
+        beta: f64,
+        extra: [f64; 2],
+        ascending: bool,
+        pin: bool,
+    ) -> Self {
+        assert!(
+            !(pin && ascending),
+            "a pinned row 0 must be eliminated last"
+        );
         let nk = nx / 2 + 1;
         let off = beta / (h * h);
-        let pinned = alpha == 0.0 && end_extra == 1.0;
         let mut inv = vec![0.0; n * nk];
         for k in 0..nk {
             let lx = lambda_x(k, nx, h);
-            let d = |j| Self::diag(alpha, beta, h, lx, end_extra, j == 0 || j == n - 1);
-            inv[(n - 1) * nk + k] = 1.0 / d(n - 1);
-            for j in (0..n - 1).rev() {
-                let piv = if pinned && k == 0 && j == 0 {
-                    1.0
+            let d = |j: usize| {
+                let e = if j == 0 {
+                    extra[0]
+                } else if j == n - 1 {
+                    extra[1]
                 } else {
-                    d(j) - off * (off * inv[(j + 1) * nk + k])
+                    0.0
                 };
-                inv[j * nk + k] = 1.0 / piv;
+                Self::diag(alpha, beta, h, lx, e, j == 0 || j == n - 1)
+            };
+            if ascending {
+                inv[k] = 1.0 / d(0);
+                for j in 1..n {
+                    inv[j * nk + k] = 1.0 / (d(j) - off * (off * inv[(j - 1) * nk + k]));
+                }
+            } else {
+                inv[(n - 1) * nk + k] = 1.0 / d(n - 1);
+                for j in (0..n - 1).rev() {
+                    let piv = if pin && k == 0 && j == 0 {
+                        1.0
+                    } else {
+                        d(j) - off * (off * inv[(j + 1) * nk + k])
+                    };
+                    inv[j * nk + k] = 1.0 / piv;
+                }
             }
         }
         Self {
             off,
             inv,
-            pinned,
+            pinned: pin,
+            ascending,
             nk,
         }
+    }
+
+    /// The spike `s = A^{-1} (-off e_start)`, `[row][k]`: the response of the
+    /// block to a unit value of the cut-off neighbour of the row where its
+    /// elimination starts (the first row when ascending, the last when
+    /// descending). A block solution `y` with that neighbour left out becomes
+    /// the true one as `y + s z` once the neighbour's value `z` is known.
+    pub fn spike(&self) -> Vec<f64> {
+        let nk = self.nk;
+        let n = self.inv.len() / nk;
+        let mut s = vec![0.0; n * nk];
+        let order: Vec<usize> = if self.ascending {
+            (0..n).collect()
+        } else {
+            (0..n).rev().collect()
+        };
+        for k in 0..nk {
+            // Elimination with the right-hand side -off at the start row.
+            let mut prev = 0.0;
+            for (i, &j) in order.iter().enumerate() {
+                let r = if i == 0 { -self.off } else { 0.0 };
+                let mut d = (r - self.off * prev) * self.inv[j * nk + k];
+                if self.pinned && k == 0 && j == 0 {
+                    d = 0.0;
+                }
+                s[j * nk + k] = d;
+                prev = d;
+            }
+            // Back substitution in the opposite order.
+            let mut next = 0.0;
+            for (i, &j) in order.iter().rev().enumerate() {
+                let x = if i == 0 {
+                    s[j * nk + k]
+                } else {
+                    s[j * nk + k] - self.off * self.inv[j * nk + k] * next
+                };
+                s[j * nk + k] = x;
+                next = x;
+            }
+        }
+        s
     }
 
     /// `inv` of row `j` for the wavenumbers `k0..k1`.

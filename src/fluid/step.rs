@@ -20,7 +20,7 @@ use super::fast_solver::{
     inverse_field,
 };
 use super::simd::{Lanes, as_f64, as_f64_mut, avx2_dispatch, complex_planes};
-use super::team::{Shared, SpinBarrier, share};
+use super::team::{Shared, SpinBarrier};
 use crate::grid::{Field, Grid};
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
@@ -112,6 +112,8 @@ pub struct FluidSolver {
     dxm: Vec<Complex64>,
     /// Factors of the fused sweeps (walls only).
     sweeps: Option<WallSweeps>,
+    /// Factors of the two-band parallel step, built on its first use.
+    split: Option<SplitFactors>,
 }
 
 /// Thomas factors of the three wall-bounded solves, ordered for the fused
@@ -151,6 +153,49 @@ impl<'a> Rows<'a> {
     #[inline]
     fn padded(&self, stored: usize) -> &'a [f64] {
         &self.data[stored * self.stride..(stored + 1) * self.stride]
+    }
+}
+
+/// What the two-band parallel step ([`FluidSolver::step_walls_split`]) adds
+/// to the serial factors: the lower band is rows `0..m`, the upper `m..ny`.
+struct SplitFactors {
+    m: usize,
+    /// u and v of the upper band eliminated top down from the wall
+    /// (local rows: row `i` is cell row / v face `m + i`).
+    u1: WallFactors,
+    v1: WallFactors,
+    /// The Poisson problem of each band with the cut open: the lower band
+    /// eliminated top down from the cut (row 0 pinned at k = 0), the upper
+    /// bottom up from the cut (local rows).
+    p0: WallFactors,
+    p1: WallFactors,
+    /// Their spikes, `[row][k]`.
+    s0: Vec<f64>,
+    s1: Vec<f64>,
+    /// Rows exchanged at the cut, `[worker][u, v, y][k]`.
+    exch: Vec<Complex64>,
+    /// Each worker's values across the cut, `[worker][u, v, phi][k]`.
+    across: Vec<Complex64>,
+}
+
+impl SplitFactors {
+    fn new(nx: usize, ny: usize, h: f64, alpha: f64, beta: f64) -> Self {
+        let nk = nx / 2 + 1;
+        let m = ny / 2;
+        let n1 = ny - m;
+        let p0 = WallFactors::block(nx, m, h, 0.0, 1.0, [1.0, 0.0], false, true);
+        let p1 = WallFactors::block(nx, n1, h, 0.0, 1.0, [0.0, 1.0], true, false);
+        Self {
+            m,
+            u1: WallFactors::block(nx, n1, h, alpha, beta, [0.0, -1.0], false, false),
+            v1: WallFactors::block(nx, n1, h, alpha, beta, [0.0, 0.0], false, false),
+            s0: p0.spike(),
+            s1: p1.spike(),
+            p0,
+            p1,
+            exch: vec![Complex64::new(0.0, 0.0); 6 * nk],
+            across: vec![Complex64::new(0.0, 0.0); 6 * nk],
+        }
     }
 }
 
@@ -475,13 +520,7 @@ fn ascend_impl<const V: bool>(
         let phi_dn = Lanes::<L>::load(phi_dn, i);
         let ph = Lanes::load(phi, i) - phi_dn * (Lanes::load_dup(inv_p, i) * k.off_p);
         ph.store(phi, i);
-        let (uk, vk) = (Lanes::load(u, i), Lanes::load(v, i));
-        let div = dxp.apply(uk, i) + (Lanes::load(v_up, i) - vk) * k.inv_h;
-        (Lanes::load(p, i) + (ph - div * k.hm)).store(p, i);
-        ((uk - dxm.apply(ph, i) * k.c) * k.scale).store(u, i);
-        if V {
-            ((vk - (ph - phi_dn) * k.ch) * k.scale).store(v, i);
-        }
+        project::<V, L>(k, ph, phi_dn, [u, v, p], v_up, [dxp, dxm], i);
     }
     let [phi, u, v, p] = cur;
     let m = phi.len();
@@ -491,6 +530,149 @@ fn ascend_impl<const V: bool>(
     over_blocks!(
         m,
         block::<V>(k, [&mut *phi, &mut *u, &mut *v, &mut *p], near, inv_p, d)
+    );
+}
+
+/// With the final `phi_j` (`ph`) and `phi_{j-1}` (`phi_dn`): the pressure
+/// update `p_j += phi_j - (mu/2) div_j` (div from u*_j, v*_j, v*_{j+1}) and the
+/// projection of u_j and (with `V`) v_j, both times `scale`.
+#[inline(always)]
+fn project<const V: bool, const L: usize>(
+    k: &SweepCoef,
+    ph: Lanes<L>,
+    phi_dn: Lanes<L>,
+    [u, v, p]: [&mut [f64]; 3],
+    v_up: &[f64],
+    [dxp, dxm]: [&DxView<'_>; 2],
+    i: usize,
+) {
+    let (uk, vk) = (Lanes::load(u, i), Lanes::load(v, i));
+    let div = dxp.apply(uk, i) + (Lanes::load(v_up, i) - vk) * k.inv_h;
+    (Lanes::load(p, i) + (ph - div * k.hm)).store(p, i);
+    ((uk - dxm.apply(ph, i) * k.c) * k.scale).store(u, i);
+    if V {
+        ((vk - (ph - phi_dn) * k.ch) * k.scale).store(v, i);
+    }
+}
+
+avx2_dispatch!(
+    /// Sweep 2 of the upper band of a split step (ascending `j`): back
+    /// substitution `u_j = d''_j - off inv_j u_{j-1}` and (with `V`, below
+    /// the top wall) `v_{j+1} = d''_{j+1} - off inv v_j`, the divergence of
+    /// cell j and the ascending Poisson elimination
+    /// `phi'_j = (rho/dt div_j - off phi'_{j-1}) inv_j`.
+    /// `cur = [u_j, v_{j+1}, phi_j]`, `down = [u_{j-1}, v_j, phi'_{j-1}]`,
+    /// `inv = [u_j, v_{j+1}, Poisson_j]` (one value per wavenumber).
+    fn climb_row(k: &SweepCoef, cur: [&mut [f64]; 3], down: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxView<'_>)
+        => climb_impl::<true>
+);
+avx2_dispatch!(
+    /// [`climb_row`] for the top row, whose upper v face is the wall.
+    fn climb_row_top(k: &SweepCoef, cur: [&mut [f64]; 3], down: [&[f64]; 3], inv: [&[f64]; 3], dxp: &DxView<'_>)
+        => climb_impl::<false>
+);
+
+#[inline(always)]
+fn climb_impl<const V: bool>(
+    k: &SweepCoef,
+    cur: [&mut [f64]; 3],
+    down: [&[f64]; 3],
+    inv: [&[f64]; 3],
+    dxp: &DxView<'_>,
+) {
+    #[inline(always)]
+    fn block<const V: bool, const L: usize>(
+        k: &SweepCoef,
+        [u, v_up, phi]: [&mut [f64]; 3],
+        [u_dn, v, phi_dn]: [&[f64]; 3],
+        [inv_u, inv_v, inv_p]: [&[f64]; 3],
+        dxp: &DxView<'_>,
+        i: usize,
+    ) {
+        let uk =
+            Lanes::<L>::load(u, i) - Lanes::load(u_dn, i) * (Lanes::load_dup(inv_u, i) * k.off_u);
+        uk.store(u, i);
+        let vk = Lanes::load(v, i);
+        let mut vu = Lanes::load(v_up, i);
+        if V {
+            vu = vu - vk * (Lanes::load_dup(inv_v, i) * k.off_v);
+            vu.store(v_up, i);
+        }
+        let div = dxp.apply(uk, i) + (vu - vk) * k.inv_h;
+        ((div * k.a - Lanes::load(phi_dn, i) * k.off_p) * Lanes::load_dup(inv_p, i)).store(phi, i);
+    }
+    let [u, v_up, phi] = cur;
+    let m = u.len();
+    let (v_up, phi) = (&mut v_up[..m], &mut phi[..m]);
+    let down = down.map(|r| &r[..m]);
+    let inv = inv.map(|r| &r[..m / 2]);
+    over_blocks!(
+        m,
+        block::<V>(k, [&mut *u, &mut *v_up, &mut *phi], down, inv, dxp)
+    );
+}
+
+avx2_dispatch!(
+    /// Back substitution of one row, `x_j -= off inv_j x_nb` (`x_nb` the
+    /// neighbour row already substituted; `inv` one value per wavenumber).
+    fn substitute_row(x: &mut [f64], nb: &[f64], inv: &[f64], off: f64) => substitute_impl
+);
+
+#[inline(always)]
+fn substitute_impl(x: &mut [f64], nb: &[f64], inv: &[f64], off: f64) {
+    #[inline(always)]
+    fn block<const L: usize>(x: &mut [f64], nb: &[f64], inv: &[f64], off: f64, i: usize) {
+        (Lanes::<L>::load(x, i) - Lanes::load(nb, i) * (Lanes::load_dup(inv, i) * off)).store(x, i);
+    }
+    let m = x.len();
+    let (nb, inv) = (&nb[..m], &inv[..m / 2]);
+    over_blocks!(m, block(x, nb, inv, off));
+}
+
+avx2_dispatch!(
+    /// Sweep 4 of a split step, row `j`: the band's Poisson solution
+    /// `phi_j = y_j + s_j z` (block solution `y`, spike `s`, the value `z` of
+    /// the row across the cut), then the pressure update and the projection
+    /// of [`ascend_row`]. `cur = [phi_j (y in, phi out), u_j, v_j, p_j]`,
+    /// `near = [phi_{j-1} (final), v*_{j+1}]`, `sz = [s_j, z]`.
+    fn finish_row(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], sz: [&[f64]; 2], d: [&DxView<'_>; 2])
+        => finish_impl::<true>
+);
+avx2_dispatch!(
+    /// [`finish_row`] for row 0, whose lower v face is the wall (left untouched).
+    fn finish_row_wall(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], sz: [&[f64]; 2], d: [&DxView<'_>; 2])
+        => finish_impl::<false>
+);
+
+#[inline(always)]
+fn finish_impl<const V: bool>(
+    k: &SweepCoef,
+    cur: [&mut [f64]; 4],
+    near: [&[f64]; 2],
+    sz: [&[f64]; 2],
+    d: [&DxView<'_>; 2],
+) {
+    #[inline(always)]
+    fn block<const V: bool, const L: usize>(
+        k: &SweepCoef,
+        [phi, u, v, p]: [&mut [f64]; 4],
+        [phi_dn, v_up]: [&[f64]; 2],
+        [spike, z]: [&[f64]; 2],
+        d: [&DxView<'_>; 2],
+        i: usize,
+    ) {
+        let ph = Lanes::<L>::load(phi, i) + Lanes::load(z, i) * Lanes::load_dup(spike, i);
+        ph.store(phi, i);
+        project::<V, L>(k, ph, Lanes::load(phi_dn, i), [u, v, p], v_up, d, i);
+    }
+    let [phi, u, v, p] = cur;
+    let m = phi.len();
+    let (u, v, p) = (&mut u[..m], &mut v[..m], &mut p[..m]);
+    let near = near.map(|r| &r[..m]);
+    let sz = [&sz[0][..m / 2], &sz[1][..m]];
+    over_blocks!(
+        m,
+        block::<V>(k, [&mut *phi, &mut *u, &mut *v, &mut *p], near, sz, d)
     );
 }
 
@@ -534,6 +716,7 @@ impl FluidSolver {
         });
         Self {
             sweeps,
+            split: None,
             grid: grid.clone(),
             ys_u: YSolver::new(nx, ny, h, alpha, beta, bu),
             ys_v: YSolver::new(nx, v_unknowns, h, alpha, beta, bv),
@@ -692,9 +875,8 @@ impl FluidSolver {
     /// v = 0 boundary values the divergence of the wall cells reads.
     fn step_walls(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
         self.fill_velocity_ghosts(state);
-        let team = rayon::current_num_threads();
-        if team > 1 && team <= self.grid.ny {
-            self.step_walls_team(state, force, team);
+        if rayon::current_num_threads() > 1 && self.grid.ny >= 8 {
+            self.step_walls_split(state, force);
         } else {
             self.step_walls_serial(state, force);
         }
@@ -801,29 +983,40 @@ impl FluidSolver {
         }
     }
 
-    /// [`FluidSolver::step_walls`] on the `team` threads of the current pool,
-    /// in one `rayon::broadcast` with three phases separated by barriers:
+    /// [`FluidSolver::step_walls`] on two threads of the current pool (a
+    /// larger pool's other threads idle), in one `rayon::broadcast`: the rows
+    /// are cut into a lower band `0..m` (worker 0) and an upper band `m..ny`
+    /// (worker 1, `m = ny/2`; v faces `1..m` and `m..ny`), and each worker
+    /// runs the sweeps on its own band, so that neither touches the other's
+    /// data except for one row on each side of the cut.
     ///
-    /// - rows: the right-hand sides and forward FFTs of the `2 ny - 1` u and
-    ///   v rows, in contiguous blocks, one per thread;
-    /// - wavenumbers: each thread takes one block of `k` and runs the three
-    ///   sweeps on it (elimination of u and v, then sweeps 2 and 3 without
-    ///   the transforms); per `k` these are independent, and a block of all
-    ///   rows stays in the thread's cache between the sweeps;
-    /// - rows again: the inverse FFTs.
+    /// - sweep 1: right-hand sides, FFTs and the u, v eliminations, from each
+    ///   wall towards the cut (a twisted Thomas solve); the two eliminated
+    ///   rows at the cut are exchanged, and each worker solves the 2 x 2
+    ///   system of every wavenumber for the two values at the cut;
+    /// - sweep 2: back substitution away from the cut, divergence, and the
+    ///   Poisson elimination of the band with the row across the cut left
+    ///   out; sweep 3: its back substitution, giving a band solution `y`;
+    /// - the `y` rows at the cut are exchanged; with the precomputed spikes
+    ///   `s` of [`WallFactors::spike`] the true `phi = y + s z` follows from
+    ///   one more 2 x 2 system per wavenumber for the values `z` at the cut;
+    /// - sweep 4: `phi`, the pressure update, the projection and the inverse
+    ///   FFTs, row by row as in sweep 3 of the serial step.
     ///
-    /// Every value is computed by the same operations as on one thread, so
-    /// the result does not depend on the number of threads. Do not call this
-    /// from inside another parallel job of the same pool: the barriers need
-    /// every thread of the pool to take part.
-    fn step_walls_team(
-        &mut self,
-        state: &mut FluidState,
-        force: Option<(&Field, &Field)>,
-        team: usize,
-    ) {
-        let (nx, ny) = (self.grid.nx, self.grid.ny);
+    /// The solves are exact, but their operations differ from the serial
+    /// step's: results agree with one thread to rounding (a test checks
+    /// 1e-13), and are the same for any number of threads above one. Do not
+    /// call this from inside another parallel job of the same pool: the two
+    /// workers wait for each other.
+    #[allow(clippy::too_many_lines)]
+    fn step_walls_split(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
+        let (nx, ny, h) = (self.grid.nx, self.grid.ny, self.grid.h);
         let nk = nx / 2 + 1;
+        if self.split.is_none() {
+            let alpha = self.params.density / self.params.dt;
+            let beta = -0.5 * self.params.viscosity;
+            self.split = Some(SplitFactors::new(nx, ny, h, alpha, beta));
+        }
         let stride = state.u.stride;
         let (u_rows, v_rows) = (state.u.rows, state.v.rows);
         let has_prev = state.has_prev;
@@ -840,172 +1033,250 @@ impl FluidSolver {
         let scratch_len = self.buf_u.scratch_len();
         let work = Shared::new(&mut self.buf_u.work);
         let scratch = Shared::new(&mut self.buf_u.scratch);
+        let split = self.split.as_mut().expect("built above");
+        // Exchange rows [u, v, y] of each worker, and each worker's three
+        // values across the cut [u, v, phi].
+        let exch = Shared::new(&mut split.exch);
+        let across = Shared::new(&mut split.across);
         let this = &*self;
+        let sp = this.split.as_ref().expect("built above");
+        let m = sp.m;
         let sw = this.sweeps.as_ref().expect("walls");
-        let (fu, fv, fp) = (&sw.u, &sw.v, &sw.p);
+        let (fu, fv) = (&sw.u, &sw.v);
         let fft = &this.fft;
-        let barrier = SpinBarrier::new(team);
-        // Row tasks: u rows 0..ny, then v rows 1..ny.
-        let tasks = 2 * ny - 1;
-        let row_of = |task: usize| {
-            if task < ny {
-                (true, task)
-            } else {
-                (false, task - ny + 1)
-            }
-        };
+        let zero = &sw.zero[..nk];
+        let (dxm, dxp) = (&sw.dxm.view(0, nk), &sw.dxp.view(0, nk));
+        let barrier = SpinBarrier::new(2);
 
         rayon::broadcast(|ctx| {
-            let t = ctx.index();
-            // SAFETY (whole closure): worker `t` uses work row `t` and scratch
-            // row `t` only (t < team <= ny rows exist); in the row phases it
-            // writes only the rows of its tasks (su/sv/nu_prev/nv_prev rows in
-            // phase 1, u/v field rows and su/sv rows in phase 3) and, in
-            // phase 1, only reads the u and v fields, which nobody writes then;
-            // in the wavenumber phase it touches only its k block of every row
-            // of su, sv, sphi and p_hat. The barriers order the phases.
+            let w = ctx.index();
+            if w >= 2 {
+                return;
+            }
+            // SAFETY (whole closure): worker 0 owns cell rows 0..m and v faces
+            // 1..m of su, sv, sphi, p_hat, nu_prev, nv_prev and the u, v
+            // fields; worker 1 cell rows m..ny and faces m..ny. Each touches
+            // only its own rows, except: the fields are only read in sweep 1
+            // (before the first barrier) and only written in sweep 4 (after
+            // the second), and worker 1 reads p_hat row m-1 in sweep 1, which
+            // worker 0 writes only in sweep 4. Exchange row r of worker w is
+            // written before a barrier and read by the other worker after it,
+            // and not written again in this step. Work and scratch row w and
+            // the `across` rows of w are worker w's alone.
             let (work, scratch) = unsafe {
                 (
-                    work.slice_mut(t * nx, nx),
-                    scratch.slice_mut(t * scratch_len, scratch_len),
+                    work.slice_mut(w * nx, nx),
+                    scratch.slice_mut(w * scratch_len, scratch_len),
                 )
             };
-            let (lo, hi) = share(tasks, t, team, 1);
+            let row = |a: Shared<Complex64>, j: usize| unsafe { a.slice_mut(j * nk, nk) };
+            let row_ro = |a: Shared<Complex64>, j: usize| unsafe { a.slice(j * nk, nk) };
+            let ex = |w: usize, r: usize| 3 * w + r;
+            let ac = |r: usize| 3 * w + r;
 
-            // Phase 1: right-hand sides and forward FFTs.
+            // Sweep 1, from the wall towards the cut.
             {
                 let u = Rows {
-                    // SAFETY: see above (read-only in this phase).
+                    // SAFETY: see above (read-only in sweep 1).
                     data: unsafe { uf.all() },
                     stride,
                     rows: u_rows,
                 };
                 let v = Rows {
-                    // SAFETY: see above (read-only in this phase).
+                    // SAFETY: see above (read-only in sweep 1).
                     data: unsafe { vf.all() },
                     stride,
                     rows: v_rows,
                 };
                 let rhs = this.rhs_inputs(u, v, has_prev, force);
-                for task in lo..hi {
-                    match row_of(task) {
-                        (true, j) => {
-                            // SAFETY: row j of nu_prev and su belong to this task.
-                            let (np, s) = unsafe {
-                                (
-                                    nu_prev.slice_mut((j + 1) * stride, stride),
-                                    su.slice_mut(j * nk, nk),
-                                )
-                            };
-                            rhs.u_row(j, np, work);
-                            fft.forward_row(work, s, scratch);
-                        }
-                        (false, j) => {
-                            // SAFETY: row j of nv_prev and sv belong to this task.
-                            let (np, s) = unsafe {
-                                (
-                                    nv_prev.slice_mut((j + 1) * stride, stride),
-                                    sv.slice_mut(j * nk, nk),
-                                )
-                            };
-                            rhs.v_row(j, np, work);
-                            fft.forward_row(work, s, scratch);
-                        }
+                let np_row =
+                    |a: Shared<f64>, j: usize| unsafe { a.slice_mut((j + 1) * stride, stride) };
+                if w == 0 {
+                    for j in 0..m {
+                        rhs.u_row(j, np_row(nu_prev, j), work);
+                        let s = row(su, j);
+                        fft.forward_row(work, s, scratch);
+                        let prev = if j == 0 { zero } else { row_ro(su, j - 1) };
+                        let p = as_f64(row_ro(p_hat, j));
+                        eliminate_u_row(as_f64_mut(s), as_f64(prev), p, dxm, fu.row(j), fu.off);
                     }
+                    for j in 1..m {
+                        rhs.v_row(j, np_row(nv_prev, j), work);
+                        let s = row(sv, j);
+                        fft.forward_row(work, s, scratch);
+                        let prev = as_f64(row_ro(sv, j - 1));
+                        let p = [row_ro(p_hat, j), row_ro(p_hat, j - 1)].map(as_f64);
+                        eliminate_v_row(as_f64_mut(s), prev, p, sc.inv_h, fv.row(j - 1), fv.off);
+                    }
+                    row(exch, ex(0, 0)).copy_from_slice(row_ro(su, m - 1));
+                    row(exch, ex(0, 1)).copy_from_slice(row_ro(sv, m - 1));
+                } else {
+                    for j in (m..ny).rev() {
+                        rhs.u_row(j, np_row(nu_prev, j), work);
+                        let s = row(su, j);
+                        fft.forward_row(work, s, scratch);
+                        let prev = if j + 1 == ny { zero } else { row_ro(su, j + 1) };
+                        let p = as_f64(row_ro(p_hat, j));
+                        eliminate_u_row(
+                            as_f64_mut(s),
+                            as_f64(prev),
+                            p,
+                            dxm,
+                            sp.u1.row(j - m),
+                            fu.off,
+                        );
+                    }
+                    for j in (m..ny).rev() {
+                        rhs.v_row(j, np_row(nv_prev, j), work);
+                        let s = row(sv, j);
+                        fft.forward_row(work, s, scratch);
+                        // Face ny is the wall: its row of sv is zero.
+                        let prev = as_f64(row_ro(sv, j + 1));
+                        let p = [row_ro(p_hat, j), row_ro(p_hat, j - 1)].map(as_f64);
+                        eliminate_v_row(as_f64_mut(s), prev, p, sc.inv_h, sp.v1.row(j - m), fv.off);
+                    }
+                    row(exch, ex(1, 0)).copy_from_slice(row_ro(su, m));
+                    row(exch, ex(1, 1)).copy_from_slice(row_ro(sv, m));
                 }
             }
             barrier.wait();
 
-            // Phase 2: the three sweeps on the wavenumbers k0..k1.
-            let (k0, k1) = share(nk, t, team, 4);
-            if k1 > k0 {
-                let m = k1 - k0;
-                let zero = &sw.zero[..m];
-                let (dxm, dxp) = (&sw.dxm.view(k0, k1), &sw.dxp.view(k0, k1));
-                // SAFETY: every slice below is the block k0..k1 of one row.
-                let seg = |a: Shared<Complex64>, j: usize| unsafe { a.slice_mut(j * nk + k0, m) };
-                let seg_ro = |a: Shared<Complex64>, j: usize| unsafe { a.slice(j * nk + k0, m) };
-                for j in 0..ny {
-                    let prev = if j == 0 { zero } else { seg_ro(su, j - 1) };
-                    let p = as_f64(seg_ro(p_hat, j));
-                    eliminate_u_row(
-                        as_f64_mut(seg(su, j)),
-                        as_f64(prev),
-                        p,
-                        dxm,
-                        fu.row_part(j, k0, k1),
-                        fu.off,
-                    );
+            // The u and v values at the cut: x_{m-1} = d'_{m-1} - a x_m and
+            // x_m = d''_m - b x_{m-1}, per wavenumber.
+            for (r, lo_inv, hi_inv, off) in [
+                (0, fu.row(m - 1), sp.u1.row(0), fu.off),
+                (1, fv.row(m - 2), sp.v1.row(0), fv.off),
+            ] {
+                let (d0, d1) = (row_ro(exch, ex(0, r)), row_ro(exch, ex(1, r)));
+                let out = row(across, ac(r));
+                for k in 0..nk {
+                    let (a, b) = (lo_inv[k] * off, hi_inv[k] * off);
+                    let lo = (d0[k] - d1[k] * a) * (1.0 / (1.0 - a * b));
+                    let hi = d1[k] - lo * b;
+                    // Worker 0 needs the value above the cut, worker 1 the one below.
+                    out[k] = if w == 0 { hi } else { lo };
+                    if w == 1 && r == 1 {
+                        // v face m is worker 1's own row: final now.
+                        row(sv, m)[k] = hi;
+                    }
                 }
-                for j in 1..ny {
-                    let p = [seg_ro(p_hat, j), seg_ro(p_hat, j - 1)].map(as_f64);
-                    let prev = as_f64(seg_ro(sv, j - 1));
-                    eliminate_v_row(
-                        as_f64_mut(seg(sv, j)),
-                        prev,
-                        p,
-                        sc.inv_h,
-                        fv.row_part(j - 1, k0, k1),
-                        fv.off,
-                    );
-                }
-                for j in (0..ny).rev() {
-                    let next =
-                        |a: Shared<Complex64>| if j + 1 < ny { seg_ro(a, j + 1) } else { zero };
-                    let up = [next(su), seg_ro(sv, j + 1), next(sphi)].map(as_f64);
-                    let phi = seg(sphi, j);
+            }
+
+            // Sweeps 2 and 3: the band's Poisson solution y with the cut open.
+            if w == 0 {
+                for j in (0..m).rev() {
+                    let up = if j + 1 == m {
+                        [row_ro(across, ac(0)), row_ro(across, ac(1)), zero]
+                    } else {
+                        [row_ro(su, j + 1), row_ro(sv, j + 1), row_ro(sphi, j + 1)]
+                    }
+                    .map(as_f64);
+                    let phi = row(sphi, j);
                     let cur = [
-                        as_f64_mut(seg(su, j)),
-                        as_f64_mut(seg(sv, j)),
+                        as_f64_mut(row(su, j)),
+                        as_f64_mut(row(sv, j)),
                         as_f64_mut(&mut *phi),
                     ];
-                    let inv = [
-                        fu.row_part(j, k0, k1),
-                        fv.row_part(j.max(1) - 1, k0, k1),
-                        fp.row_part(j, k0, k1),
-                    ];
+                    let inv = [fu.row(j), fv.row(j.max(1) - 1), sp.p0.row(j)];
                     if j > 0 {
                         descend_row(&sc, cur, up, inv, dxp);
                     } else {
                         descend_row_wall(&sc, cur, up, inv, dxp);
-                        if fp.pinned && k0 == 0 {
+                        if sp.p0.pinned {
                             phi[0] = Complex64::new(0.0, 0.0);
                         }
                     }
                 }
-                for j in 0..ny {
-                    let near = [
-                        if j == 0 { zero } else { seg_ro(sphi, j - 1) },
-                        seg_ro(sv, j + 1),
-                    ]
+                for j in 1..m {
+                    let nb = as_f64(row_ro(sphi, j - 1));
+                    substitute_row(as_f64_mut(row(sphi, j)), nb, sp.p0.row(j), sp.p0.off);
+                }
+                row(exch, ex(0, 2)).copy_from_slice(row_ro(sphi, m - 1));
+            } else {
+                for j in m..ny {
+                    let down = if j == m {
+                        [row_ro(across, ac(0)), row_ro(sv, m), zero]
+                    } else {
+                        [row_ro(su, j - 1), row_ro(sv, j), row_ro(sphi, j - 1)]
+                    }
                     .map(as_f64);
                     let cur = [
-                        as_f64_mut(seg(sphi, j)),
-                        as_f64_mut(seg(su, j)),
-                        as_f64_mut(seg(sv, j)),
-                        as_f64_mut(seg(p_hat, j)),
+                        as_f64_mut(row(su, j)),
+                        as_f64_mut(row(sv, j + 1)),
+                        as_f64_mut(row(sphi, j)),
                     ];
-                    if j > 0 {
-                        ascend_row(&sc, cur, near, fp.row_part(j, k0, k1), [dxp, dxm]);
+                    let top = j + 1 == ny;
+                    let inv_v = if top {
+                        sp.v1.row(0)
                     } else {
-                        ascend_row_wall(&sc, cur, near, fp.row_part(j, k0, k1), [dxp, dxm]);
+                        sp.v1.row(j + 1 - m)
+                    };
+                    let inv = [sp.u1.row(j - m), inv_v, sp.p1.row(j - m)];
+                    if top {
+                        climb_row_top(&sc, cur, down, inv, dxp);
+                    } else {
+                        climb_row(&sc, cur, down, inv, dxp);
                     }
                 }
+                for j in (m..ny - 1).rev() {
+                    let nb = as_f64(row_ro(sphi, j + 1));
+                    substitute_row(as_f64_mut(row(sphi, j)), nb, sp.p1.row(j - m), sp.p1.off);
+                }
+                row(exch, ex(1, 2)).copy_from_slice(row_ro(sphi, m));
             }
             barrier.wait();
 
-            // Phase 3: inverse FFTs.
-            for task in lo..hi {
-                let (is_u, j) = row_of(task);
-                let (spec, field) = if is_u { (su, uf) } else { (sv, vf) };
-                // SAFETY: spectral row j and field row j belong to this task.
-                let (s, out) = unsafe {
-                    (
-                        spec.slice_mut(j * nk, nk),
-                        field.slice_mut((j + 1) * stride + 1, nx),
-                    )
+            // phi at the cut: phi_{m-1} = y0 + s z_hi, phi_m = y1 + t phi_{m-1}.
+            {
+                let (y0, y1) = (row_ro(exch, ex(0, 2)), row_ro(exch, ex(1, 2)));
+                let (s0, s1) = (&sp.s0[(m - 1) * nk..m * nk], &sp.s1[..nk]);
+                let out = row(across, ac(2));
+                for k in 0..nk {
+                    let lo = (y0[k] + y1[k] * s0[k]) * (1.0 / (1.0 - s0[k] * s1[k]));
+                    out[k] = if w == 0 { y1[k] + lo * s1[k] } else { lo };
+                }
+            }
+
+            // Sweep 4: phi = y + s z, pressure, projection, inverse FFTs.
+            let (band, spike) = if w == 0 {
+                (0..m, &sp.s0)
+            } else {
+                (m..ny, &sp.s1)
+            };
+            let j0 = band.start;
+            let z = as_f64(row_ro(across, ac(2)));
+            for j in band {
+                let phi_dn = if j == j0 {
+                    if w == 0 { zero } else { row_ro(across, ac(2)) }
+                } else {
+                    row_ro(sphi, j - 1)
                 };
-                fft.inverse_row(s, out, scratch);
+                let v_up = if w == 0 && j + 1 == m {
+                    row_ro(across, ac(1))
+                } else {
+                    row_ro(sv, j + 1)
+                };
+                let (u, v) = (row(su, j), row(sv, j));
+                let cur = [
+                    as_f64_mut(row(sphi, j)),
+                    as_f64_mut(&mut *u),
+                    as_f64_mut(&mut *v),
+                    as_f64_mut(row(p_hat, j)),
+                ];
+                let near = [phi_dn, v_up].map(as_f64);
+                let sz = [&spike[(j - j0) * nk..(j - j0 + 1) * nk], z];
+                if j > 0 {
+                    finish_row(&sc, cur, near, sz, [dxp, dxm]);
+                } else {
+                    finish_row_wall(&sc, cur, near, sz, [dxp, dxm]);
+                }
+                // SAFETY: field rows j (u) and face j (v) are this worker's.
+                let out = unsafe { uf.slice_mut((j + 1) * stride + 1, nx) };
+                fft.inverse_row(u, out, scratch);
+                if j > 0 {
+                    let out = unsafe { vf.slice_mut((j + 1) * stride + 1, nx) };
+                    fft.inverse_row(v, out, scratch);
+                }
             }
         });
     }
@@ -1337,12 +1608,12 @@ mod tests {
         }
     }
 
-    /// The parallel step does per value the same arithmetic as the serial
-    /// one: identical results with 1, 2 and 3 threads (3 does not divide the
-    /// 2 ny - 1 row tasks or the wavenumbers evenly).
+    /// The two-band parallel step is deterministic and the same for any pool
+    /// of two threads or more, and agrees with the serial step to rounding
+    /// over many steps (walls moving, a localised force, advection).
     #[test]
-    fn team_step_is_bitwise_the_serial_step() {
-        let (nx, ny) = (40, 12);
+    fn split_step_matches_the_serial_step() {
+        let (nx, ny) = (40, 13);
         let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
         let params = FluidParams {
             density: 1000.0,
@@ -1354,13 +1625,16 @@ mod tests {
             advection: true,
         };
         let mut fu = g.new_u();
+        let mut fv = g.new_v();
         for j in 0..ny {
             for i in 0..nx {
                 let (x, y) = g.u_pos(i, j);
                 *fu.at_mut(i, j) = 2e7 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
+                let (x, y) = g.v_pos(i, j);
+                *fv.at_mut(i, j) =
+                    -1e7 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
             }
         }
-        let fv = g.new_v();
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -1369,17 +1643,38 @@ mod tests {
             let mut solver = FluidSolver::new(&g, params.clone());
             let mut state = FluidState::at_rest(&g);
             pool.install(|| {
-                for _ in 0..25 {
+                for _ in 0..60 {
                     solver.step(&mut state, Some((&fu, &fv)));
                 }
             });
             let p = solver.pressure(&state);
-            (state.u.data, state.v.data, p.data)
+            (state, p)
         };
-        let one = run(1);
-        assert!(one.1.iter().any(|&x| x != 0.0), "the flow must be 2D");
+        let (one, p1) = run(1);
+        let (two, p2) = run(2);
+        assert!(
+            one.v.max_abs() > 1e-3 * one.u.max_abs(),
+            "the flow must be 2D"
+        );
+        let (du, dv, dp) = (
+            rel_diff(&two.u, &one.u),
+            rel_diff(&two.v, &one.v),
+            rel_diff(&p2, &p1),
+        );
+        assert!(
+            du < 1e-13 && dv < 1e-13 && dp < 1e-12,
+            "u {du:e}, v {dv:e}, p {dp:e}"
+        );
+        for i in 0..nx {
+            assert_eq!(two.v.at(i, 0), 0.0);
+            assert_eq!(two.v.at(i, ny), 0.0);
+        }
         for threads in [2, 3] {
-            assert!(run(threads) == one, "{threads} threads differ from 1");
+            let (again, pa) = run(threads);
+            assert!(
+                again.u.data == two.u.data && again.v.data == two.v.data && pa.data == p2.data,
+                "{threads} threads differ from 2"
+            );
         }
     }
 

@@ -1,10 +1,10 @@
 //! What the workers of one parallel fluid step share: a spin barrier between
 //! its phases and raw views of the arrays they split between them.
 //!
-//! One parallel step is a single `rayon::broadcast`: every thread of the pool
-//! runs the same phases on its own share (rows in one phase, wavenumbers in
-//! the next) and meets the others at a [`SpinBarrier`] between phases. That
-//! keeps one wake-up of the pool per step instead of one per phase.
+//! One parallel step is a single `rayon::broadcast`: each worker runs the
+//! sweeps on its own band of rows and meets the other at a [`SpinBarrier`]
+//! where they exchange the rows at the cut. That keeps one wake-up of the
+//! pool per step instead of one per phase.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -52,9 +52,9 @@ impl SpinBarrier {
 }
 
 /// A mutable array handed to the workers of one parallel step as a raw
-/// pointer, so that they can write disjoint parts of it (whole rows in one
-/// phase, the same wavenumber range of every row in another). Between two
-/// barriers every element is accessed by at most one worker, or only read.
+/// pointer, so that they can write disjoint parts of it (their own bands of
+/// rows). Between two barriers every element is accessed by at most one
+/// worker, or only read.
 pub struct Shared<T> {
     ptr: *mut T,
     len: usize,
@@ -120,39 +120,9 @@ impl<T> Shared<T> {
     }
 }
 
-/// The share `[lo, hi)` of `0..n` of worker `t` out of `workers`, in
-/// contiguous blocks whose sizes differ by at most one; with `align > 1` the
-/// block boundaries are rounded down to multiples of `align` (the last block
-/// takes the rest).
-pub fn share(n: usize, t: usize, workers: usize, align: usize) -> (usize, usize) {
-    let cut = |i: usize| {
-        if i >= workers {
-            n
-        } else {
-            (i * n / workers) / align * align
-        }
-    };
-    (cut(t), cut(t + 1))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shares_cover_the_range_once() {
-        for (n, workers, align) in [(321, 2, 4), (127, 3, 1), (5, 8, 1), (64, 16, 4)] {
-            let mut next = 0;
-            for t in 0..workers {
-                let (lo, hi) = share(n, t, workers, align);
-                assert_eq!(lo, next, "n {n} workers {workers} t {t}");
-                assert!(hi >= lo);
-                assert_eq!(lo % align, 0);
-                next = hi;
-            }
-            assert_eq!(next, n);
-        }
-    }
 
     /// Every round of the barrier sees every write of the round before it.
     #[test]
