@@ -114,6 +114,8 @@ pub struct FluidSolver {
     sweeps: Option<WallSweeps>,
     /// Factors of the two-band parallel step, built on its first use.
     split: Option<SplitFactors>,
+    /// Row buffers of sweep 3: per worker a ring of two phi rows, u, v (`8 nk`).
+    rows_out: Vec<Complex64>,
 }
 
 /// Thomas factors of the three wall-bounded solves, ordered for the fused
@@ -270,19 +272,6 @@ fn row_and_next<'a, T>(
     let (lo, hi) = a.split_at_mut((j + 1) * nk);
     let next = if hi.len() >= nk { &hi[..nk] } else { zero };
     (&mut lo[j * nk..], next)
-}
-
-/// Row `j` of `a`, mutable, and row `j - 1`, or `zero` for `j = 0`.
-#[inline]
-fn row_and_prev<'a, T>(
-    a: &'a mut [T],
-    nk: usize,
-    j: usize,
-    zero: &'a [T],
-) -> (&'a mut [T], &'a [T]) {
-    let (lo, hi) = a.split_at_mut(j * nk);
-    let prev = if j == 0 { zero } else { &lo[(j - 1) * nk..] };
-    (&mut hi[..nk], prev)
 }
 
 /// Scalars of the fused sweeps.
@@ -488,60 +477,80 @@ fn descend_impl<const V: bool>(
 avx2_dispatch!(
     /// Sweep 3, row `j > 0`: Poisson back substitution `phi_j = phi'_j - off inv_j phi_{j-1}`,
     /// `p_j += phi_j - (mu/2) div_j` with `div_j` from u*, v*, and the projection
-    /// `u_j -= (dt/rho) D_x^- phi_j`, `v_j -= (dt/rho) (phi_j - phi_{j-1})/h`, both times `scale`.
-    /// `cur = [phi_j, u_j, v_j, p_j]`, `near = [phi_{j-1} (final), v*_{j+1}]`, `d = [D_x^+, D_x^-]`
+    /// `u_j = u*_j - (dt/rho) D_x^- phi_j`, `v_j = v*_j - (dt/rho) (phi_j - phi_{j-1})/h`,
+    /// both times `scale`. `src = [phi'_j, u*_j, v*_j]`, `p = p_j` (updated),
+    /// `dst = [phi_j, u_j, v_j]` (row buffers: the spectral arrays are only read),
+    /// `near = [phi_{j-1} (final), v*_{j+1}]`, `d = [D_x^+, D_x^-]`
     /// (f64 views of the complex rows; `inv_p` one value per wavenumber).
-    fn ascend_row(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxView<'_>; 2])
+    fn ascend_row(k: &SweepCoef, src: [&[f64]; 3], p: &mut [f64], dst: [&mut [f64]; 3], near: [&[f64]; 2], inv_p: &[f64], d: [&DxView<'_>; 2])
         => ascend_impl::<true>
 );
 avx2_dispatch!(
-    /// [`ascend_row`] for row 0, whose lower v face is the wall (left untouched).
-    fn ascend_row_wall(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], inv_p: &[f64], d: [&DxView<'_>; 2])
+    /// [`ascend_row`] for row 0, whose lower v face is the wall (no v output).
+    fn ascend_row_wall(k: &SweepCoef, src: [&[f64]; 3], p: &mut [f64], dst: [&mut [f64]; 3], near: [&[f64]; 2], inv_p: &[f64], d: [&DxView<'_>; 2])
         => ascend_impl::<false>
 );
 
 #[inline(always)]
 fn ascend_impl<const V: bool>(
     k: &SweepCoef,
-    cur: [&mut [f64]; 4],
+    src: [&[f64]; 3],
+    p: &mut [f64],
+    dst: [&mut [f64]; 3],
     near: [&[f64]; 2],
     inv_p: &[f64],
     d: [&DxView<'_>; 2],
 ) {
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn block<const V: bool, const L: usize>(
         k: &SweepCoef,
-        [phi, u, v, p]: [&mut [f64]; 4],
+        [phi, u, v]: [&[f64]; 3],
+        p: &mut [f64],
+        [phi_out, u_out, v_out]: [&mut [f64]; 3],
         [phi_dn, v_up]: [&[f64]; 2],
         inv_p: &[f64],
-        [dxp, dxm]: [&DxView<'_>; 2],
+        d: [&DxView<'_>; 2],
         i: usize,
     ) {
         let phi_dn = Lanes::<L>::load(phi_dn, i);
         let ph = Lanes::load(phi, i) - phi_dn * (Lanes::load_dup(inv_p, i) * k.off_p);
-        ph.store(phi, i);
-        project::<V, L>(k, ph, phi_dn, [u, v, p], v_up, [dxp, dxm], i);
+        ph.store(phi_out, i);
+        project::<V, L>(k, ph, phi_dn, [u, v], p, [u_out, v_out], v_up, d, i);
     }
-    let [phi, u, v, p] = cur;
-    let m = phi.len();
-    let (u, v, p) = (&mut u[..m], &mut v[..m], &mut p[..m]);
+    let m = p.len();
+    let src = src.map(|r| &r[..m]);
+    let [phi_out, u_out, v_out] = dst;
+    let (phi_out, u_out, v_out) = (&mut phi_out[..m], &mut u_out[..m], &mut v_out[..m]);
     let near = near.map(|r| &r[..m]);
     let inv_p = &inv_p[..m / 2];
     over_blocks!(
         m,
-        block::<V>(k, [&mut *phi, &mut *u, &mut *v, &mut *p], near, inv_p, d)
+        block::<V>(
+            k,
+            src,
+            &mut *p,
+            [&mut *phi_out, &mut *u_out, &mut *v_out],
+            near,
+            inv_p,
+            d
+        )
     );
 }
 
 /// With the final `phi_j` (`ph`) and `phi_{j-1}` (`phi_dn`): the pressure
 /// update `p_j += phi_j - (mu/2) div_j` (div from u*_j, v*_j, v*_{j+1}) and the
-/// projection of u_j and (with `V`) v_j, both times `scale`.
+/// projection of u_j and (with `V`) v_j, both times `scale`, from
+/// `[u*_j, v*_j]` into `[u_j, v_j]`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn project<const V: bool, const L: usize>(
     k: &SweepCoef,
     ph: Lanes<L>,
     phi_dn: Lanes<L>,
-    [u, v, p]: [&mut [f64]; 3],
+    [u, v]: [&[f64]; 2],
+    p: &mut [f64],
+    [u_out, v_out]: [&mut [f64]; 2],
     v_up: &[f64],
     [dxp, dxm]: [&DxView<'_>; 2],
     i: usize,
@@ -549,9 +558,9 @@ fn project<const V: bool, const L: usize>(
     let (uk, vk) = (Lanes::load(u, i), Lanes::load(v, i));
     let div = dxp.apply(uk, i) + (Lanes::load(v_up, i) - vk) * k.inv_h;
     (Lanes::load(p, i) + (ph - div * k.hm)).store(p, i);
-    ((uk - dxm.apply(ph, i) * k.c) * k.scale).store(u, i);
+    ((uk - dxm.apply(ph, i) * k.c) * k.scale).store(u_out, i);
     if V {
-        ((vk - (ph - phi_dn) * k.ch) * k.scale).store(v, i);
+        ((vk - (ph - phi_dn) * k.ch) * k.scale).store(v_out, i);
     }
 }
 
@@ -633,46 +642,70 @@ avx2_dispatch!(
     /// Sweep 4 of a split step, row `j`: the band's Poisson solution
     /// `phi_j = y_j + s_j z` (block solution `y`, spike `s`, the value `z` of
     /// the row across the cut), then the pressure update and the projection
-    /// of [`ascend_row`]. `cur = [phi_j (y in, phi out), u_j, v_j, p_j]`,
-    /// `near = [phi_{j-1} (final), v*_{j+1}]`, `sz = [s_j, z]`.
-    fn finish_row(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], sz: [&[f64]; 2], d: [&DxView<'_>; 2])
+    /// of [`ascend_row`]. `src = [y_j, u*_j, v*_j]`, `p = p_j` (updated),
+    /// `dst = [phi_j, u_j, v_j]`, `near = [phi_{j-1} (final), v*_{j+1}]`, `sz = [s_j, z]`.
+    fn finish_row(k: &SweepCoef, src: [&[f64]; 3], p: &mut [f64], dst: [&mut [f64]; 3], near: [&[f64]; 2], sz: [&[f64]; 2], d: [&DxView<'_>; 2])
         => finish_impl::<true>
 );
 avx2_dispatch!(
-    /// [`finish_row`] for row 0, whose lower v face is the wall (left untouched).
-    fn finish_row_wall(k: &SweepCoef, cur: [&mut [f64]; 4], near: [&[f64]; 2], sz: [&[f64]; 2], d: [&DxView<'_>; 2])
+    /// [`finish_row`] for row 0, whose lower v face is the wall (no v output).
+    fn finish_row_wall(k: &SweepCoef, src: [&[f64]; 3], p: &mut [f64], dst: [&mut [f64]; 3], near: [&[f64]; 2], sz: [&[f64]; 2], d: [&DxView<'_>; 2])
         => finish_impl::<false>
 );
 
 #[inline(always)]
 fn finish_impl<const V: bool>(
     k: &SweepCoef,
-    cur: [&mut [f64]; 4],
+    src: [&[f64]; 3],
+    p: &mut [f64],
+    dst: [&mut [f64]; 3],
     near: [&[f64]; 2],
     sz: [&[f64]; 2],
     d: [&DxView<'_>; 2],
 ) {
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn block<const V: bool, const L: usize>(
         k: &SweepCoef,
-        [phi, u, v, p]: [&mut [f64]; 4],
+        [y, u, v]: [&[f64]; 3],
+        p: &mut [f64],
+        [phi_out, u_out, v_out]: [&mut [f64]; 3],
         [phi_dn, v_up]: [&[f64]; 2],
         [spike, z]: [&[f64]; 2],
         d: [&DxView<'_>; 2],
         i: usize,
     ) {
-        let ph = Lanes::<L>::load(phi, i) + Lanes::load(z, i) * Lanes::load_dup(spike, i);
-        ph.store(phi, i);
-        project::<V, L>(k, ph, Lanes::load(phi_dn, i), [u, v, p], v_up, d, i);
+        let ph = Lanes::<L>::load(y, i) + Lanes::load(z, i) * Lanes::load_dup(spike, i);
+        ph.store(phi_out, i);
+        project::<V, L>(
+            k,
+            ph,
+            Lanes::load(phi_dn, i),
+            [u, v],
+            p,
+            [u_out, v_out],
+            v_up,
+            d,
+            i,
+        );
     }
-    let [phi, u, v, p] = cur;
-    let m = phi.len();
-    let (u, v, p) = (&mut u[..m], &mut v[..m], &mut p[..m]);
+    let m = p.len();
+    let src = src.map(|r| &r[..m]);
+    let [phi_out, u_out, v_out] = dst;
+    let (phi_out, u_out, v_out) = (&mut phi_out[..m], &mut u_out[..m], &mut v_out[..m]);
     let near = near.map(|r| &r[..m]);
     let sz = [&sz[0][..m / 2], &sz[1][..m]];
     over_blocks!(
         m,
-        block::<V>(k, [&mut *phi, &mut *u, &mut *v, &mut *p], near, sz, d)
+        block::<V>(
+            k,
+            src,
+            &mut *p,
+            [&mut *phi_out, &mut *u_out, &mut *v_out],
+            near,
+            sz,
+            d
+        )
     );
 }
 
@@ -717,6 +750,7 @@ impl FluidSolver {
         Self {
             sweeps,
             split: None,
+            rows_out: vec![Complex64::new(0.0, 0.0); 8 * nk],
             grid: grid.clone(),
             ys_u: YSolver::new(nx, ny, h, alpha, beta, bu),
             ys_v: YSolver::new(nx, v_unknowns, h, alpha, beta, bv),
@@ -955,30 +989,43 @@ impl FluidSolver {
             }
         }
 
-        // Sweep 3: bottom up, each finished row transformed back at once.
+        // Sweep 3: bottom up, each finished row projected into row buffers
+        // (phi in a ring of two) and transformed back at once.
         let (_, scratch) = self.buf_u.first();
+        let (ring, outs) = self.rows_out.split_at_mut(2 * nk);
+        let (u_out, v_out) = outs.split_at_mut(nk);
+        let (u_out, v_out) = (&mut u_out[..nk], &mut v_out[..nk]);
         for j in 0..ny {
-            let (phi, phi_dn) = row_and_prev(sphi, nk, j, zero);
-            let (v, v_up) = row_and_next(sv, nk, j, zero);
-            let u = &mut su[j * nk..(j + 1) * nk];
-            let p = &mut p_hat[j * nk..(j + 1) * nk];
-            let cur = [
-                as_f64_mut(phi),
-                as_f64_mut(&mut *u),
-                as_f64_mut(&mut *v),
-                as_f64_mut(p),
+            let (ring_a, ring_b) = ring.split_at_mut(nk);
+            let (phi_out, phi_dn) = if j % 2 == 0 {
+                (ring_a, &*ring_b)
+            } else {
+                (ring_b, &*ring_a)
+            };
+            let phi_dn = if j == 0 { zero } else { phi_dn };
+            let src = [
+                &sphi[j * nk..(j + 1) * nk],
+                &su[j * nk..(j + 1) * nk],
+                &sv[j * nk..(j + 1) * nk],
+            ];
+            let v_up = &sv[(j + 1) * nk..(j + 2) * nk];
+            let p = as_f64_mut(&mut p_hat[j * nk..(j + 1) * nk]);
+            let dst = [
+                as_f64_mut(phi_out),
+                as_f64_mut(&mut *u_out),
+                as_f64_mut(&mut *v_out),
             ];
             let near = [phi_dn, v_up].map(as_f64);
             if j > 0 {
-                ascend_row(&sc, cur, near, fp.row(j), [dxp, dxm]);
+                ascend_row(&sc, src.map(as_f64), p, dst, near, fp.row(j), [dxp, dxm]);
             } else {
-                ascend_row_wall(&sc, cur, near, fp.row(j), [dxp, dxm]);
+                ascend_row_wall(&sc, src.map(as_f64), p, dst, near, fp.row(j), [dxp, dxm]);
             }
             let out = &mut state.u.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
-            fft.inverse_row(u, out, scratch);
+            fft.inverse_row(u_out, out, scratch);
             if j > 0 {
                 let out = &mut state.v.data[(j + 1) * stride + 1..(j + 1) * stride + 1 + nx];
-                fft.inverse_row(v, out, scratch);
+                fft.inverse_row(v_out, out, scratch);
             }
         }
     }
@@ -1033,6 +1080,7 @@ impl FluidSolver {
         let scratch_len = self.buf_u.scratch_len();
         let work = Shared::new(&mut self.buf_u.work);
         let scratch = Shared::new(&mut self.buf_u.scratch);
+        let rows_out = Shared::new(&mut self.rows_out);
         let split = self.split.as_mut().expect("built above");
         // Exchange rows [u, v, y] of each worker, and each worker's three
         // values across the cut [u, v, phi].
@@ -1245,37 +1293,42 @@ impl FluidSolver {
             };
             let j0 = band.start;
             let z = as_f64(row_ro(across, ac(2)));
+            // SAFETY: row buffers 4w..4w+4 are this worker's: a ring of two
+            // for phi, then u and v.
+            let buf = |r: usize| unsafe { rows_out.slice_mut((4 * w + r) * nk, nk) };
+            let (u_out, v_out) = (buf(2), buf(3));
             for j in band {
-                let phi_dn = if j == j0 {
+                let (phi_out, phi_dn) = (buf(j % 2), buf((j + 1) % 2));
+                let phi_dn: &[Complex64] = if j == j0 {
                     if w == 0 { zero } else { row_ro(across, ac(2)) }
                 } else {
-                    row_ro(sphi, j - 1)
+                    phi_dn
                 };
                 let v_up = if w == 0 && j + 1 == m {
                     row_ro(across, ac(1))
                 } else {
                     row_ro(sv, j + 1)
                 };
-                let (u, v) = (row(su, j), row(sv, j));
-                let cur = [
-                    as_f64_mut(row(sphi, j)),
-                    as_f64_mut(&mut *u),
-                    as_f64_mut(&mut *v),
-                    as_f64_mut(row(p_hat, j)),
+                let src = [row_ro(sphi, j), row_ro(su, j), row_ro(sv, j)].map(as_f64);
+                let dst = [
+                    as_f64_mut(phi_out),
+                    as_f64_mut(&mut *u_out),
+                    as_f64_mut(&mut *v_out),
                 ];
+                let p = as_f64_mut(row(p_hat, j));
                 let near = [phi_dn, v_up].map(as_f64);
                 let sz = [&spike[(j - j0) * nk..(j - j0 + 1) * nk], z];
                 if j > 0 {
-                    finish_row(&sc, cur, near, sz, [dxp, dxm]);
+                    finish_row(&sc, src, p, dst, near, sz, [dxp, dxm]);
                 } else {
-                    finish_row_wall(&sc, cur, near, sz, [dxp, dxm]);
+                    finish_row_wall(&sc, src, p, dst, near, sz, [dxp, dxm]);
                 }
                 // SAFETY: field rows j (u) and face j (v) are this worker's.
                 let out = unsafe { uf.slice_mut((j + 1) * stride + 1, nx) };
-                fft.inverse_row(u, out, scratch);
+                fft.inverse_row(u_out, out, scratch);
                 if j > 0 {
                     let out = unsafe { vf.slice_mut((j + 1) * stride + 1, nx) };
-                    fft.inverse_row(v, out, scratch);
+                    fft.inverse_row(v_out, out, scratch);
                 }
             }
         });
