@@ -1731,6 +1731,61 @@ mod tests {
         }
     }
 
+    /// Several callers stepping their own solvers on one two-thread pool at
+    /// once (from outside the pool, and from inside a parallel iterator of
+    /// it) neither deadlock nor disturb each other: every run ends with the
+    /// result of a run alone.
+    #[test]
+    fn concurrent_split_steps_are_independent() {
+        let (nx, ny) = (32, 10);
+        let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 5e-8,
+            body_force_x: 7.2e6,
+            wall_bottom: 0.0,
+            wall_top: 0.05,
+            advection: true,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let run = || {
+            let mut solver = FluidSolver::new(&g, params.clone());
+            let mut state = FluidState::at_rest(&g);
+            pool.install(|| {
+                for _ in 0..30 {
+                    solver.step(&mut state, None);
+                }
+            });
+            state.u.data
+        };
+        let alone = run();
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..3).map(|_| s.spawn(run)).collect();
+            for h in handles {
+                assert!(h.join().unwrap() == alone, "a concurrent run differs");
+            }
+        });
+        let inside: Vec<Vec<f64>> = pool.install(|| {
+            use rayon::prelude::*;
+            (0..4)
+                .into_par_iter()
+                .map(|_| {
+                    let mut solver = FluidSolver::new(&g, params.clone());
+                    let mut state = FluidState::at_rest(&g);
+                    for _ in 0..30 {
+                        solver.step(&mut state, None);
+                    }
+                    state.u.data
+                })
+                .collect()
+        });
+        assert!(inside.iter().all(|u| *u == alone), "a nested run differs");
+    }
+
     fn check_close(
         g: &Grid,
         fused: &mut FluidSolver,
