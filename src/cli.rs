@@ -483,8 +483,11 @@ fn bench(
     if steps == 0 || reps == 0 {
         return Err(CliError::Input("--steps and --reps must be at least 1".into()).into());
     }
-    if threads.is_empty() {
-        return Err(CliError::Input("--threads needs at least one count".into()).into());
+    if threads.is_empty() || threads.contains(&0) {
+        return Err(CliError::Input(format!(
+            "--threads takes counts of at least 1 (got {threads:?})"
+        ))
+        .into());
     }
     let h = 1e-5 / ny as f64;
     let grid = Grid::new(nx, ny, h, false);

@@ -205,6 +205,37 @@ fn bench_json_has_the_fields() {
     assert!(v["ratio_to_floor"].as_f64().unwrap() > 0.0);
 }
 
+#[test]
+fn bench_compares_thread_counts_in_one_run() {
+    let o = rbcflow(&[
+        "bench",
+        "--nx",
+        "64",
+        "--ny",
+        "16",
+        "--steps",
+        "3",
+        "--reps",
+        "3",
+        "--threads",
+        "1,2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for (v, t) in lines.iter().zip([1, 2]) {
+        assert_eq!(v["threads"], t);
+        assert!(v["speedup_vs_first"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(lines[0]["speedup_vs_first"], 1.0);
+    let bad = rbcflow(&["bench", "--threads", "1,0"]);
+    assert_eq!(bad.status.code(), Some(2), "{}", stderr(&bad));
+}
+
 /// The paper's channel (100 x 10 um, 640 x 64, Re = 0.4167) from rest reaches
 /// u_max = 0.075 m/s within 0.5 % in profile.csv.
 #[test]
