@@ -19,6 +19,7 @@
 //! `chi = 1` the corrected field is exactly rigid.
 
 use super::particle::Motion;
+use super::shape::DistanceBounds;
 use super::{RigidError, Shape, finite, positive};
 use crate::grid::{Field, Grid};
 use std::f64::consts::PI;
@@ -111,6 +112,9 @@ pub struct RigidProjector {
     lattice: Vec<f64>,
     /// `(i0, j0, ni, nj, offset)` of the u and v box lattices in `lattice`.
     boxes: [(i64, i64, i64, i64, usize); 2],
+    /// Bounds on the shape's signed distance (skip the exact distance where
+    /// the indicator is certainly 0 or 1); rebuilt when the shape or h changes.
+    bounds: Option<DistanceBounds>,
 }
 
 impl RigidProjector {
@@ -451,6 +455,12 @@ impl RigidProjector {
         let r_in = shape.inner_radius() - eps - shift_d;
         let r_in2 = if r_in > 0.0 { r_in * r_in } else { -1.0 };
 
+        // Lattice bounds on the signed distance, sampled once per shape and grid.
+        let g = 0.25 * h;
+        if !self.bounds.as_ref().is_some_and(|b| b.matches(shape, g)) {
+            self.bounds = Some(DistanceBounds::new(shape, g, 2.0 * eps));
+        }
+        let bounds = self.bounds.as_ref().expect("built above");
         self.entries.clear();
         self.dims = Some((grid.nx, grid.ny, grid.v_rows()));
         self.h = h;
@@ -486,7 +496,11 @@ impl RigidProjector {
                         1.0
                     } else {
                         let body = [c * rx + s * ry, -s * rx + c * ry];
-                        smoothed_indicator(shape.signed_distance(body) + shift_d, eps)
+                        match bounds.bounds(body) {
+                            Some((lo, _)) if lo + shift_d >= eps => 0.0,
+                            Some((_, hi)) if hi + shift_d <= -eps => 1.0,
+                            _ => smoothed_indicator(shape.signed_distance(body) + shift_d, eps),
+                        }
                     };
                     if chi > 0.0 {
                         let ii = i.rem_euclid(nx);
@@ -921,6 +935,60 @@ mod tests {
         }
         assert!(errs[0] < 0.03, "{errs:?}");
         assert!(errs[2] < errs[0] && errs[2] < 0.01, "{errs:?}");
+    }
+
+    /// The lattice bounds only skip points whose indicator is certainly 0 or
+    /// 1: the stencil equals the one from the exact distance at every point
+    /// of the box (a non-convex polygon, an ellipse and a disk, several poses,
+    /// with and without the inward shift).
+    #[test]
+    fn distance_bounds_leave_the_stencil_exact() {
+        let g = Grid::new(96, 48, H, false);
+        let shapes = [
+            Shape::cell_rest_standin(7e-6, 1.6e-11).unwrap(),
+            Shape::ellipse(3.5e-6, 1.2e-6).unwrap(),
+            Shape::disk(2e-6).unwrap(),
+        ];
+        let eps = H;
+        for shape in &shapes {
+            for shift in [0.0, 0.5] {
+                let mut proj = RigidProjector::new();
+                proj.set_indicator_shift(shift);
+                for k in 0..6 {
+                    let c = [
+                        0.5 * g.lx() + 0.37 * k as f64 * H,
+                        0.5 * g.ly() + 0.23 * k as f64 * H,
+                    ];
+                    let angle = 0.7 * k as f64;
+                    proj.build_stencil(&g, shape, c, angle).unwrap();
+                    let (cs, sn) = (angle.cos(), angle.sin());
+                    let mut expected = 0;
+                    for (is_v, sx, sy, j0) in [(false, 0.0, 0.5, 0), (true, 0.5, 0.0, 1)] {
+                        for j in j0..g.ny as i64 {
+                            for i in 0..g.nx as i64 {
+                                let (rx, ry) =
+                                    ((i as f64 + sx) * H - c[0], (j as f64 + sy) * H - c[1]);
+                                let body = [cs * rx + sn * ry, -sn * rx + cs * ry];
+                                let chi = smoothed_indicator(
+                                    shape.signed_distance(body) + shift * eps,
+                                    eps,
+                                );
+                                let got = proj
+                                    .entries
+                                    .iter()
+                                    .find(|e| e.is_v == is_v && e.i == i && e.j == j);
+                                match got {
+                                    Some(e) => assert_eq!(e.chi, chi, "({i}, {j}) v {is_v}"),
+                                    None => assert_eq!(chi, 0.0, "({i}, {j}) v {is_v} missing"),
+                                }
+                                expected += (chi > 0.0) as usize;
+                            }
+                        }
+                    }
+                    assert_eq!(proj.len(), expected);
+                }
+            }
+        }
     }
 
     #[test]

@@ -287,6 +287,66 @@ impl Shape {
     }
 }
 
+/// Bounds on the signed distance of a [`Shape`] from its exact values on a
+/// square body-frame lattice, so that points whose indicator is certainly 0
+/// or 1 need no evaluation of the shape: the signed distance is 1-Lipschitz,
+/// so at a point `p` with nearest lattice node `q`, `d(p)` lies within
+/// `d(q) +- |p - q|` (widened by a relative `1e-9` for rounding).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistanceBounds {
+    shape: Shape,
+    /// Lattice spacing (m); nodes at `-r + i g`, `i in 0..n`, in x and y.
+    g: f64,
+    r: f64,
+    n: usize,
+    /// Signed distances (m) at the nodes, `[j][i]`.
+    d: Vec<f64>,
+}
+
+impl DistanceBounds {
+    /// Sample `shape` with spacing `g` (m) over the square of half-width
+    /// `bounding_radius + margin` (m).
+    pub fn new(shape: &Shape, g: f64, margin: f64) -> Self {
+        assert!(g > 0.0 && margin >= 0.0, "lattice spacing and margin");
+        let r = shape.bounding_radius() + margin;
+        let n = (2.0 * r / g).ceil() as usize + 1;
+        let mut d = Vec::with_capacity(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                d.push(shape.signed_distance([-r + i as f64 * g, -r + j as f64 * g]));
+            }
+        }
+        Self {
+            shape: shape.clone(),
+            g,
+            r,
+            n,
+            d,
+        }
+    }
+
+    /// Whether these bounds were sampled from `shape` with spacing `g`.
+    pub fn matches(&self, shape: &Shape, g: f64) -> bool {
+        self.g == g && self.shape == *shape
+    }
+
+    /// `(lo, hi)` with `lo <= d(p) <= hi` for the body-frame point `p` (m),
+    /// `None` outside the lattice.
+    pub fn bounds(&self, p: [f64; 2]) -> Option<(f64, f64)> {
+        let fi = ((p[0] + self.r) / self.g).round();
+        let fj = ((p[1] + self.r) / self.g).round();
+        let last = (self.n - 1) as f64;
+        if !(0.0..=last).contains(&fi) || !(0.0..=last).contains(&fj) {
+            return None;
+        }
+        let (qx, qy) = (-self.r + fi * self.g, -self.r + fj * self.g);
+        let dq = self.d[fj as usize * self.n + fi as usize];
+        let (dx, dy) = (p[0] - qx, p[1] - qy);
+        let w = (dx * dx + dy * dy).sqrt() * (1.0 + 1e-9) + 1e-9 * (self.g + dq.abs());
+        Some((dq - w, dq + w))
+    }
+}
+
 fn param_outline(a: f64, b: f64, n: usize) -> Vec<[f64; 2]> {
     (0..n)
         .map(|k| {
@@ -352,12 +412,15 @@ fn first_crossing(p: &[[f64; 2]]) -> Option<(usize, usize)> {
 }
 
 fn polygon_signed_distance(points: &[[f64; 2]], p: [f64; 2]) -> f64 {
-    let n = points.len();
     let mut d2 = f64::INFINITY;
     let mut inside = false;
-    for i in 0..n {
-        let a = points[i];
-        let b = points[(i + 1) % n];
+    // Edges (last, first), (first, second), ...: the minimum and the
+    // even–odd parity do not depend on the order.
+    let mut a = match points.last() {
+        Some(&a) => a,
+        None => return f64::INFINITY,
+    };
+    for &b in points {
         let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
         let (wx, wy) = (p[0] - a[0], p[1] - a[1]);
         let ee = ex * ex + ey * ey;
@@ -375,6 +438,7 @@ fn polygon_signed_distance(points: &[[f64; 2]], p: [f64; 2]) -> f64 {
                 inside = !inside;
             }
         }
+        a = b;
     }
     let d = d2.sqrt();
     if inside { -d } else { d }
@@ -595,6 +659,39 @@ mod tests {
         assert_eq!(o.len(), 12);
         for p in o {
             assert!(poly.signed_distance(p).abs() < 1e-14);
+        }
+    }
+
+    /// The lattice bounds contain the exact signed distance everywhere on
+    /// and beyond the lattice's reach (random points, three shapes).
+    #[test]
+    fn distance_bounds_contain_the_distance() {
+        let shapes = [
+            Shape::cell_rest_standin(7e-6, 2.0e-11).unwrap(),
+            Shape::ellipse(3e-6, 1e-6).unwrap(),
+            Shape::disk(1.5e-6).unwrap(),
+        ];
+        let mut rng = crate::testutil::Lcg(7);
+        for shape in &shapes {
+            let b = DistanceBounds::new(shape, 4e-8, 3e-7);
+            assert!(b.matches(shape, 4e-8) && !b.matches(shape, 5e-8));
+            let r = shape.bounding_radius() + 6e-7;
+            let mut inside = 0;
+            for _ in 0..4000 {
+                let p = [rng.sym_amp(r), rng.sym_amp(r)];
+                let d = shape.signed_distance(p);
+                match b.bounds(p) {
+                    Some((lo, hi)) => {
+                        assert!(lo <= d && d <= hi, "{d:e} not in [{lo:e}, {hi:e}]");
+                        assert!(hi - lo < 2.0 * 4e-8, "bounds too wide: {:e}", hi - lo);
+                        inside += 1;
+                    }
+                    None => {
+                        assert!(p[0].abs().max(p[1].abs()) > shape.bounding_radius() + 3e-7 - 4e-8)
+                    }
+                }
+            }
+            assert!(inside > 2000);
         }
     }
 }
