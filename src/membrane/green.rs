@@ -12,9 +12,10 @@
 //! M_{(i,a),(j,b)} = sum_s (w_s / h^2) sum_d w_d G_{b, row(s)}[a](col(d) - col(s), row(d))
 //! ```
 //!
-//! `2 ny` fluid solves build the table once per run; each assembly then costs
-//! `(2N)^2 x 16 x 16 / 4` multiply-adds (about 6e6 for N = 76), in parallel
-//! over the columns of `M`, with no allocation.
+//! `2 ny` fluid solves build the table once per run; each assembly then
+//! costs about `(2N)^2 x (16 + 16 x 8)` multiply-adds (3.3e6 for N = 76: the
+//! x weights of a source and a destination are correlated into 7 first), in
+//! parallel over the columns of `M`, with no allocation after the first.
 
 use super::cell::Cell;
 use super::coupling::StepMobility;
@@ -36,6 +37,8 @@ pub struct GreenMobility {
     data: Vec<f64>,
     /// Node stencils of the current assembly, `[2 node + component]`.
     stencils: Vec<Stencil>,
+    /// Their destination rows in the table (or none), reused between assemblies.
+    drows: Vec<[Option<usize>; 4]>,
 }
 
 /// Extra tabulated columns on each side, so that the 4 kernel columns of a
@@ -87,6 +90,7 @@ impl GreenMobility {
             offsets,
             data,
             stencils: vec![],
+            drows: vec![],
         }
     }
 
@@ -118,24 +122,28 @@ impl GreenMobility {
         let w = self.w as i64;
         let half = nx / 2;
         // Destination rows (table row index or None) per stencil, computed once.
-        let drows: Vec<[Option<usize>; 4]> = sts
-            .iter()
-            .enumerate()
-            .map(|(k, d)| {
-                let a = k % 2;
-                let mut r = [None; 4];
-                for (dy, slot) in r.iter_mut().enumerate() {
-                    *slot = row_of(g, d.j0 + dy as i64, comp(a))
-                        .map(|rd| (if a == 0 { 0 } else { rows[0] }) + rd);
-                }
-                r
-            })
-            .collect();
-        // Fill M^T row by row (= M column by column) in parallel, then transpose in place.
+        self.drows.clear();
+        self.drows.extend(sts.iter().enumerate().map(|(k, d)| {
+            let a = k % 2;
+            let mut r = [None; 4];
+            for (dy, slot) in r.iter_mut().enumerate() {
+                *slot = row_of(g, d.j0 + dy as i64, comp(a))
+                    .map(|rd| (if a == 0 { 0 } else { rows[0] }) + rd);
+            }
+            r
+        }));
+        let drows = &self.drows;
+        // Fill M^T row by row (= M column by column) in parallel, then
+        // transpose in place. Along x the source and destination weights
+        // meet only through the column offset, so they are first correlated
+        // into 7 weights: sum_sx sum_dx wxs wxd G(o + dx - sx) = sum_m c_m G(o + m).
         m.par_chunks_mut(n2).enumerate().for_each(|(col, out)| {
             let (j, b) = (col / 2, col % 2);
             out.iter_mut().for_each(|x| *x = 0.0);
             let s = sts[2 * j + b];
+            // Table blocks and weights of the source rows.
+            let mut src = [(0usize, 0.0f64); 4];
+            let mut n_src = 0;
             for (sy, wys) in s.wy.iter().enumerate() {
                 let Some(rs) = row_of(g, s.j0 + sy as i64, comp(b)) else {
                     continue;
@@ -143,34 +151,46 @@ impl GreenMobility {
                 let Some(base) = offsets[b][rs] else {
                     continue;
                 };
+                src[n_src] = (base, wys * inv_h2);
+                n_src += 1;
+            }
+            let src = &src[..n_src];
+            for (k, (d, dr)) in sts.iter().zip(drows).enumerate() {
+                let mut o = d.i0 - s.i0;
+                if o > half {
+                    o -= nx;
+                } else if o < -half {
+                    o += nx;
+                }
+                if o.abs() > w + PAD as i64 - 3 {
+                    continue;
+                }
+                let mut c = [0.0; 7];
                 for (sx, wxs) in s.wx.iter().enumerate() {
-                    let cs = s.i0 + sx as i64;
-                    let ws = wys * wxs * inv_h2;
-                    for (k, (d, dr)) in sts.iter().zip(&drows).enumerate() {
-                        let mut di = d.i0 - cs;
-                        if di > half {
-                            di -= nx;
-                        } else if di < -half {
-                            di += nx;
-                        }
-                        if di.abs() > w {
-                            continue;
-                        }
-                        let c0 = (di + w) as usize + PAD;
-                        let mut acc = 0.0;
-                        for (wyd, r) in d.wy.iter().zip(dr) {
-                            if let Some(r) = r {
-                                let t = &data[base + r * width + c0..base + r * width + c0 + 4];
-                                acc += wyd
-                                    * (d.wx[0] * t[0]
-                                        + d.wx[1] * t[1]
-                                        + d.wx[2] * t[2]
-                                        + d.wx[3] * t[3]);
-                            }
-                        }
-                        out[k] += ws * acc;
+                    for (dx, wxd) in d.wx.iter().enumerate() {
+                        c[dx + 3 - sx] += wxd * wxs;
                     }
                 }
+                let c0 = (o + w - 3) as usize + PAD;
+                let mut acc = 0.0;
+                for &(base, ws) in src {
+                    let mut row_acc = 0.0;
+                    for (wyd, r) in d.wy.iter().zip(dr) {
+                        if let Some(r) = r {
+                            let t = &data[base + r * width + c0..base + r * width + c0 + 7];
+                            let dot = c[0] * t[0]
+                                + c[1] * t[1]
+                                + c[2] * t[2]
+                                + c[3] * t[3]
+                                + c[4] * t[4]
+                                + c[5] * t[5]
+                                + c[6] * t[6];
+                            row_acc += wyd * dot;
+                        }
+                    }
+                    acc += ws * row_acc;
+                }
+                out[k] = acc;
             }
         });
         // In-place transpose: the chunks were columns.
