@@ -24,6 +24,7 @@ use super::team::{Shared, SpinBarrier};
 use crate::grid::{Field, Grid};
 use rayon::prelude::*;
 use realfft::num_complex::Complex64;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Physical and numerical parameters of the fluid step (SI).
 #[derive(Debug, Clone, PartialEq)]
@@ -1030,12 +1031,14 @@ impl FluidSolver {
         }
     }
 
-    /// [`FluidSolver::step_walls`] on two threads of the current pool (a
-    /// larger pool's other threads idle), in one `rayon::broadcast`: the rows
-    /// are cut into a lower band `0..m` (worker 0) and an upper band `m..ny`
-    /// (worker 1, `m = ny/2`; v faces `1..m` and `m..ny`), and each worker
-    /// runs the sweeps on its own band, so that neither touches the other's
-    /// data except for one row on each side of the cut.
+    /// [`FluidSolver::step_walls`] on up to two threads of the current pool
+    /// (one `rayon::join`): the rows are cut into a lower band `0..m` and an
+    /// upper band `m..ny` (`m = ny/2`; v faces `1..m` and `m..ny`), and each
+    /// band is swept by one worker, so that neither touches the other's data
+    /// except for one row on each side of the cut. The calling thread takes
+    /// the lower band; the upper band goes to the second thread if it has
+    /// started by the time the lower band's sweep 1 is done, otherwise the
+    /// caller sweeps both in turn (so a sleeping thread is never waited for).
     ///
     /// - sweep 1: right-hand sides, FFTs and the u, v eliminations, from each
     ///   wall towards the cut (a twisted Thomas solve); the two eliminated
@@ -1052,9 +1055,8 @@ impl FluidSolver {
     ///
     /// The solves are exact, but their operations differ from the serial
     /// step's: results agree with one thread to rounding (a test checks
-    /// 1e-13), and are the same for any number of threads above one. Do not
-    /// call this from inside another parallel job of the same pool: the two
-    /// workers wait for each other.
+    /// 1e-13), and are the same for any number of threads above one, and
+    /// whichever thread sweeps the upper band.
     #[allow(clippy::too_many_lines)]
     fn step_walls_split(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
         let (nx, ny, h) = (self.grid.nx, self.grid.ny, self.grid.h);
@@ -1096,21 +1098,22 @@ impl FluidSolver {
         let (dxm, dxp) = (&sw.dxm.view(0, nk), &sw.dxp.view(0, nk));
         let barrier = SpinBarrier::new(2);
 
-        rayon::broadcast(|ctx| {
-            let w = ctx.index();
-            if w >= 2 {
-                return;
-            }
-            // SAFETY (whole closure): worker 0 owns cell rows 0..m and v faces
+        // Band `w`'s part of phase `ph` (1: sweep 1; 2: the cut values of u
+        // and v, sweeps 2 and 3; 3: phi at the cut, sweep 4). Phase k of
+        // either band needs phase k - 1 of both.
+        let phase = |w: usize, ph: usize| {
+            // SAFETY (whole closure): band 0 owns cell rows 0..m and v faces
             // 1..m of su, sv, sphi, p_hat, nu_prev, nv_prev and the u, v
-            // fields; worker 1 cell rows m..ny and faces m..ny. Each touches
-            // only its own rows, except: the fields are only read in sweep 1
-            // (before the first barrier) and only written in sweep 4 (after
-            // the second), and worker 1 reads p_hat row m-1 in sweep 1, which
-            // worker 0 writes only in sweep 4. Exchange row r of worker w is
-            // written before a barrier and read by the other worker after it,
-            // and not written again in this step. Work and scratch row w and
-            // the `across` rows of w are worker w's alone.
+            // fields; band 1 cell rows m..ny and faces m..ny. Each band's
+            // phases touch only its own rows, except: the fields are only read
+            // in phase 1 and only written in phase 3, and band 1 reads p_hat
+            // row m-1 in phase 1, which band 0 writes only in phase 3. The
+            // exchange rows of band w are written in one phase and read by the
+            // other band in the next, and not written again in this step. Work
+            // and scratch row w and the `across` rows of w are band w's alone.
+            // Phase k of a band starts only after phase k - 1 of both bands
+            // has finished (a barrier, or the same thread in turn), and one
+            // band is never swept by two threads (the claim).
             let (work, scratch) = unsafe {
                 (
                     work.slice_mut(w * nx, nx),
@@ -1122,216 +1125,285 @@ impl FluidSolver {
             let ex = |w: usize, r: usize| 3 * w + r;
             let ac = |r: usize| 3 * w + r;
 
-            // Sweep 1, from the wall towards the cut.
-            {
-                let u = Rows {
-                    // SAFETY: see above (read-only in sweep 1).
-                    data: unsafe { uf.all() },
-                    stride,
-                    rows: u_rows,
-                };
-                let v = Rows {
-                    // SAFETY: see above (read-only in sweep 1).
-                    data: unsafe { vf.all() },
-                    stride,
-                    rows: v_rows,
-                };
-                let rhs = this.rhs_inputs(u, v, has_prev, force);
-                let np_row =
-                    |a: Shared<f64>, j: usize| unsafe { a.slice_mut((j + 1) * stride, stride) };
-                if w == 0 {
-                    for j in 0..m {
-                        rhs.u_row(j, np_row(nu_prev, j), work);
-                        let s = row(su, j);
-                        fft.forward_row(work, s, scratch);
-                        let prev = if j == 0 { zero } else { row_ro(su, j - 1) };
-                        let p = as_f64(row_ro(p_hat, j));
-                        eliminate_u_row(as_f64_mut(s), as_f64(prev), p, dxm, fu.row(j), fu.off);
-                    }
-                    for j in 1..m {
-                        rhs.v_row(j, np_row(nv_prev, j), work);
-                        let s = row(sv, j);
-                        fft.forward_row(work, s, scratch);
-                        let prev = as_f64(row_ro(sv, j - 1));
-                        let p = [row_ro(p_hat, j), row_ro(p_hat, j - 1)].map(as_f64);
-                        eliminate_v_row(as_f64_mut(s), prev, p, sc.inv_h, fv.row(j - 1), fv.off);
-                    }
-                    row(exch, ex(0, 0)).copy_from_slice(row_ro(su, m - 1));
-                    row(exch, ex(0, 1)).copy_from_slice(row_ro(sv, m - 1));
-                } else {
-                    for j in (m..ny).rev() {
-                        rhs.u_row(j, np_row(nu_prev, j), work);
-                        let s = row(su, j);
-                        fft.forward_row(work, s, scratch);
-                        let prev = if j + 1 == ny { zero } else { row_ro(su, j + 1) };
-                        let p = as_f64(row_ro(p_hat, j));
-                        eliminate_u_row(
-                            as_f64_mut(s),
-                            as_f64(prev),
-                            p,
-                            dxm,
-                            sp.u1.row(j - m),
-                            fu.off,
-                        );
-                    }
-                    for j in (m..ny).rev() {
-                        rhs.v_row(j, np_row(nv_prev, j), work);
-                        let s = row(sv, j);
-                        fft.forward_row(work, s, scratch);
-                        // Face ny is the wall: its row of sv is zero.
-                        let prev = as_f64(row_ro(sv, j + 1));
-                        let p = [row_ro(p_hat, j), row_ro(p_hat, j - 1)].map(as_f64);
-                        eliminate_v_row(as_f64_mut(s), prev, p, sc.inv_h, sp.v1.row(j - m), fv.off);
-                    }
-                    row(exch, ex(1, 0)).copy_from_slice(row_ro(su, m));
-                    row(exch, ex(1, 1)).copy_from_slice(row_ro(sv, m));
-                }
-            }
-            barrier.wait();
-
-            // The u and v values at the cut: x_{m-1} = d'_{m-1} - a x_m and
-            // x_m = d''_m - b x_{m-1}, per wavenumber.
-            for (r, lo_inv, hi_inv, off) in [
-                (0, fu.row(m - 1), sp.u1.row(0), fu.off),
-                (1, fv.row(m - 2), sp.v1.row(0), fv.off),
-            ] {
-                let (d0, d1) = (row_ro(exch, ex(0, r)), row_ro(exch, ex(1, r)));
-                let out = row(across, ac(r));
-                for k in 0..nk {
-                    let (a, b) = (lo_inv[k] * off, hi_inv[k] * off);
-                    let lo = (d0[k] - d1[k] * a) * (1.0 / (1.0 - a * b));
-                    let hi = d1[k] - lo * b;
-                    // Worker 0 needs the value above the cut, worker 1 the one below.
-                    out[k] = if w == 0 { hi } else { lo };
-                    if w == 1 && r == 1 {
-                        // v face m is worker 1's own row: final now.
-                        row(sv, m)[k] = hi;
-                    }
-                }
-            }
-
-            // Sweeps 2 and 3: the band's Poisson solution y with the cut open.
-            if w == 0 {
-                for j in (0..m).rev() {
-                    let up = if j + 1 == m {
-                        [row_ro(across, ac(0)), row_ro(across, ac(1)), zero]
-                    } else {
-                        [row_ro(su, j + 1), row_ro(sv, j + 1), row_ro(sphi, j + 1)]
-                    }
-                    .map(as_f64);
-                    let phi = row(sphi, j);
-                    let cur = [
-                        as_f64_mut(row(su, j)),
-                        as_f64_mut(row(sv, j)),
-                        as_f64_mut(&mut *phi),
-                    ];
-                    let inv = [fu.row(j), fv.row(j.max(1) - 1), sp.p0.row(j)];
-                    if j > 0 {
-                        descend_row(&sc, cur, up, inv, dxp);
-                    } else {
-                        descend_row_wall(&sc, cur, up, inv, dxp);
-                        if sp.p0.pinned {
-                            phi[0] = Complex64::new(0.0, 0.0);
+            match ph {
+                1 => {
+                    // Sweep 1, from the wall towards the cut.
+                    {
+                        let u = Rows {
+                            // SAFETY: see above (read-only in sweep 1).
+                            data: unsafe { uf.all() },
+                            stride,
+                            rows: u_rows,
+                        };
+                        let v = Rows {
+                            // SAFETY: see above (read-only in sweep 1).
+                            data: unsafe { vf.all() },
+                            stride,
+                            rows: v_rows,
+                        };
+                        let rhs = this.rhs_inputs(u, v, has_prev, force);
+                        let np_row = |a: Shared<f64>, j: usize| unsafe {
+                            a.slice_mut((j + 1) * stride, stride)
+                        };
+                        if w == 0 {
+                            for j in 0..m {
+                                rhs.u_row(j, np_row(nu_prev, j), work);
+                                let s = row(su, j);
+                                fft.forward_row(work, s, scratch);
+                                let prev = if j == 0 { zero } else { row_ro(su, j - 1) };
+                                let p = as_f64(row_ro(p_hat, j));
+                                eliminate_u_row(
+                                    as_f64_mut(s),
+                                    as_f64(prev),
+                                    p,
+                                    dxm,
+                                    fu.row(j),
+                                    fu.off,
+                                );
+                            }
+                            for j in 1..m {
+                                rhs.v_row(j, np_row(nv_prev, j), work);
+                                let s = row(sv, j);
+                                fft.forward_row(work, s, scratch);
+                                let prev = as_f64(row_ro(sv, j - 1));
+                                let p = [row_ro(p_hat, j), row_ro(p_hat, j - 1)].map(as_f64);
+                                eliminate_v_row(
+                                    as_f64_mut(s),
+                                    prev,
+                                    p,
+                                    sc.inv_h,
+                                    fv.row(j - 1),
+                                    fv.off,
+                                );
+                            }
+                            row(exch, ex(0, 0)).copy_from_slice(row_ro(su, m - 1));
+                            row(exch, ex(0, 1)).copy_from_slice(row_ro(sv, m - 1));
+                        } else {
+                            for j in (m..ny).rev() {
+                                rhs.u_row(j, np_row(nu_prev, j), work);
+                                let s = row(su, j);
+                                fft.forward_row(work, s, scratch);
+                                let prev = if j + 1 == ny { zero } else { row_ro(su, j + 1) };
+                                let p = as_f64(row_ro(p_hat, j));
+                                eliminate_u_row(
+                                    as_f64_mut(s),
+                                    as_f64(prev),
+                                    p,
+                                    dxm,
+                                    sp.u1.row(j - m),
+                                    fu.off,
+                                );
+                            }
+                            for j in (m..ny).rev() {
+                                rhs.v_row(j, np_row(nv_prev, j), work);
+                                let s = row(sv, j);
+                                fft.forward_row(work, s, scratch);
+                                // Face ny is the wall: its row of sv is zero.
+                                let prev = as_f64(row_ro(sv, j + 1));
+                                let p = [row_ro(p_hat, j), row_ro(p_hat, j - 1)].map(as_f64);
+                                eliminate_v_row(
+                                    as_f64_mut(s),
+                                    prev,
+                                    p,
+                                    sc.inv_h,
+                                    sp.v1.row(j - m),
+                                    fv.off,
+                                );
+                            }
+                            row(exch, ex(1, 0)).copy_from_slice(row_ro(su, m));
+                            row(exch, ex(1, 1)).copy_from_slice(row_ro(sv, m));
                         }
                     }
                 }
-                for j in 1..m {
-                    let nb = as_f64(row_ro(sphi, j - 1));
-                    substitute_row(as_f64_mut(row(sphi, j)), nb, sp.p0.row(j), sp.p0.off);
-                }
-                row(exch, ex(0, 2)).copy_from_slice(row_ro(sphi, m - 1));
-            } else {
-                for j in m..ny {
-                    let down = if j == m {
-                        [row_ro(across, ac(0)), row_ro(sv, m), zero]
-                    } else {
-                        [row_ro(su, j - 1), row_ro(sv, j), row_ro(sphi, j - 1)]
+                2 => {
+                    // The u and v values at the cut: x_{m-1} = d'_{m-1} - a x_m and
+                    // x_m = d''_m - b x_{m-1}, per wavenumber.
+                    for (r, lo_inv, hi_inv, off) in [
+                        (0, fu.row(m - 1), sp.u1.row(0), fu.off),
+                        (1, fv.row(m - 2), sp.v1.row(0), fv.off),
+                    ] {
+                        let (d0, d1) = (row_ro(exch, ex(0, r)), row_ro(exch, ex(1, r)));
+                        let out = row(across, ac(r));
+                        for k in 0..nk {
+                            let (a, b) = (lo_inv[k] * off, hi_inv[k] * off);
+                            let lo = (d0[k] - d1[k] * a) * (1.0 / (1.0 - a * b));
+                            let hi = d1[k] - lo * b;
+                            // Worker 0 needs the value above the cut, worker 1 the one below.
+                            out[k] = if w == 0 { hi } else { lo };
+                            if w == 1 && r == 1 {
+                                // v face m is worker 1's own row: final now.
+                                row(sv, m)[k] = hi;
+                            }
+                        }
                     }
-                    .map(as_f64);
-                    let cur = [
-                        as_f64_mut(row(su, j)),
-                        as_f64_mut(row(sv, j + 1)),
-                        as_f64_mut(row(sphi, j)),
-                    ];
-                    let top = j + 1 == ny;
-                    let inv_v = if top {
-                        sp.v1.row(0)
+
+                    // Sweeps 2 and 3: the band's Poisson solution y with the cut open.
+                    if w == 0 {
+                        for j in (0..m).rev() {
+                            let up = if j + 1 == m {
+                                [row_ro(across, ac(0)), row_ro(across, ac(1)), zero]
+                            } else {
+                                [row_ro(su, j + 1), row_ro(sv, j + 1), row_ro(sphi, j + 1)]
+                            }
+                            .map(as_f64);
+                            let phi = row(sphi, j);
+                            let cur = [
+                                as_f64_mut(row(su, j)),
+                                as_f64_mut(row(sv, j)),
+                                as_f64_mut(&mut *phi),
+                            ];
+                            let inv = [fu.row(j), fv.row(j.max(1) - 1), sp.p0.row(j)];
+                            if j > 0 {
+                                descend_row(&sc, cur, up, inv, dxp);
+                            } else {
+                                descend_row_wall(&sc, cur, up, inv, dxp);
+                                if sp.p0.pinned {
+                                    phi[0] = Complex64::new(0.0, 0.0);
+                                }
+                            }
+                        }
+                        for j in 1..m {
+                            let nb = as_f64(row_ro(sphi, j - 1));
+                            substitute_row(as_f64_mut(row(sphi, j)), nb, sp.p0.row(j), sp.p0.off);
+                        }
+                        row(exch, ex(0, 2)).copy_from_slice(row_ro(sphi, m - 1));
                     } else {
-                        sp.v1.row(j + 1 - m)
+                        for j in m..ny {
+                            let down = if j == m {
+                                [row_ro(across, ac(0)), row_ro(sv, m), zero]
+                            } else {
+                                [row_ro(su, j - 1), row_ro(sv, j), row_ro(sphi, j - 1)]
+                            }
+                            .map(as_f64);
+                            let cur = [
+                                as_f64_mut(row(su, j)),
+                                as_f64_mut(row(sv, j + 1)),
+                                as_f64_mut(row(sphi, j)),
+                            ];
+                            let top = j + 1 == ny;
+                            let inv_v = if top {
+                                sp.v1.row(0)
+                            } else {
+                                sp.v1.row(j + 1 - m)
+                            };
+                            let inv = [sp.u1.row(j - m), inv_v, sp.p1.row(j - m)];
+                            if top {
+                                climb_row_top(&sc, cur, down, inv, dxp);
+                            } else {
+                                climb_row(&sc, cur, down, inv, dxp);
+                            }
+                        }
+                        for j in (m..ny - 1).rev() {
+                            let nb = as_f64(row_ro(sphi, j + 1));
+                            substitute_row(
+                                as_f64_mut(row(sphi, j)),
+                                nb,
+                                sp.p1.row(j - m),
+                                sp.p1.off,
+                            );
+                        }
+                        row(exch, ex(1, 2)).copy_from_slice(row_ro(sphi, m));
+                    }
+                }
+                _ => {
+                    // phi at the cut: phi_{m-1} = y0 + s z_hi, phi_m = y1 + t phi_{m-1}.
+                    {
+                        let (y0, y1) = (row_ro(exch, ex(0, 2)), row_ro(exch, ex(1, 2)));
+                        let (s0, s1) = (&sp.s0[(m - 1) * nk..m * nk], &sp.s1[..nk]);
+                        let out = row(across, ac(2));
+                        for k in 0..nk {
+                            let lo = (y0[k] + y1[k] * s0[k]) * (1.0 / (1.0 - s0[k] * s1[k]));
+                            out[k] = if w == 0 { y1[k] + lo * s1[k] } else { lo };
+                        }
+                    }
+
+                    // Sweep 4: phi = y + s z, pressure, projection, inverse FFTs.
+                    let (band, spike) = if w == 0 {
+                        (0..m, &sp.s0)
+                    } else {
+                        (m..ny, &sp.s1)
                     };
-                    let inv = [sp.u1.row(j - m), inv_v, sp.p1.row(j - m)];
-                    if top {
-                        climb_row_top(&sc, cur, down, inv, dxp);
-                    } else {
-                        climb_row(&sc, cur, down, inv, dxp);
+                    let j0 = band.start;
+                    let z = as_f64(row_ro(across, ac(2)));
+                    // SAFETY: row buffers 4w..4w+4 are this worker's: a ring of two
+                    // for phi, then u and v.
+                    let buf = |r: usize| unsafe { rows_out.slice_mut((4 * w + r) * nk, nk) };
+                    let (u_out, v_out) = (buf(2), buf(3));
+                    for j in band {
+                        let (phi_out, phi_dn) = (buf(j % 2), buf((j + 1) % 2));
+                        let phi_dn: &[Complex64] = if j == j0 {
+                            if w == 0 { zero } else { row_ro(across, ac(2)) }
+                        } else {
+                            phi_dn
+                        };
+                        let v_up = if w == 0 && j + 1 == m {
+                            row_ro(across, ac(1))
+                        } else {
+                            row_ro(sv, j + 1)
+                        };
+                        let src = [row_ro(sphi, j), row_ro(su, j), row_ro(sv, j)].map(as_f64);
+                        let dst = [
+                            as_f64_mut(phi_out),
+                            as_f64_mut(&mut *u_out),
+                            as_f64_mut(&mut *v_out),
+                        ];
+                        let p = as_f64_mut(row(p_hat, j));
+                        let near = [phi_dn, v_up].map(as_f64);
+                        let sz = [&spike[(j - j0) * nk..(j - j0 + 1) * nk], z];
+                        if j > 0 {
+                            finish_row(&sc, src, p, dst, near, sz, [dxp, dxm]);
+                        } else {
+                            finish_row_wall(&sc, src, p, dst, near, sz, [dxp, dxm]);
+                        }
+                        // SAFETY: field rows j (u) and face j (v) are this worker's.
+                        let out = unsafe { uf.slice_mut((j + 1) * stride + 1, nx) };
+                        fft.inverse_row(u_out, out, scratch);
+                        if j > 0 {
+                            let out = unsafe { vf.slice_mut((j + 1) * stride + 1, nx) };
+                            fft.inverse_row(v_out, out, scratch);
+                        }
                     }
                 }
-                for j in (m..ny - 1).rev() {
-                    let nb = as_f64(row_ro(sphi, j + 1));
-                    substitute_row(as_f64_mut(row(sphi, j)), nb, sp.p1.row(j - m), sp.p1.off);
-                }
-                row(exch, ex(1, 2)).copy_from_slice(row_ro(sphi, m));
             }
-            barrier.wait();
-
-            // phi at the cut: phi_{m-1} = y0 + s z_hi, phi_m = y1 + t phi_{m-1}.
-            {
-                let (y0, y1) = (row_ro(exch, ex(0, 2)), row_ro(exch, ex(1, 2)));
-                let (s0, s1) = (&sp.s0[(m - 1) * nk..m * nk], &sp.s1[..nk]);
-                let out = row(across, ac(2));
-                for k in 0..nk {
-                    let lo = (y0[k] + y1[k] * s0[k]) * (1.0 / (1.0 - s0[k] * s1[k]));
-                    out[k] = if w == 0 { y1[k] + lo * s1[k] } else { lo };
-                }
-            }
-
-            // Sweep 4: phi = y + s z, pressure, projection, inverse FFTs.
-            let (band, spike) = if w == 0 {
-                (0..m, &sp.s0)
-            } else {
-                (m..ny, &sp.s1)
-            };
-            let j0 = band.start;
-            let z = as_f64(row_ro(across, ac(2)));
-            // SAFETY: row buffers 4w..4w+4 are this worker's: a ring of two
-            // for phi, then u and v.
-            let buf = |r: usize| unsafe { rows_out.slice_mut((4 * w + r) * nk, nk) };
-            let (u_out, v_out) = (buf(2), buf(3));
-            for j in band {
-                let (phi_out, phi_dn) = (buf(j % 2), buf((j + 1) % 2));
-                let phi_dn: &[Complex64] = if j == j0 {
-                    if w == 0 { zero } else { row_ro(across, ac(2)) }
+        };
+        // Worker 0 runs band 0; band 1 goes to whoever claims it first: the
+        // other thread if it has started by the time band 0's sweep 1 is done
+        // (then both meet at the barriers), otherwise worker 0 itself, after
+        // band 0, phase by phase (no waiting for a thread that is not there).
+        // Either way every value is computed by the same operations.
+        let claimed = AtomicBool::new(false);
+        let claim = || {
+            claimed
+                .compare_exchange(false, true, Ordering::AcqRel, Ordering::Acquire)
+                .is_ok()
+        };
+        rayon::join(
+            || {
+                phase(0, 1);
+                if claim() {
+                    for ph in 1..=3 {
+                        if ph > 1 {
+                            phase(0, ph);
+                        }
+                        phase(1, ph);
+                    }
                 } else {
-                    phi_dn
-                };
-                let v_up = if w == 0 && j + 1 == m {
-                    row_ro(across, ac(1))
-                } else {
-                    row_ro(sv, j + 1)
-                };
-                let src = [row_ro(sphi, j), row_ro(su, j), row_ro(sv, j)].map(as_f64);
-                let dst = [
-                    as_f64_mut(phi_out),
-                    as_f64_mut(&mut *u_out),
-                    as_f64_mut(&mut *v_out),
-                ];
-                let p = as_f64_mut(row(p_hat, j));
-                let near = [phi_dn, v_up].map(as_f64);
-                let sz = [&spike[(j - j0) * nk..(j - j0 + 1) * nk], z];
-                if j > 0 {
-                    finish_row(&sc, src, p, dst, near, sz, [dxp, dxm]);
-                } else {
-                    finish_row_wall(&sc, src, p, dst, near, sz, [dxp, dxm]);
+                    barrier.wait();
+                    phase(0, 2);
+                    barrier.wait();
+                    phase(0, 3);
                 }
-                // SAFETY: field rows j (u) and face j (v) are this worker's.
-                let out = unsafe { uf.slice_mut((j + 1) * stride + 1, nx) };
-                fft.inverse_row(u_out, out, scratch);
-                if j > 0 {
-                    let out = unsafe { vf.slice_mut((j + 1) * stride + 1, nx) };
-                    fft.inverse_row(v_out, out, scratch);
+            },
+            || {
+                if claim() {
+                    phase(1, 1);
+                    barrier.wait();
+                    phase(1, 2);
+                    barrier.wait();
+                    phase(1, 3);
                 }
-            }
-        });
+            },
+        );
     }
 
     /// The step pass by pass over whole spectral arrays (any y boundary; the
@@ -1729,6 +1801,26 @@ mod tests {
                 "{threads} threads differ from 2"
             );
         }
+        // The split step on one thread: the caller sweeps both bands in turn.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut solver = FluidSolver::new(&g, params.clone());
+        let mut state = FluidState::at_rest(&g);
+        pool.install(|| {
+            for _ in 0..60 {
+                solver.fill_velocity_ghosts(&mut state);
+                solver.step_walls_split(&mut state, Some((&fu, &fv)));
+                state.has_prev = true;
+                state.steps += 1;
+            }
+        });
+        let p = solver.pressure(&state);
+        assert!(
+            state.u.data == two.u.data && state.v.data == two.v.data && p.data == p2.data,
+            "the split step on one thread differs from two"
+        );
     }
 
     /// Several callers stepping their own solvers on one two-thread pool at

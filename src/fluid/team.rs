@@ -1,10 +1,10 @@
 //! What the workers of one parallel fluid step share: a spin barrier between
 //! its phases and raw views of the arrays they split between them.
 //!
-//! One parallel step is a single `rayon::broadcast`: each worker runs the
-//! sweeps on its own band of rows and meets the other at a [`SpinBarrier`]
-//! where they exchange the rows at the cut. That keeps one wake-up of the
-//! pool per step instead of one per phase.
+//! One parallel step is a single `rayon::join`: each worker runs the sweeps
+//! on its own band of rows and meets the other at a [`SpinBarrier`] where
+//! they exchange the rows at the cut. That keeps one wake-up of the pool per
+//! step instead of one per phase.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
