@@ -902,9 +902,9 @@ impl FluidSolver {
     ///    all times the `1/nx` of the inverse FFT, and the inverse FFTs of the
     ///    finished rows.
     ///
-    /// With one thread that is [`FluidSolver::step_walls_serial`]; with more,
-    /// [`FluidSolver::step_walls_team`] does the same arithmetic (bit for bit)
-    /// in three phases split between the threads.
+    /// With one thread that is [`FluidSolver::step_walls_serial`]; with more
+    /// (and `ny >= 8`), [`FluidSolver::step_walls_split`] solves the same
+    /// problem on two bands of rows in parallel (equal to rounding).
     ///
     /// The wall rows 0 and ny of `sv` stay zero throughout: they are the
     /// v = 0 boundary values the divergence of the wall cells reads.
