@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Summarise and plot rbcflow runs (history.csv, shapes.csv) for the README.
 
-Usage: scripts/analyse_runs.py OUT_DIR [OUT_DIR ...] [--plot PREFIX]
+Usage: scripts/analyse_runs.py OUT_DIR [OUT_DIR ...] [--plot PREFIX] [--turns]
 
 Prints one markdown table row per run: the mass-centre height and the
 inclination over the first and the last 5 ms (mean and range), the final
@@ -10,7 +10,10 @@ horizontal line through its centroid, such as a parachute), and the number of
 sign changes of the height oscillation about its running mean. With --plot it
 writes PREFIX-history.png (height and angle histories) and PREFIX-shapes.png
 (outlines at a few times, the marked node 0 as a star). Needs numpy and
-matplotlib (not needed by the simulator itself).
+matplotlib (not needed by the simulator itself). --turns plots, instead of
+the inclination, the number of turns (unwrapped angle / 360 degrees; for
+tumbling particles, whose angle runs to tens of thousands of degrees and
+whose turns are faster than the output interval can resolve).
 """
 import csv
 import math
@@ -123,7 +126,7 @@ def table(rows):
         )
 
 
-def plot(dirs, prefix):
+def plot(dirs, prefix, wrap=False):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -134,9 +137,15 @@ def plot(dirs, prefix):
         t, x, y, a = load_history(d)
         name = os.path.basename(os.path.normpath(d))
         ax[0].plot(t, y, label=name, lw=1)
+        if wrap:
+            # The particle's angle in history.csv is already unwrapped (the
+            # continuity fix of load_history would undo turns faster than
+            # 90 degrees per output).
+            rows = list(csv.DictReader(open(os.path.join(d, "history.csv"))))
+            a = [float(r["angle_deg"]) / 360.0 for r in rows]
         ax[1].plot(t, a, label=name, lw=1)
     ax[0].set_ylabel("centre height (um)")
-    ax[1].set_ylabel("inclination (deg)")
+    ax[1].set_ylabel("turns (angle / 360 deg)" if wrap else "inclination (deg)")
     ax[1].set_xlabel("time (ms)")
     ax[0].legend(fontsize=7)
     fig.tight_layout()
@@ -171,6 +180,8 @@ def plot(dirs, prefix):
 def main():
     args = sys.argv[1:]
     prefix = None
+    wrap = "--turns" in args
+    args = [a for a in args if a != "--turns"]
     if "--plot" in args:
         i = args.index("--plot")
         prefix = args[i + 1]
@@ -178,7 +189,7 @@ def main():
     rows = [summarise(d) for d in args]
     table(rows)
     if prefix:
-        plot(args, prefix)
+        plot(args, prefix, wrap)
 
 
 if __name__ == "__main__":
