@@ -1379,6 +1379,7 @@ impl FluidSolver {
         };
         rayon::join(
             || {
+                let _guard = barrier.guard();
                 phase(0, 1);
                 if claim() {
                     for ph in 1..=3 {
@@ -1395,6 +1396,7 @@ impl FluidSolver {
                 }
             },
             || {
+                let _guard = barrier.guard();
                 if claim() {
                     phase(1, 1);
                     barrier.wait();

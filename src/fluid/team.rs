@@ -6,16 +6,30 @@
 //! they exchange the rows at the cut. That keeps one wake-up of the pool per
 //! step instead of one per phase.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// A reusable barrier for `n` threads that spins (then yields) instead of
 /// sleeping: the phases it separates last tens of microseconds, far less
 /// than a sleep and wake-up. Everything written before [`SpinBarrier::wait`]
-/// by any thread is visible to all threads after it.
+/// by any thread is visible to all threads after it. A thread that panics
+/// while holding a [`BarrierGuard`] poisons the barrier, and the others then
+/// panic in `wait` instead of waiting for it for ever.
 pub struct SpinBarrier {
     n: usize,
     arrived: AtomicUsize,
     generation: AtomicUsize,
+    poisoned: AtomicBool,
+}
+
+/// Poisons its barrier if dropped while its thread unwinds from a panic.
+pub struct BarrierGuard<'a>(&'a SpinBarrier);
+
+impl Drop for BarrierGuard<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.poisoned.store(true, Ordering::Release);
+        }
+    }
 }
 
 impl SpinBarrier {
@@ -26,7 +40,13 @@ impl SpinBarrier {
             n,
             arrived: AtomicUsize::new(0),
             generation: AtomicUsize::new(0),
+            poisoned: AtomicBool::new(false),
         }
+    }
+
+    /// A guard for one participating thread: hold it while the thread works.
+    pub fn guard(&self) -> BarrierGuard<'_> {
+        BarrierGuard(self)
     }
 
     /// Block until all `n` threads have called `wait` in this round.
@@ -40,6 +60,10 @@ impl SpinBarrier {
         }
         let mut spins = 0u32;
         while self.generation.load(Ordering::Acquire) == generation {
+            assert!(
+                !self.poisoned.load(Ordering::Acquire),
+                "another thread of the parallel step panicked"
+            );
             if spins < 1 << 16 {
                 std::hint::spin_loop();
                 spins += 1;
@@ -123,6 +147,25 @@ impl<T> Shared<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A thread that panics with a guard poisons the barrier: the other
+    /// panics in `wait` instead of hanging.
+    #[test]
+    fn a_panicking_thread_poisons_the_barrier() {
+        let barrier = SpinBarrier::new(2);
+        let results: Vec<bool> = std::thread::scope(|s| {
+            let a = s.spawn(|| {
+                let _g = barrier.guard();
+                panic!("worker failed before the barrier");
+            });
+            let b = s.spawn(|| {
+                let _g = barrier.guard();
+                barrier.wait();
+            });
+            vec![a.join().is_err(), b.join().is_err()]
+        });
+        assert_eq!(results, [true, true]);
+    }
 
     /// Every round of the barrier sees every write of the round before it.
     #[test]
