@@ -569,17 +569,7 @@ pub fn laplacian_at(f: &Field, i: usize, j: usize, inv_h2: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    struct Lcg(u64);
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
-        }
-    }
+    use crate::testutil::Lcg;
 
     /// Solve `A x = b` through FFT + y-solver, for `rows` rows of a field.
     fn solve_physical(fft: &RowFft, ys: &mut YSolver, b: &Field, first: usize) -> Field {
@@ -637,7 +627,7 @@ mod tests {
         let mut f = Field::zeros(nx, rows);
         for j in first..first + n {
             for i in 0..nx {
-                *f.at_mut(i, j) = rng.next();
+                *f.at_mut(i, j) = rng.sym_amp(0.5);
             }
         }
         f
