@@ -424,12 +424,17 @@ fn polygon_signed_distance(points: &[[f64; 2]], p: [f64; 2]) -> f64 {
         let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
         let (wx, wy) = (p[0] - a[0], p[1] - a[1]);
         let ee = ex * ex + ey * ey;
-        let t = if ee > 0.0 {
-            ((wx * ex + wy * ey) / ee).clamp(0.0, 1.0)
+        // Nearest point a + t e, t = clamp(w.e / e.e, 0, 1): the division
+        // only where t is inside (same values as clamping the quotient).
+        let dot = wx * ex + wy * ey;
+        let (dx, dy) = if dot <= 0.0 || ee == 0.0 {
+            (wx, wy)
+        } else if dot >= ee {
+            (wx - ex, wy - ey)
         } else {
-            0.0
+            let t = dot / ee;
+            (wx - t * ex, wy - t * ey)
         };
-        let (dx, dy) = (wx - t * ex, wy - t * ey);
         d2 = d2.min(dx * dx + dy * dy);
         // Even–odd crossing test on a horizontal ray to +x.
         if (a[1] > p[1]) != (b[1] > p[1]) {
