@@ -7,4 +7,7 @@ mod simd;
 pub mod step;
 mod team;
 
-pub use step::{FluidParams, FluidSolver, FluidState};
+pub use step::{
+    FluidParams, FluidSolver, FluidState, body_force_for_u_max, divergence_max, mean_profile,
+    poiseuille_u_max,
+};

@@ -769,6 +769,33 @@ impl FluidSolver {
         }
     }
 
+    /// The parameters the solver was factored for.
+    pub fn params(&self) -> &FluidParams {
+        &self.params
+    }
+
+    /// The time step (s) the solver was factored for.
+    pub fn dt(&self) -> f64 {
+        self.params.dt
+    }
+
+    /// The linear step from rest of this solver: the same grid, density,
+    /// viscosity and `dt`, with no drive, walls at rest and advection off.
+    /// Its response to a force density is the operator `B` of the step
+    /// mobility `M = J B S` (see `coupling`).
+    pub fn linear_step(&self) -> FluidSolver {
+        FluidSolver::new(
+            &self.grid,
+            FluidParams {
+                body_force_x: 0.0,
+                wall_bottom: 0.0,
+                wall_top: 0.0,
+                advection: false,
+                ..self.params.clone()
+            },
+        )
+    }
+
     /// First stored v row that is an unknown, and how many there are.
     fn v_unknown_rows(&self) -> (usize, usize) {
         if self.grid.periodic_y {
