@@ -2,7 +2,7 @@
 //! 2 bad input (nothing was run), 3 the run diverged (outputs kept),
 //! 130 interrupted (outputs kept), 1 any other failure.
 
-use crate::config::{Config, ConfigError};
+use crate::config::{Config, ConfigError, MembraneCoupling};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::Grid;
 use crate::io::{Recorder, atomic_write, ensure_dir, write_json, write_profile};
@@ -219,8 +219,8 @@ fn rest_shape_cmd(
         nodes,
         ..presets::paper_cell([0.0, 0.0], 0.0, s, kb)
     };
-    let params = crate::simulation::cell_params(0, &cell_cfg)
-        .map_err(|e| CliError::Input(e.to_string().replace("cell[0].", "--").replace('_', "-")))?;
+    let params = crate::setup::cell_params(0, &cell_cfg)
+        .map_err(|e| CliError::Input(e.to_string().replace("cell.0.", "--").replace('_', "-")))?;
     let start = Instant::now();
     let (shape, extra) = match method {
         "energy" => {
@@ -353,24 +353,25 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
         d.h * 1e6,
         d.reynolds,
         d.u_max,
-        sim.dt * 1e3
+        sim.dt() * 1e3
     );
-    for (name, v) in &sim.dt_limits {
-        eprintln!("  dt limit {name}: {:.4e} ms", v * 1e3);
+    for l in &sim.dt_limits {
+        eprintln!("  dt limit {}: {:.4e} ms", l.label(), l.ms);
     }
     for line in sim.describe_bodies() {
         eprintln!("  {line}");
     }
     if sim.config.time.skip_stability_check
-        && let Some((name, lim)) = sim
+        && let Some(l) = sim
             .dt_limits
             .iter()
-            .find(|l| sim.dt > l.1 && !l.0.starts_with("info"))
+            .find(|l| sim.dt() > l.seconds && l.binding())
     {
         eprintln!(
-            "  warning: dt = {:.4e} ms is beyond the {name} limit {:.4e} ms (time.skip_stability_check)",
-            sim.dt * 1e3,
-            lim * 1e3
+            "  warning: dt = {:.4e} ms is beyond the {} limit {:.4e} ms (time.skip_stability_check)",
+            sim.dt() * 1e3,
+            l.what,
+            l.ms
         );
     }
     if check {
@@ -583,18 +584,21 @@ fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32> {
     }
     let pool = thread_pool(Some(threads))?;
     let mut rows = vec![];
-    for coupling in ["explicit", "semi-implicit"] {
+    for (coupling, kind) in [
+        ("explicit", MembraneCoupling::Explicit),
+        ("semi-implicit", MembraneCoupling::SemiImplicit),
+    ] {
         let mut cfg = presets::get("rbc-center-s0.481-kb100").expect("preset exists");
-        cfg.time.membrane_coupling = coupling.into();
+        cfg.time.membrane_coupling = kind;
         cfg.time.end_ms = ms;
         cfg.time.output_every_ms = ms;
         let (dt, per_ms) = pool.install(|| -> Result<(f64, f64)> {
             let mut sim = Simulation::new(cfg)?;
             let t0 = Instant::now();
-            while sim.time < ms * 1e-3 - 0.5 * sim.dt {
+            while sim.time < ms * 1e-3 - 0.5 * sim.dt() {
                 sim.step().map_err(anyhow::Error::msg)?;
             }
-            Ok((sim.dt, t0.elapsed().as_secs_f64() / (sim.time * 1e3)))
+            Ok((sim.dt(), t0.elapsed().as_secs_f64() / (sim.time * 1e3)))
         })?;
         rows.push((coupling, dt, per_ms));
     }

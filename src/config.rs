@@ -36,6 +36,123 @@ fn err(key: impl Into<String>, message: impl Into<String>) -> ConfigError {
     }
 }
 
+/// The paper's numbers (Shi, Yu, Pan & Glowinski, section 2), in one place:
+/// the config defaults, the presets and `MembraneParams::paper` read them here.
+pub mod paper {
+    /// Plasma density (kg/m^3): 1.00 g/cm^3.
+    pub const DENSITY_KG_M3: f64 = 1000.0;
+    /// Plasma viscosity (Pa s): 0.012 g/(cm s).
+    pub const VISCOSITY_PA_S: f64 = 1.2e-3;
+    /// Poiseuille centreline velocity of the presets (m/s): Re = 0.4167 in the 10 um channel.
+    pub const MAX_VELOCITY_M_S: f64 = 0.075;
+    /// Channel period (um).
+    pub const LENGTH_UM: f64 = 100.0;
+    /// Channel height (um); the wide case has twice this.
+    pub const HEIGHT_UM: f64 = 10.0;
+    /// Grid cells per um: 64 points per 10 um.
+    pub const CELLS_PER_UM: f64 = 6.4;
+    /// Radius of the cell's circle before deflation, R0 (um), as configs give it.
+    pub const RADIUS_UM: f64 = 2.8;
+    /// The same R0 in metres, as the model uses it (`RADIUS_UM` times 1e-6 is
+    /// this to rounding; a test checks it).
+    pub const RADIUS_M: f64 = 2.8e-6;
+    /// Membrane nodes (the count at which the resting shapes have the paper's long axes).
+    pub const NODES: usize = 76;
+    /// Spring constant k_l (J/m, energy per unit depth).
+    pub const K_L: f64 = 5e-8;
+    /// Bending constant k_b (J/m).
+    pub const K_B: f64 = 5e-10;
+    /// Area penalty k_s (J/m).
+    pub const K_S: f64 = 1e-5;
+    /// Swelling ratio of the biconcave cell.
+    pub const SWELLING_BICONCAVE: f64 = 0.481;
+    /// Swelling ratio of the elliptic cell.
+    pub const SWELLING_ELLIPTIC: f64 = 0.9;
+}
+
+/// Seconds of a time given in ms (config times are in ms, the model's in s).
+pub fn ms_to_s(ms: f64) -> f64 {
+    ms * 1e-3
+}
+
+/// Milliseconds of a time given in s.
+pub fn s_to_ms(s: f64) -> f64 {
+    s * 1e3
+}
+
+/// Metres of a length given in um.
+pub fn um_to_m(um: f64) -> f64 {
+    um * 1e-6
+}
+
+/// How the membrane is coupled to the fluid (`time.membrane_coupling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MembraneCoupling {
+    /// Peskin's explicit coupling: dt limited by the membrane stiffness.
+    Explicit,
+    /// Linearly implicit on the Lagrangian side: dt limited by advection only.
+    #[default]
+    SemiImplicit,
+}
+
+/// Which regularised delta kernel to use (`ib.kernel`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KernelKind {
+    /// `phi(r) = (1 + cos(pi r / 2)) / 4` for `|r| < 2`.
+    #[default]
+    Cosine4,
+    /// Peskin's standard 4-point kernel.
+    Standard4,
+}
+
+/// A cell's start shape (`cell.N.initial_shape`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialShape {
+    /// The deflated resting shape, made by energy minimisation.
+    #[default]
+    Rest,
+    /// The circle of radius R0, to deflate in the fluid.
+    Circle,
+}
+
+/// A particle's shape (`particle.N.shape`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ShapeKind {
+    /// A disk of `radius_um`.
+    Disk,
+    /// An ellipse of `semi_axes_um = [a, b]`, a along the body's long axis.
+    Ellipse,
+    /// A cell's resting shape of `swelling_ratio`, taken rigid.
+    CellRest,
+}
+
+/// How a particle may move (`particle.N.motion`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Motion {
+    /// Free, neutrally buoyant: translation in x and y, rotation.
+    #[default]
+    Free,
+    /// Held at its height: `V_y = 0` (the centre height never changes), free
+    /// to translate in x and to rotate; the holding force is reported.
+    Horizontal,
+}
+
+/// How a particle is coupled to the fluid (`particle.N.coupling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ParticleCoupling {
+    /// The momentum-conserving rigid projection after each fluid step
+    /// (Patankar); the implicit viscous step smears the body over about
+    /// `sqrt(K)` cells, `K = mu dt / (rho h^2)`.
+    #[default]
+    Projection,
+}
+
 /// `[case]`: a name for the run (used for the default output folder).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -100,10 +217,10 @@ pub struct Fluid {
 }
 
 fn default_density() -> f64 {
-    1000.0
+    paper::DENSITY_KG_M3
 }
 fn default_viscosity() -> f64 {
-    1.2e-3
+    paper::VISCOSITY_PA_S
 }
 fn yes() -> bool {
     true
@@ -130,13 +247,8 @@ pub struct Time {
     /// Membrane coupling: "explicit" (Peskin; dt limited by the membrane
     /// stiffness) or "semi-implicit" (linearly implicit on the Lagrangian side;
     /// dt limited by advection only).
-    #[serde(default = "default_coupling")]
-    pub membrane_coupling: String,
-}
-
-/// The default membrane coupling.
-pub fn default_coupling() -> String {
-    "semi-implicit".into()
+    #[serde(default)]
+    pub membrane_coupling: MembraneCoupling,
 }
 
 fn default_safety() -> f64 {
@@ -144,25 +256,15 @@ fn default_safety() -> f64 {
 }
 
 /// `[ib]`: immersed boundary options.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct IbSection {
     /// Regularised delta kernel: "cosine4" (Peskin's 4-point cosine) or "standard4".
-    #[serde(default = "default_kernel")]
-    pub kernel: String,
+    #[serde(default)]
+    pub kernel: KernelKind,
 }
 
-fn default_kernel() -> String {
-    "cosine4".into()
-}
 
-impl Default for IbSection {
-    fn default() -> Self {
-        Self {
-            kernel: default_kernel(),
-        }
-    }
-}
 
 /// `[output]`: what is written besides the histories.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
@@ -205,34 +307,30 @@ pub struct CellConfig {
     pub k_s: f64,
     /// Start shape: "rest" (the deflated resting shape, made by energy
     /// minimisation) or "circle" (radius R0, to deflate in the fluid).
-    #[serde(default = "default_initial_shape")]
-    pub initial_shape: String,
-}
-
-fn default_initial_shape() -> String {
-    "rest".into()
+    #[serde(default)]
+    pub initial_shape: InitialShape,
 }
 
 fn default_swelling() -> f64 {
-    0.481
+    paper::SWELLING_BICONCAVE
 }
 fn one() -> f64 {
     1.0
 }
 fn default_nodes() -> usize {
-    76
+    paper::NODES
 }
 fn default_r0() -> f64 {
-    2.8
+    paper::RADIUS_UM
 }
 fn default_kl() -> f64 {
-    5e-8
+    paper::K_L
 }
 fn default_kb() -> f64 {
-    5e-10
+    paper::K_B
 }
 fn default_ks() -> f64 {
-    1e-5
+    paper::K_S
 }
 
 /// One `[[particle]]`: a rigid, neutrally buoyant particle (fictitious domain).
@@ -240,7 +338,7 @@ fn default_ks() -> f64 {
 #[serde(deny_unknown_fields)]
 pub struct ParticleConfig {
     /// "disk", "ellipse" or "cell-rest" (a cell's resting shape taken rigid).
-    pub shape: String,
+    pub shape: ShapeKind,
     /// Disk radius (um).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radius_um: Option<f64>,
@@ -256,22 +354,11 @@ pub struct ParticleConfig {
     #[serde(default)]
     pub angle_deg: f64,
     /// "free" or "horizontal" (x-translation and rotation only).
-    #[serde(default = "default_motion")]
-    pub motion: String,
-    /// "projection" (the rigid projection after each fluid step) or
-    /// "multiplier" (plus the carried Lagrange multiplier: accurate for
-    /// Jeffery orbits at large viscous steps, but it locks particles in the
-    /// paper's Poiseuille cases; experimental, see the README).
-    #[serde(default = "default_particle_coupling")]
-    pub coupling: String,
-}
-
-fn default_particle_coupling() -> String {
-    "projection".into()
-}
-
-fn default_motion() -> String {
-    "free".into()
+    #[serde(default)]
+    pub motion: Motion,
+    /// "projection": the rigid projection after each fluid step.
+    #[serde(default)]
+    pub coupling: ParticleCoupling,
 }
 
 /// The whole run configuration.
@@ -301,31 +388,6 @@ pub struct Config {
     pub particles: Vec<ParticleConfig>,
 }
 
-/// Derived numbers of a validated config (SI).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Derived {
-    /// Cells along x.
-    pub nx: usize,
-    /// Cells along y.
-    pub ny: usize,
-    /// Cell side (m).
-    pub h: f64,
-    /// Channel height (m).
-    pub height: f64,
-    /// Driving body force (N/m^3).
-    pub body_force: f64,
-    /// Poiseuille centreline velocity of the drive alone (m/s).
-    pub u_max: f64,
-    /// Nominal Reynolds number rho U_mean H / mu of the drive.
-    pub reynolds: f64,
-    /// Wall shear rate of the Poiseuille flow, 4 u_max / H (1/s).
-    pub wall_shear_rate: f64,
-    /// Velocity scale for the advective limit (m/s).
-    pub velocity_scale: f64,
-    /// Advective limit on dt, h / velocity_scale (s); infinite at rest.
-    pub dt_advective: f64,
-}
-
 impl Config {
     /// Parse TOML text with `--set` overrides, rejecting unknown keys.
     pub fn from_toml_with_overrides(text: &str, sets: &[String]) -> Result<Self, ConfigError> {
@@ -348,147 +410,6 @@ impl Config {
     /// The config as TOML text (rerunnable as is).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a Config always serialises")
-    }
-
-    /// Check every value; return the derived numbers. Does not choose dt.
-    pub fn derive(&self) -> Result<Derived, ConfigError> {
-        let c = &self.channel;
-        positive("channel.length_um", c.length_um)?;
-        positive("channel.height_um", c.height_um)?;
-        positive("channel.cells_per_um", c.cells_per_um)?;
-        let nx = whole_cells("channel.length_um", c.length_um * c.cells_per_um)?;
-        let ny = whole_cells("channel.height_um", c.height_um * c.cells_per_um)?;
-        if !nx.is_multiple_of(2) {
-            return Err(err(
-                "channel.length_um",
-                format!("gives {nx} cells along x; the FFT layout needs an even number"),
-            ));
-        }
-        if nx < 8 || ny < 8 {
-            return Err(err(
-                "channel.cells_per_um",
-                format!("gives a {nx} x {ny} grid; at least 8 cells each way are needed"),
-            ));
-        }
-        let h = 1e-6 / c.cells_per_um;
-        let height = c.height_um * 1e-6;
-        let f = &self.fluid;
-        positive("fluid.density_kg_m3", f.density_kg_m3)?;
-        positive("fluid.viscosity_pa_s", f.viscosity_pa_s)?;
-        finite("fluid.top_wall_velocity_m_s", f.top_wall_velocity_m_s)?;
-        finite("fluid.bottom_wall_velocity_m_s", f.bottom_wall_velocity_m_s)?;
-        let drives = [
-            ("fluid.reynolds", f.reynolds),
-            ("fluid.max_velocity_m_s", f.max_velocity_m_s),
-            ("fluid.pressure_gradient_pa_m", f.pressure_gradient_pa_m),
-        ];
-        let set: Vec<&str> = drives
-            .iter()
-            .filter(|d| d.1.is_some())
-            .map(|d| d.0)
-            .collect();
-        if set.len() != 1 {
-            let what = if set.is_empty() {
-                "no drive is given".to_string()
-            } else {
-                format!("conflicting drives {}", set.join(", "))
-            };
-            return Err(err(
-                "fluid",
-                format!(
-                    "{what}: give exactly one of `fluid.reynolds`, `fluid.max_velocity_m_s`, \
-                     `fluid.pressure_gradient_pa_m` (0 for a flow driven by the walls alone)"
-                ),
-            ));
-        }
-        let (mu, rho) = (f.viscosity_pa_s, f.density_kg_m3);
-        let body_force = if let Some(re) = f.reynolds {
-            finite("fluid.reynolds", re)?;
-            let u_mean = re * mu / (rho * height);
-            12.0 * mu * u_mean / (height * height)
-        } else if let Some(um) = f.max_velocity_m_s {
-            finite("fluid.max_velocity_m_s", um)?;
-            8.0 * mu * um / (height * height)
-        } else {
-            let g = f.pressure_gradient_pa_m.unwrap_or(0.0);
-            finite("fluid.pressure_gradient_pa_m", g)?;
-            g
-        };
-        let u_max = body_force * height * height / (8.0 * mu);
-        let reynolds = rho * (u_max / 1.5) * height / mu;
-        let velocity_scale = u_max
-            .abs()
-            .max(f.top_wall_velocity_m_s.abs())
-            .max(f.bottom_wall_velocity_m_s.abs());
-        let dt_advective = if velocity_scale > 0.0 {
-            h / velocity_scale
-        } else {
-            f64::INFINITY
-        };
-        let t = &self.time;
-        positive("time.end_ms", t.end_ms)?;
-        positive("time.output_every_ms", t.output_every_ms)?;
-        if !(t.safety > 0.0 && t.safety <= 1.0) {
-            return Err(err(
-                "time.safety",
-                format!("= {}: allowed range (0, 1]", t.safety),
-            ));
-        }
-        if let Some(dt) = t.dt_ms {
-            positive("time.dt_ms", dt)?;
-            if dt * 1e-3 > dt_advective {
-                return Err(err(
-                    "time.dt_ms",
-                    format!(
-                        "= {dt} ms is beyond the explicit advection limit h / u_max = {:.4e} ms \
-                         (u_max = {velocity_scale:.4} m/s, h = {:.4e} um); allowed range (0, {:.4e}] \
-                         (or leave it out to have it chosen)",
-                        dt_advective * 1e3,
-                        h * 1e6,
-                        dt_advective * 1e3
-                    ),
-                ));
-            }
-            if dt > t.end_ms {
-                return Err(err(
-                    "time.dt_ms",
-                    format!("= {dt} ms exceeds time.end_ms = {} ms", t.end_ms),
-                ));
-            }
-        }
-        if !matches!(t.membrane_coupling.as_str(), "explicit" | "semi-implicit") {
-            return Err(err(
-                "time.membrane_coupling",
-                format!(
-                    "= {:?}: allowed values \"explicit\", \"semi-implicit\"",
-                    t.membrane_coupling
-                ),
-            ));
-        }
-        if !matches!(self.ib.kernel.as_str(), "cosine4" | "standard4") {
-            return Err(err(
-                "ib.kernel",
-                format!(
-                    "= {:?}: allowed values \"cosine4\", \"standard4\"",
-                    self.ib.kernel
-                ),
-            ));
-        }
-        if let Some(s) = self.output.shapes_every_ms {
-            positive("output.shapes_every_ms", s)?;
-        }
-        Ok(Derived {
-            nx,
-            ny,
-            h,
-            height,
-            body_force,
-            u_max,
-            reynolds,
-            wall_shear_rate: 4.0 * u_max / height,
-            velocity_scale,
-            dt_advective,
-        })
     }
 }
 
@@ -524,7 +445,7 @@ pub fn config_error(key: impl Into<String>, message: impl Into<String>) -> Confi
     err(key, message)
 }
 
-fn whole_cells(key: &str, cells: f64) -> Result<usize, ConfigError> {
+pub(crate) fn whole_cells(key: &str, cells: f64) -> Result<usize, ConfigError> {
     let n = cells.round();
     if (cells - n).abs() > 1e-6 * cells.max(1.0) || n < 1.0 {
         return Err(err(

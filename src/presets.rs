@@ -1,7 +1,8 @@
 //! The paper's cases (and a few validation flows) as built-in configs.
 
 use crate::config::{
-    CaseSection, CellConfig, Channel, Config, Fluid, IbSection, OutputSection, ParticleConfig, Time,
+    CaseSection, CellConfig, Channel, Config, Fluid, IbSection, InitialShape, MembraneCoupling,
+    Motion, OutputSection, ParticleConfig, ParticleCoupling, ShapeKind, Time, paper,
 };
 
 /// The paper's channel: 100 x `height_um` um, 64 points per 10 um, plasma.
@@ -9,15 +10,15 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
     Config {
         case: CaseSection { name: name.into() },
         channel: Channel {
-            length_um: 100.0,
+            length_um: paper::LENGTH_UM,
             height_um,
-            cells_per_um: 6.4,
+            cells_per_um: paper::CELLS_PER_UM,
         },
         fluid: Fluid {
-            density_kg_m3: 1000.0,
-            viscosity_pa_s: 1.2e-3,
+            density_kg_m3: paper::DENSITY_KG_M3,
+            viscosity_pa_s: paper::VISCOSITY_PA_S,
             reynolds: None,
-            max_velocity_m_s: Some(0.075),
+            max_velocity_m_s: Some(paper::MAX_VELOCITY_M_S),
             pressure_gradient_pa_m: None,
             top_wall_velocity_m_s: 0.0,
             bottom_wall_velocity_m_s: 0.0,
@@ -29,7 +30,7 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
             output_every_ms,
             safety: 0.8,
             skip_stability_check: false,
-            membrane_coupling: crate::config::default_coupling(),
+            membrane_coupling: MembraneCoupling::default(),
         },
         ib: IbSection::default(),
         output: OutputSection::default(),
@@ -45,26 +46,31 @@ pub fn paper_cell(center_um: [f64; 2], angle_deg: f64, s: f64, kb: f64) -> CellC
         angle_deg,
         swelling_ratio: s,
         bending_multiple: kb,
-        nodes: 76,
-        radius_um: 2.8,
-        k_l: 5e-8,
-        k_b: 5e-10,
-        k_s: 1e-5,
-        initial_shape: "rest".into(),
+        nodes: paper::NODES,
+        radius_um: paper::RADIUS_UM,
+        k_l: paper::K_L,
+        k_b: paper::K_B,
+        k_s: paper::K_S,
+        initial_shape: InitialShape::Rest,
     }
 }
 
 /// A paper particle: a cell's resting shape taken rigid.
-pub fn paper_particle(center_um: [f64; 2], angle_deg: f64, s: f64, motion: &str) -> ParticleConfig {
+pub fn paper_particle(
+    center_um: [f64; 2],
+    angle_deg: f64,
+    s: f64,
+    motion: Motion,
+) -> ParticleConfig {
     ParticleConfig {
-        shape: "cell-rest".into(),
+        shape: ShapeKind::CellRest,
         radius_um: None,
         semi_axes_um: None,
         swelling_ratio: Some(s),
         center_um,
         angle_deg,
-        motion: motion.into(),
-        coupling: "projection".into(),
+        motion,
+        coupling: ParticleCoupling::default(),
     }
 }
 
@@ -96,10 +102,10 @@ pub fn all() -> Vec<(String, String, Config)> {
         "simple shear: top wall at 0.075 m/s, no pressure gradient, 1 ms".into(),
         c,
     ));
-    for s in [0.481, 0.9] {
+    for s in [paper::SWELLING_BICONCAVE, paper::SWELLING_ELLIPTIC] {
         for kb in [0.1, 1.0, 10.0, 100.0] {
             let name = format!("rbc-center-s{s}-kb{}", kb_name(kb));
-            let mut c = paper_channel(&name, 10.0, 30.0, 0.05);
+            let mut c = paper_channel(&name, paper::HEIGHT_UM, 30.0, 0.05);
             c.cells.push(paper_cell([5.0, 5.0], 45.0, s, kb));
             v.push((
                 name,
@@ -111,10 +117,10 @@ pub fn all() -> Vec<(String, String, Config)> {
             ));
         }
     }
-    for s in [0.481, 0.9] {
+    for s in [paper::SWELLING_BICONCAVE, paper::SWELLING_ELLIPTIC] {
         for kb in [0.1, 1.0, 10.0, 100.0] {
             let name = format!("rbc-offcenter-s{s}-kb{}", kb_name(kb));
-            let mut c = paper_channel(&name, 10.0, 30.0, 0.05);
+            let mut c = paper_channel(&name, paper::HEIGHT_UM, 30.0, 0.05);
             c.cells.push(paper_cell([5.0, 3.0], 0.0, s, kb));
             v.push((
                 name,
@@ -126,9 +132,9 @@ pub fn all() -> Vec<(String, String, Config)> {
             ));
         }
     }
-    for s in [0.481, 0.9] {
+    for s in [paper::SWELLING_BICONCAVE, paper::SWELLING_ELLIPTIC] {
         let name = format!("rbc-wide-s{s}-kb100");
-        let mut c = paper_channel(&name, 20.0, 30.0, 0.05);
+        let mut c = paper_channel(&name, 2.0 * paper::HEIGHT_UM, 30.0, 0.05);
         c.cells.push(paper_cell([5.0, 10.0], 45.0, s, 100.0));
         v.push((
             name,
@@ -136,28 +142,37 @@ pub fn all() -> Vec<(String, String, Config)> {
             c,
         ));
     }
-    for (shape, s) in [("biconcave", 0.481), ("elliptic", 0.9)] {
-        let cases: [(&str, f64, [f64; 2], &str, &str); 4] = [
-            ("center", 10.0, [5.0, 5.0], "free", "centreline (5, 5) um"),
+    for (shape, s) in [
+        ("biconcave", paper::SWELLING_BICONCAVE),
+        ("elliptic", paper::SWELLING_ELLIPTIC),
+    ] {
+        let cases: [(&str, f64, [f64; 2], Motion, &str); 4] = [
+            (
+                "center",
+                paper::HEIGHT_UM,
+                [5.0, 5.0],
+                Motion::Free,
+                "centreline (5, 5) um",
+            ),
             (
                 "wide",
                 20.0,
                 [5.0, 10.0],
-                "free",
+                Motion::Free,
                 "20 um channel, (5, 10) um",
             ),
             (
                 "offcenter",
                 10.0,
                 [5.0, 3.5],
-                "free",
+                Motion::Free,
                 "off the centreline (5, 3.5) um (the paper gives no point)",
             ),
             (
                 "constrained",
                 10.0,
                 [5.0, 5.0],
-                "horizontal",
+                Motion::Horizontal,
                 "centreline, x-translation and rotation only",
             ),
         ];
@@ -180,7 +195,7 @@ pub fn get(name: &str) -> Option<Config> {
     all().into_iter().find(|p| p.0 == name).map(|p| p.2)
 }
 
-/// Names of the body-free presets that exist today (all others need bodies).
+/// The names of all presets, in the order of [`all`].
 pub fn names() -> Vec<String> {
     all().into_iter().map(|p| p.0).collect()
 }
@@ -192,6 +207,6 @@ pub fn default_config() -> Config {
     c.case.name = "default".into();
     c.time.end_ms = 10.0;
     c.time.output_every_ms = 0.1;
-    c.time.membrane_coupling = "semi-implicit".into();
+    c.time.membrane_coupling = MembraneCoupling::SemiImplicit;
     c
 }

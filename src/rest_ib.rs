@@ -53,7 +53,7 @@
 //!   node-scale wrinkles are invisible to the grid, so they never relax
 //!   (long axis 5.7-6.8 um after 3-13 ms).
 
-use crate::config::{CellConfig, config_error};
+use crate::config::{CellConfig, InitialShape, MembraneCoupling, config_error};
 use crate::membrane::geometry;
 use crate::membrane::rest_shape::seeded_circle;
 use crate::simulation::{SimError, Simulation};
@@ -161,7 +161,7 @@ pub fn deflate_in_fluid_watch(
     bad("max_time", opt.max_time)?;
     bad("check_every", opt.check_every)?;
     let mut c = cell.clone();
-    c.initial_shape = "circle".into();
+    c.initial_shape = InitialShape::Circle;
     c.center_um = [0.5 * opt.box_um, 0.5 * opt.box_um];
     let mut cfg = crate::presets::default_config();
     cfg.case.name = "rest-shape-ib".into();
@@ -174,7 +174,7 @@ pub fn deflate_in_fluid_watch(
     cfg.time.output_every_ms = (opt.check_every * 1e3).max(1e-6);
     cfg.cells = vec![c];
     cfg.time.dt_ms = None;
-    cfg.time.membrane_coupling = "explicit".into();
+    cfg.time.membrane_coupling = MembraneCoupling::Explicit;
     let mut sim = Simulation::new(cfg)?;
     {
         let cl = &mut sim.cells[0];
@@ -202,9 +202,9 @@ pub fn deflate_in_fluid_watch(
     let fail = |m: String| config_error("cell", format!("IB deflation failed: {m}"));
     while sim.time < opt.max_time {
         // The target at the middle of the step.
-        sim.cells[0].params.area_target = target(sim.time + 0.5 * sim.dt);
+        sim.cells[0].params.area_target = target(sim.time + 0.5 * sim.dt());
         sim.step().map_err(fail)?;
-        if sim.time + 1e-9 * sim.dt >= next_check {
+        if sim.time + 1e-9 * sim.dt() >= next_check {
             next_check += opt.check_every;
             // (Not `Simulation::health`: its velocity scale is 0 at rest.)
             let nodes = &sim.cells[0].nodes;
@@ -242,7 +242,7 @@ pub fn deflate_in_fluid_watch(
         steps: sim.state.steps,
         deflation_reached: (s0 - a) / (s0 - se),
         converged,
-        dt: sim.dt,
+        dt: sim.dt(),
         grid: (sim.grid.nx, sim.grid.ny),
         last_motion,
     })

@@ -1,29 +1,26 @@
-//! The coupled time loop: bodies <-> fluid, output cadence, stop conditions.
+//! The coupled time loop: step order, output cadence, health checks, stop
+//! conditions and the summary.
 //!
-//! Per step: the bodies give their forces (cells: spread membrane forces), the
-//! fluid takes a projection step with them, the bodies take the new velocity
-//! back (cells: interpolate and move the nodes; particles: the rigid
-//! projection of the fictitious-domain method, then their motion).
+//! Per step (see `coupling` for what each scheme does in each phase): every
+//! body spreads its force, the fluid takes its step, every body adds its
+//! correction force and the loop adds their linear response, every body
+//! reads the velocity back (constraining it where its scheme does) and moves.
 
-use crate::config::{CellConfig, Config, ConfigError, Derived, ParticleConfig, config_error};
+use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
+use crate::coupling::{
+    CellCoupling, Coupling, ForceDensity, GreenMobility, ProjectionCoupling, StepContext,
+    StepMobility,
+};
 use crate::diagnostics::{cell_row, particle_outline, particle_row};
-use crate::fluid::step::{divergence_max, mean_profile};
-use crate::fluid::{FluidParams, FluidSolver, FluidState};
-use crate::grid::{Field, Grid};
-use crate::ib::{KernelKind, min_wall_distance};
+use crate::fluid::{FluidSolver, FluidState, divergence_max, mean_profile};
+use crate::grid::Grid;
 use crate::io::{IoError, Recorder};
 use crate::membrane::cell::Cell;
-use crate::membrane::coupling::{StepMobility, explicit_stable_dt};
-use crate::membrane::green::GreenMobility;
-use crate::membrane::semi_implicit::{RefreshRule, SemiImplicit};
-use crate::membrane::{MembraneParams, capillary_number, geometry, rest_shape};
-use crate::rigid::{Coupling, Motion, Particle, Shape};
+use crate::membrane::{capillary_number, geometry};
+use crate::rigid::Particle;
+use crate::setup::{Derived, DtLimit, Model};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
-/// particle coupled by the plain projection (an accuracy limit).
-pub const PARTICLE_MAX_K: f64 = 20.0;
 
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -98,8 +95,8 @@ pub struct Summary {
     pub nominal_max_velocity_m_s: f64,
     /// Largest |div u| h / u_max at the final time.
     pub relative_divergence: f64,
-    /// Time-step limits (ms) that were checked: name and value.
-    pub dt_limits_ms: Vec<(String, f64)>,
+    /// Time-step limits that were checked: kind, what, value (ms).
+    pub dt_limits: Vec<DtLimit>,
     /// Bodies.
     pub bodies: Vec<BodySummary>,
     /// Set when a cell's kernel support reached a wall.
@@ -115,190 +112,60 @@ pub struct Simulation {
     pub derived: Derived,
     /// The grid.
     pub grid: Grid,
-    /// Fluid solver.
+    /// Fluid solver (it keeps the time step: [`Simulation::dt`]).
     pub solver: FluidSolver,
     /// Fluid state.
     pub state: FluidState,
-    /// Time step (s).
-    pub dt: f64,
     /// Simulated time (s).
     pub time: f64,
-    /// Time-step limits considered (name, s).
-    pub dt_limits: Vec<(String, f64)>,
+    /// Time-step limits considered.
+    pub dt_limits: Vec<DtLimit>,
     /// Red blood cells.
     pub cells: Vec<Cell>,
     /// Rigid particles.
     pub particles: Vec<Particle>,
-    /// A note on the walls, once, if a cell's kernel support reached one.
-    pub wall_note: Option<String>,
-    /// Semi-implicit coupling state, one per cell (empty when explicit).
-    pub semi: Vec<SemiImplicit>,
-    /// The fluid's linear step from rest (semi-implicit coupling only).
+    cell_couplings: Vec<CellCoupling>,
+    particle_couplings: Vec<ProjectionCoupling>,
+    /// The linear step from rest (implicit couplings only).
     linear: Option<StepMobility>,
-    /// Its Green's functions, for the step mobility of each cell.
+    /// Its Green's functions, for the step mobility.
     green: Option<GreenMobility>,
-    force_u: Field,
-    force_v: Field,
-    /// The particles' carried multipliers `f_lambda` (N/m^3), summed, for the fluid step.
-    lambda_u: Field,
-    lambda_v: Field,
+    /// Force density of the step, then of the correction (N/m^3).
+    force: ForceDensity,
 }
 
 impl Simulation {
-    /// Validate `config`, choose dt where it is left out, build everything.
-    pub fn new(mut config: Config) -> Result<Self, SimError> {
-        let derived = config.derive()?;
-        let grid = Grid::new(derived.nx, derived.ny, derived.h, false);
-        let kernel = KernelKind::parse(&config.ib.kernel)
-            .map_err(|e| config_error("ib.kernel", e.to_string()))?;
-        let cells = config
-            .cells
-            .iter()
-            .enumerate()
-            .map(|(i, c)| build_cell(i, c, &grid, kernel))
-            .collect::<Result<Vec<_>, _>>()?;
-        let particles = config
-            .particles
-            .iter()
-            .enumerate()
-            .map(|(i, p)| build_particle(i, p, &grid))
-            .collect::<Result<Vec<_>, _>>()?;
-        let (rho, mu) = (config.fluid.density_kg_m3, config.fluid.viscosity_pa_s);
-        let safety = config.time.safety;
-        let mut dt_limits = vec![("advective h/u_max".to_string(), derived.dt_advective)];
-        if cells.is_empty() && particles.is_empty() {
-            // A body-free flow: keep the step a fraction of the viscous time.
-            let viscous_time = rho * derived.height * derived.height / mu;
-            dt_limits.push(("accuracy: viscous time / 200".into(), viscous_time / 200.0));
-        }
-        if particles
-            .iter()
-            .any(|p| p.coupling() == Coupling::Projection)
-        {
-            // The implicit viscous step smears a projected particle over about
-            // sqrt(K) cells, K = mu dt / (rho h^2). Measured on
-            // particle-center-elliptic: at K = 82 the oscillation about the
-            // centreline is damped out within 150 ms; at K = 20 it persists
-            // (and grows slightly), as in the paper.
-            let h = derived.h;
-            dt_limits.push((
-                format!("accuracy: particle K = mu dt/(rho h^2) <= {PARTICLE_MAX_K}"),
-                PARTICLE_MAX_K * rho * h * h / mu,
-            ));
-        }
-        let start = (safety * derived.dt_advective).min(1e-4);
-        let semi_implicit = config.time.membrane_coupling == "semi-implicit";
-        for c in &cells {
-            let lim = explicit_stable_dt(
-                &grid,
-                rho,
-                mu,
-                c,
-                config.time.dt_ms.map_or(start, |d| d * 1e-3),
-            );
-            // Reported either way; it binds only the explicit coupling.
-            let name = if semi_implicit {
-                format!(
-                    "info: explicit IB coupling ({}), not binding when semi-implicit",
-                    c.name
-                )
-            } else {
-                format!("explicit IB coupling ({})", c.name)
-            };
-            dt_limits.push((name, lim));
-        }
-        let binding = |n: &str| !n.starts_with("info");
-        let limit = dt_limits
-            .iter()
-            .filter(|l| binding(&l.0))
-            .map(|l| l.1)
-            .fold(f64::INFINITY, f64::min);
-        let dt = match config.time.dt_ms {
-            Some(ms) => {
-                let dt = ms * 1e-3;
-                let ib_only = |n: &str| n.starts_with("explicit IB");
-                // Accuracy limits only guide the automatic choice.
-                let accuracy = |n: &str| n.starts_with("accuracy");
-                if let Some((name, lim)) = dt_limits.iter().find(|l| {
-                    dt > l.1
-                        && binding(&l.0)
-                        && !accuracy(&l.0)
-                        && !(config.time.skip_stability_check && ib_only(&l.0))
-                }) {
-                    return Err(config_error(
-                        "time.dt_ms",
-                        format!(
-                            "= {ms} ms is beyond the {name} stability limit {:.4e} ms; allowed range (0, {:.4e}] \
-                             (leave time.dt_ms out to have {:.4e} ms chosen)",
-                            lim * 1e3,
-                            lim * 1e3,
-                            safety * limit * 1e3
-                        ),
-                    )
-                    .into());
-                }
-                dt
-            }
-            None => {
-                let dt = safety * limit;
-                // Land exactly on the output times.
-                let out = config.time.output_every_ms * 1e-3;
-                let n = (out / dt).ceil().max(1.0);
-                let dt = out / n;
-                config.time.dt_ms = Some(dt * 1e3);
-                dt
-            }
-        };
-        let params = FluidParams {
-            density: rho,
-            viscosity: mu,
-            dt,
-            body_force_x: derived.body_force,
-            wall_bottom: config.fluid.bottom_wall_velocity_m_s,
-            wall_top: config.fluid.top_wall_velocity_m_s,
-            advection: config.fluid.advection,
-        };
-        let solver = FluidSolver::new(&grid, params);
-        let state = FluidState::at_rest(&grid);
-        let (semi, linear, green) = if semi_implicit && !cells.is_empty() {
-            let widest = cells
-                .iter()
-                .map(|c| geometry::perimeter(&c.nodes))
-                .fold(0.0, f64::max);
-            let w = GreenMobility::half_width_for(&grid, widest);
-            let mut linear = StepMobility::new(&grid, rho, mu, dt);
-            let green = GreenMobility::new(&grid, &mut linear, w);
-            (
-                cells
-                    .iter()
-                    .map(|_| SemiImplicit::new(RefreshRule::default(), dt))
-                    .collect(),
-                Some(linear),
-                Some(green),
-            )
-        } else {
-            (vec![], None, None)
-        };
+    /// Validate `config`, choose dt where it is left out, build everything
+    /// (see [`crate::setup::build`]).
+    pub fn new(config: Config) -> Result<Self, SimError> {
+        let m: Model = crate::setup::build(config)?;
+        let (linear, green) = m.linear.map_or((None, None), |(l, g)| (Some(l), Some(g)));
         Ok(Self {
-            semi,
+            force: ForceDensity::zeros(&m.grid),
+            config: m.config,
+            derived: m.derived,
+            grid: m.grid,
+            solver: m.solver,
+            state: m.state,
+            time: 0.0,
+            dt_limits: m.limits,
+            cells: m.cells,
+            particles: m.particles,
+            cell_couplings: m.cell_couplings,
+            particle_couplings: m.particle_couplings,
             linear,
             green,
-            force_u: grid.new_u(),
-            force_v: grid.new_v(),
-            lambda_u: grid.new_u(),
-            lambda_v: grid.new_v(),
-            config,
-            derived,
-            grid,
-            solver,
-            state,
-            dt,
-            time: 0.0,
-            dt_limits,
-            cells,
-            particles,
-            wall_note: None,
         })
+    }
+
+    /// The time step (s), the one the fluid solver is factored for.
+    pub fn dt(&self) -> f64 {
+        self.solver.dt()
+    }
+
+    /// The couplings of the cells, in the order of [`Simulation::cells`].
+    pub fn cell_couplings(&self) -> &[CellCoupling] {
+        &self.cell_couplings
     }
 
     /// Capillary number `mu G_r R0^3 / B` of a cell, `G_r = 4 u_max / H`, `B = k_b l0 / 4`.
@@ -345,87 +212,88 @@ impl Simulation {
 
     /// One coupled step; an error means the bodies can no longer be moved.
     pub fn step(&mut self) -> Result<(), String> {
-        let g = &self.grid;
-        // Particles with the multiplier memory: carry f_lambda to the current
-        // pose and add it to the fluid step's body force (with the cells').
-        let mut lambda = false;
-        if !self.particles.is_empty() {
-            self.lambda_u.fill_zero();
-            self.lambda_v.fill_zero();
-            for (i, p) in self.particles.iter_mut().enumerate() {
-                lambda |= p
-                    .add_multiplier_force(g, &mut self.lambda_u, &mut self.lambda_v)
-                    .map_err(|e| format!("particle{i}: {e}"))?;
-            }
+        let dt = self.solver.dt();
+        let cx = StepContext {
+            grid: &self.grid,
+            dt,
+            rho: self.config.fluid.density_kg_m3,
+            time: self.time,
+            green: self.green.as_ref(),
+        };
+        let cell_err = |c: &Cell, e| format!("{}: {e}", c.name);
+        let particle_err = |i: usize, e| format!("particle{i}: {e}");
+        // 1. Forces for the fluid step (only cells spread any).
+        if !self.cells.is_empty() {
+            self.force.fill_zero();
         }
-        let lam = lambda.then_some((&self.lambda_u, &self.lambda_v));
-        if self.cells.is_empty() {
-            self.solver.step(&mut self.state, lam);
-        } else {
-            self.force_u.fill_zero();
-            self.force_v.fill_zero();
-            for c in &mut self.cells {
-                c.compute_forces()
-                    .and_then(|_| c.spread_forces(g, &mut self.force_u, &mut self.force_v))
-                    .map_err(|e| format!("{}: {e}", c.name))?;
+        let mut spread = false;
+        for (c, k) in self.cells.iter_mut().zip(&mut self.cell_couplings) {
+            spread |= k
+                .spread(c, &cx, &mut self.force)
+                .map_err(|e| cell_err(c, e))?;
+        }
+        for (i, (p, k)) in self
+            .particles
+            .iter_mut()
+            .zip(&mut self.particle_couplings)
+            .enumerate()
+        {
+            spread |= k
+                .spread(p, &cx, &mut self.force)
+                .map_err(|e| particle_err(i, e))?;
+        }
+        // 2. The fluid step.
+        let force = spread.then_some((&self.force.u, &self.force.v));
+        self.solver.step(&mut self.state, force);
+        // 3. Corrections and their linear response.
+        if let Some(lin) = self.linear.as_mut() {
+            self.force.fill_zero();
+            let mut corrected = false;
+            for (c, k) in self.cells.iter_mut().zip(&mut self.cell_couplings) {
+                corrected |= k
+                    .correct(c, &cx, &self.state, &mut self.force)
+                    .map_err(|e| cell_err(c, e))?;
             }
-            if let (Some(lin), Some(green)) = (self.linear.as_mut(), self.green.as_mut()) {
-                // Semi-implicit: free step (with the particles' multiplier),
-                // implicit forces, add the fluid's response.
-                self.solver.step(&mut self.state, lam);
-                for (c, si) in self.cells.iter_mut().zip(self.semi.iter_mut()) {
-                    c.interpolate_velocity(g, &self.state.u, &self.state.v)
-                        .map_err(|e| format!("{}: {e}", c.name))?;
-                    si.prepare(c, green, g.h);
-                    si.implicit_forces(c);
-                }
-                self.force_u.fill_zero();
-                self.force_v.fill_zero();
-                for c in &self.cells {
-                    c.spread_forces(g, &mut self.force_u, &mut self.force_v)
-                        .map_err(|e| format!("{}: {e}", c.name))?;
-                }
-                let r = lin.respond(&self.force_u, &self.force_v);
+            for (i, (p, k)) in self
+                .particles
+                .iter_mut()
+                .zip(&mut self.particle_couplings)
+                .enumerate()
+            {
+                corrected |= k
+                    .correct(p, &cx, &self.state, &mut self.force)
+                    .map_err(|e| particle_err(i, e))?;
+            }
+            if corrected {
+                let r = lin.respond(&self.force.u, &self.force.v);
                 add_into(&mut self.state.u.data, &r.u.data);
                 add_into(&mut self.state.v.data, &r.v.data);
                 for (p, q) in self.state.p_hat.iter_mut().zip(&r.p_hat) {
                     *p += q;
                 }
-            } else {
-                if lambda {
-                    add_into(&mut self.force_u.data, &self.lambda_u.data);
-                    add_into(&mut self.force_v.data, &self.lambda_v.data);
-                }
-                self.solver
-                    .step(&mut self.state, Some((&self.force_u, &self.force_v)));
-            }
-            for c in &mut self.cells {
-                c.interpolate_velocity(g, &self.state.u, &self.state.v)
-                    .map_err(|e| format!("{}: {e}", c.name))?;
-                c.advance(self.dt);
-                if self.wall_note.is_none() && min_wall_distance(g, &c.nodes) < 2.0 * g.h {
-                    self.wall_note = Some(format!(
-                        "{} came within the kernel support (2h) of a wall at t = {:.4} ms; \
-                         kernel points beyond the walls are dropped there (see ib::transfer)",
-                        c.name,
-                        (self.time + self.dt) * 1e3
-                    ));
-                }
             }
         }
-        let rho = self.config.fluid.density_kg_m3;
-        for (i, p) in self.particles.iter_mut().enumerate() {
-            p.constrain(g, &mut self.state.u, &mut self.state.v, rho, self.dt)
-                .and_then(|_| p.advance(g, self.dt))
-                .map_err(|e| format!("particle{i}: {e}"))?;
+        // 4. Read back, constrain, move.
+        for (c, k) in self.cells.iter_mut().zip(&mut self.cell_couplings) {
+            k.finish(c, &cx, &mut self.state)
+                .map_err(|e| cell_err(c, e))?;
         }
-        self.time += self.dt;
+        for (i, (p, k)) in self
+            .particles
+            .iter_mut()
+            .zip(&mut self.particle_couplings)
+            .enumerate()
+        {
+            k.finish(p, &cx, &mut self.state)
+                .map_err(|e| particle_err(i, e))?;
+        }
+        self.time += dt;
         Ok(())
     }
 
     /// Record the bodies' diagnostics at the current time.
     pub fn record(&mut self, rec: &mut Recorder, with_shapes: bool) {
-        let t = self.time * 1e3;
+        let t = s_to_ms(self.time);
         for c in &self.cells {
             rec.history(&cell_row(t, c));
             if with_shapes {
@@ -449,14 +317,14 @@ impl Simulation {
                 return Some(format!(
                     "{}: the membrane folded or blew up (area {a:e}) at t = {:.6} ms",
                     c.name,
-                    self.time * 1e3
+                    s_to_ms(self.time)
                 ));
             }
         }
         if !self.state.u.all_finite() || !self.state.v.all_finite() {
             return Some(format!(
                 "non-finite velocity at t = {:.6} ms",
-                self.time * 1e3
+                s_to_ms(self.time)
             ));
         }
         let vmax = self.state.u.max_abs().max(self.state.v.max_abs());
@@ -464,7 +332,7 @@ impl Simulation {
         if vmax > 100.0 * scale {
             return Some(format!(
                 "velocity {vmax:.3e} m/s exceeds 100 x the flow scale {scale:.3e} m/s at t = {:.6} ms",
-                self.time * 1e3
+                s_to_ms(self.time)
             ));
         }
         None
@@ -483,14 +351,15 @@ impl Simulation {
         stop: &AtomicBool,
         progress: &mut dyn FnMut(f64, u64),
     ) -> Result<(RunStatus, Option<String>), SimError> {
-        let end = self.config.time.end_ms * 1e-3;
-        let total_steps = (end / self.dt - 1e-9).ceil() as u64;
-        let out_every = self.config.time.output_every_ms * 1e-3;
+        let dt = self.dt();
+        let end = ms_to_s(self.config.time.end_ms);
+        let total_steps = (end / dt - 1e-9).ceil() as u64;
+        let out_every = ms_to_s(self.config.time.output_every_ms);
         let shapes_every = self
             .config
             .output
             .shapes_every_ms
-            .map(|v| v * 1e-3)
+            .map(ms_to_s)
             .unwrap_or(out_every);
         let mut next_out = out_every;
         let mut next_shape = shapes_every;
@@ -510,7 +379,7 @@ impl Simulation {
                 return Ok((RunStatus::Diverged, Some(msg)));
             }
             step += 1;
-            let tol = 1e-9 * self.dt;
+            let tol = 1e-9 * dt;
             let at_out = self.time + tol >= next_out || step == total_steps;
             if (at_out || step.is_multiple_of(check_every))
                 && let Some(msg) = self.health()
@@ -545,12 +414,12 @@ impl Simulation {
             status,
             message,
             steps: self.state.steps,
-            dt_ms: self.dt * 1e3,
+            dt_ms: s_to_ms(self.dt()),
             end_ms: self.config.time.end_ms,
-            time_ms: self.time * 1e3,
+            time_ms: s_to_ms(self.time),
             wall_seconds: wall,
             wall_seconds_per_ms: if self.time > 0.0 {
-                wall / (self.time * 1e3)
+                wall / s_to_ms(self.time)
             } else {
                 0.0
             },
@@ -563,11 +432,7 @@ impl Simulation {
             relative_divergence: divergence_max(&self.grid, &self.state.u, &self.state.v)
                 * self.grid.h
                 / scale,
-            dt_limits_ms: self
-                .dt_limits
-                .iter()
-                .map(|(n, v)| (n.clone(), v * 1e3))
-                .collect(),
+            dt_limits: self.dt_limits.clone(),
             bodies: self
                 .cells
                 .iter()
@@ -587,168 +452,12 @@ impl Simulation {
                     final_angle_deg: p.angle.to_degrees(),
                 }))
                 .collect(),
-            wall_note: self.wall_note.clone(),
+            wall_note: self
+                .cell_couplings
+                .iter()
+                .find_map(|k| k.wall_note().map(str::to_string)),
         }
     }
-}
-
-/// Membrane constants of a `[[cell]]` table, with errors naming its keys.
-pub fn cell_params(i: usize, c: &CellConfig) -> Result<MembraneParams, ConfigError> {
-    let key = |k: &str| format!("cell[{i}].{k}");
-    crate::config::in_range(&key("swelling_ratio"), c.swelling_ratio, 0.05, 1.0)?;
-    crate::config::positive(&key("radius_um"), c.radius_um)?;
-    crate::config::positive(&key("k_l"), c.k_l)?;
-    crate::config::positive(&key("k_s"), c.k_s)?;
-    crate::config::in_range(&key("k_b"), c.k_b, 0.0, f64::MAX)?;
-    crate::config::in_range(&key("bending_multiple"), c.bending_multiple, 0.0, 1e6)?;
-    if !(8..=4096).contains(&c.nodes) {
-        return Err(config_error(
-            key("nodes"),
-            format!("= {}: allowed range [8, 4096]", c.nodes),
-        ));
-    }
-    MembraneParams::new(
-        c.radius_um * 1e-6,
-        c.nodes,
-        c.swelling_ratio,
-        c.k_l,
-        c.k_b * c.bending_multiple,
-        c.k_s,
-    )
-    .map_err(|e| config_error(format!("cell[{i}]"), e.to_string()))
-}
-
-fn build_cell(
-    i: usize,
-    c: &CellConfig,
-    grid: &Grid,
-    kernel: KernelKind,
-) -> Result<Cell, ConfigError> {
-    let key = |k: &str| format!("cell[{i}].{k}");
-    let params = cell_params(i, c)?;
-    crate::config::finite(&key("angle_deg"), c.angle_deg)?;
-    let shape = match c.initial_shape.as_str() {
-        "rest" => {
-            rest_shape(&params)
-                .map_err(|e| config_error(key("swelling_ratio"), format!("no resting shape: {e}")))?
-                .nodes
-        }
-        "circle" => (0..c.nodes)
-            .map(|k| {
-                let t = 2.0 * std::f64::consts::PI * k as f64 / c.nodes as f64;
-                [params.r0 * t.cos(), params.r0 * t.sin()]
-            })
-            .collect(),
-        other => {
-            return Err(config_error(
-                key("initial_shape"),
-                format!("= {other:?}: allowed values \"rest\", \"circle\""),
-            ));
-        }
-    };
-    let center = [c.center_um[0] * 1e-6, c.center_um[1] * 1e-6];
-    if !(center[0].is_finite() && center[1].is_finite()) {
-        return Err(config_error(key("center_um"), "must be finite"));
-    }
-    let cell = Cell::new(
-        format!("cell{i}"),
-        params,
-        kernel,
-        &shape,
-        center,
-        c.angle_deg.to_radians(),
-    )
-    .map_err(|e| config_error(format!("cell[{i}]"), e.to_string()))?;
-    let gap = min_wall_distance(grid, &cell.nodes);
-    let need = 2.0 * grid.h;
-    if gap < need {
-        return Err(config_error(
-            key("center_um"),
-            format!(
-                "= [{}, {}]: the cell comes {:.3} um from a wall, but the delta kernel needs {:.3} um (2h); \
-                 its y must keep the outline within [{:.3}, {:.3}] um",
-                c.center_um[0],
-                c.center_um[1],
-                gap * 1e6,
-                need * 1e6,
-                need * 1e6,
-                (grid.ly() - need) * 1e6
-            ),
-        ));
-    }
-    Ok(cell)
-}
-
-/// The rigid shape of a `[[particle]]` table.
-pub fn particle_shape(i: usize, p: &ParticleConfig) -> Result<Shape, ConfigError> {
-    let key = |k: &str| format!("particle[{i}].{k}");
-    let bad = |k: &str, e: crate::rigid::RigidError| config_error(key(k), e.to_string());
-    match p.shape.as_str() {
-        "disk" => {
-            let r = p.radius_um.ok_or_else(|| {
-                config_error(key("radius_um"), "is required for shape = \"disk\"")
-            })?;
-            Shape::disk(r * 1e-6).map_err(|e| bad("radius_um", e))
-        }
-        "ellipse" => {
-            let [a, b] = p.semi_axes_um.ok_or_else(|| {
-                config_error(
-                    key("semi_axes_um"),
-                    "is required for shape = \"ellipse\" ([a, b] in um)",
-                )
-            })?;
-            Shape::ellipse(a * 1e-6, b * 1e-6).map_err(|e| bad("semi_axes_um", e))
-        }
-        "cell-rest" => {
-            let s = p.swelling_ratio.ok_or_else(|| {
-                config_error(
-                    key("swelling_ratio"),
-                    "is required for shape = \"cell-rest\" (0.481: biconcave, 0.9: elliptic)",
-                )
-            })?;
-            crate::config::in_range(&key("swelling_ratio"), s, 0.05, 1.0)?;
-            let params = MembraneParams::paper(crate::membrane::model::N_PAPER, s, 1.0)
-                .map_err(|e| config_error(key("swelling_ratio"), e.to_string()))?;
-            let rest = rest_shape(&params).map_err(|e| {
-                config_error(key("swelling_ratio"), format!("no resting shape: {e}"))
-            })?;
-            Shape::polygon(rest.nodes).map_err(|e| bad("swelling_ratio", e))
-        }
-        other => Err(config_error(
-            key("shape"),
-            format!("= {other:?}: allowed values \"disk\", \"ellipse\", \"cell-rest\""),
-        )),
-    }
-}
-
-fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Particle, ConfigError> {
-    let key = |k: &str| format!("particle[{i}].{k}");
-    let shape = particle_shape(i, p)?;
-    let motion = match p.motion.as_str() {
-        "free" => Motion::Free,
-        "horizontal" => Motion::Horizontal,
-        other => {
-            return Err(config_error(
-                key("motion"),
-                format!("= {other:?}: allowed values \"free\", \"horizontal\""),
-            ));
-        }
-    };
-    let coupling = match p.coupling.as_str() {
-        "multiplier" => Coupling::Multiplier,
-        "projection" => Coupling::Projection,
-        other => {
-            return Err(config_error(
-                key("coupling"),
-                format!("= {other:?}: allowed values \"multiplier\", \"projection\""),
-            ));
-        }
-    };
-    crate::config::finite(&key("angle_deg"), p.angle_deg)?;
-    let center = [p.center_um[0] * 1e-6, p.center_um[1] * 1e-6];
-    Particle::new(shape, center, p.angle_deg.to_radians(), motion, grid)
-        .map(|p| p.with_coupling(coupling))
-        .map_err(|e| config_error(key("center_um"), e.to_string()))
 }
 
 fn add_into(a: &mut [f64], b: &[f64]) {

@@ -1,12 +1,12 @@
 //! The red blood cell coupled to the fluid: scaled-down versions of the paper's
 //! cell runs that still assert physics.
 
-use rbcflow::config::Config;
+use rbcflow::config::{Config, MembraneCoupling};
+use rbcflow::coupling::green::AssemblyScratch;
+use rbcflow::coupling::{GreenMobility, StepMobility};
 use rbcflow::grid::Grid;
 use rbcflow::ib::KernelKind;
 use rbcflow::membrane::cell::Cell;
-use rbcflow::membrane::coupling::StepMobility;
-use rbcflow::membrane::green::GreenMobility;
 use rbcflow::membrane::{MembraneParams, geometry, rest_shape};
 use rbcflow::simulation::Simulation;
 
@@ -35,7 +35,7 @@ bending_multiple = 100.0
 }
 
 fn run_to(sim: &mut Simulation, t_end: f64, mut each: impl FnMut(&Simulation)) {
-    while sim.time < t_end - 0.5 * sim.dt {
+    while sim.time < t_end - 0.5 * sim.dt() {
         sim.step().expect("step");
         each(sim);
     }
@@ -60,9 +60,9 @@ fn a_cell_at_rest_in_quiescent_fluid_stays_at_rest() {
     assert!(umax < 1e-4, "spurious velocity {umax} m/s");
 }
 
-fn check_carried_downstream(coupling: &str) -> Simulation {
+fn check_carried_downstream(coupling: MembraneCoupling) -> Simulation {
     let mut cfg = small_case("");
-    cfg.time.membrane_coupling = coupling.into();
+    cfg.time.membrane_coupling = coupling;
     let mut sim = Simulation::new(cfg).expect("sim");
     let a0 = geometry::area(&sim.cells[0].nodes);
     let x0 = geometry::centroid(&sim.cells[0].nodes)[0];
@@ -86,14 +86,14 @@ fn check_carried_downstream(coupling: &str) -> Simulation {
 
 #[test]
 fn explicit_cell_is_carried_downstream_keeping_its_area() {
-    check_carried_downstream("explicit");
+    check_carried_downstream(MembraneCoupling::Explicit);
 }
 
 #[test]
 fn semi_implicit_cell_is_carried_downstream_keeping_its_area() {
-    let sim = check_carried_downstream("semi-implicit");
+    let sim = check_carried_downstream(MembraneCoupling::SemiImplicit);
     // It runs at the advective step, far above the explicit stiffness limit.
-    assert!(sim.dt > 5e-7, "dt {}", sim.dt);
+    assert!(sim.dt() > 5e-7, "dt {}", sim.dt());
 }
 
 fn paper_cell(center: [f64; 2]) -> Cell {
@@ -121,9 +121,14 @@ fn green_mobility_equals_direct_solves() {
     let n2 = 2 * cell.nodes.len();
     let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
     let mut direct = StepMobility::new(&grid, rho, mu, dt);
-    let mut green = GreenMobility::new(&grid, &mut direct, w);
+    let green = GreenMobility::new(&grid, &mut direct, w);
     let mut m = vec![0.0; n2 * n2];
-    green.assemble(&cell, &mut m);
+    green.assemble(
+        &cell.nodes,
+        cell.kernel,
+        &mut AssemblyScratch::default(),
+        &mut m,
+    );
     let mut f = vec![[0.0; 2]; n2 / 2];
     let mut out = vec![[0.0; 2]; n2 / 2];
     let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
@@ -131,7 +136,7 @@ fn green_mobility_equals_direct_solves() {
     for col in (0..n2).step_by(7) {
         f.iter_mut().for_each(|p| *p = [0.0; 2]);
         f[col / 2][col % 2] = 1.0;
-        direct.apply(&cell, &f, &mut out);
+        direct.apply(&cell.nodes, cell.kernel, &f, &mut out);
         for r in 0..n2 {
             err = err.max((m[r * n2 + col] - out[r / 2][r % 2]).abs());
         }
@@ -150,9 +155,14 @@ fn step_mobility_is_symmetric_without_walls() {
         let n2 = 2 * cell.nodes.len();
         let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
         let mut mob = StepMobility::new(&grid, rho, mu, dt);
-        let mut green = GreenMobility::new(&grid, &mut mob, w);
+        let green = GreenMobility::new(&grid, &mut mob, w);
         let mut m = vec![0.0; n2 * n2];
-        green.assemble(&cell, &mut m);
+        green.assemble(
+            &cell.nodes,
+            cell.kernel,
+            &mut AssemblyScratch::default(),
+            &mut m,
+        );
         let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
         let mut e = 0.0_f64;
         for r in 0..n2 {
@@ -174,15 +184,15 @@ fn step_mobility_is_symmetric_without_walls() {
 #[test]
 fn semi_implicit_agrees_with_explicit() {
     let mut hist = vec![];
-    for coupling in ["explicit", "semi-implicit"] {
+    for coupling in [MembraneCoupling::Explicit, MembraneCoupling::SemiImplicit] {
         let mut cfg = small_case("");
-        cfg.time.membrane_coupling = coupling.into();
+        cfg.time.membrane_coupling = coupling;
         let mut sim = Simulation::new(cfg).expect("sim");
         let mut rows = vec![];
         let every = 0.05e-3;
         let mut next = every;
         run_to(&mut sim, 0.3e-3, |s| {
-            if s.time + 1e-9 * s.dt >= next {
+            if s.time + 1e-9 * s.dt() >= next {
                 let m = s.cells[0].measures();
                 rows.push((m.centroid[1], m.angle_deg));
                 next += every;
@@ -202,14 +212,14 @@ fn the_explicit_stability_estimate_is_sharp() {
     // Beyond the estimated limit the explicit coupling blows up quickly;
     // below it, it does not.
     let mut cfg = small_case("");
-    cfg.time.membrane_coupling = "explicit".into();
+    cfg.time.membrane_coupling = MembraneCoupling::Explicit;
     let sim = Simulation::new(cfg.clone()).expect("sim");
     let limit = sim
         .dt_limits
         .iter()
-        .find(|l| l.0.starts_with("explicit IB"))
+        .find(|l| l.what.starts_with("explicit IB"))
         .expect("limit")
-        .1;
+        .seconds;
     let mut runs = vec![];
     for factor in [0.8, 1.6] {
         let mut c = cfg.clone();
@@ -239,13 +249,13 @@ fn a_cell_that_does_not_fit_is_rejected() {
         .replace("center_um = [5.0, 5.0]", "center_um = [5.0, 1.5]");
     let cfg = Config::from_toml_with_overrides(&cfg, &[]).expect("parses");
     let err = Simulation::new(cfg).err().expect("rejected").to_string();
-    assert!(err.contains("cell[0].center_um"), "{err}");
+    assert!(err.contains("cell.0.center_um"), "{err}");
 }
 
 #[test]
 fn explicit_dt_beyond_the_limit_is_rejected_with_the_key() {
     let mut cfg = small_case("");
-    cfg.time.membrane_coupling = "explicit".into();
+    cfg.time.membrane_coupling = MembraneCoupling::Explicit;
     cfg.time.dt_ms = Some(1e-3);
     let err = Simulation::new(cfg).err().expect("rejected").to_string();
     assert!(

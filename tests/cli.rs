@@ -73,22 +73,22 @@ fn bad_inputs_exit_2_naming_the_key() {
         &["time.membrane_coupling=\"magic\""],
         "time.membrane_coupling",
     );
-    rejects(&["cell=[{center_um=[5.0,1.0]}]"], "cell[0].center_um");
+    rejects(&["cell=[{center_um=[5.0,1.0]}]"], "cell.0.center_um");
     rejects(
         &["cell=[{center_um=[5.0,5.0], swelling_ratio=1.5}]"],
-        "cell[0].swelling_ratio",
+        "cell.0.swelling_ratio",
     );
     rejects(
         &["particle=[{shape=\"disk\", center_um=[5.0,5.0]}]"],
-        "particle[0].radius_um",
+        "particle.0.radius_um",
     );
     rejects(
         &["particle=[{shape=\"disk\", radius_um=6.0, center_um=[5.0,5.0]}]"],
-        "particle[0]",
+        "particle.0",
     );
     rejects(
         &["particle=[{shape=\"cube\", center_um=[5.0,5.0]}]"],
-        "particle[0].shape",
+        "particle.0.shape",
     );
 }
 

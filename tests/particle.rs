@@ -8,7 +8,6 @@
 //! fraction of the shear time `1/G`.
 
 use rbcflow::config::Config;
-use rbcflow::rigid::Coupling;
 use rbcflow::simulation::Simulation;
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -90,9 +89,6 @@ fn disk_rotation(
         c = 0.5 * h_um
     );
     let mut sim = couette(h_um, h_um, cells_per_um, g, dt, &p, linear_start, true);
-    // The carried multiplier keeps the body its true size at K = 2 (the
-    // projection alone smears it, which hides the confinement correction).
-    sim.particles[0].set_coupling(Coupling::Multiplier);
     let n = (t_end / dt).ceil() as usize;
     let (mut sum, mut cnt) = (0.0, 0);
     for k in 0..n {
@@ -117,27 +113,13 @@ fn crossing(ts: &[f64], th: &[f64], level: f64) -> Option<f64> {
 /// `theta = -pi/2` to `-pi` (a quarter period, by the symmetry of Jeffery's
 /// orbit) times four.
 #[allow(clippy::too_many_arguments)]
-fn jeffery_ratio(
-    l_um: f64,
-    h_um: f64,
-    a: f64,
-    b: f64,
-    cells_per_um: f64,
-    g: f64,
-    dt: f64,
-    coupling: Coupling,
-    shift: Option<f64>,
-) -> f64 {
+fn jeffery_ratio(l_um: f64, h_um: f64, a: f64, b: f64, cells_per_um: f64, g: f64, dt: f64) -> f64 {
     let p = format!(
         "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{cx}, {cy}]\nangle_deg = 0.0\nmotion = \"free\"",
         cx = 0.5 * l_um,
         cy = 0.5 * h_um
     );
     let mut sim = couette(l_um, h_um, cells_per_um, g, dt, &p, true, false);
-    sim.particles[0].set_coupling(coupling);
-    if let Some(s) = shift {
-        sim.particles[0].set_indicator_shift(s);
-    }
     let t_j = 2.0 * PI * (a * a + b * b) / (a * b * g);
     let (mut ts, mut th) = (vec![0.0], vec![sim.particles[0].angle]);
     while sim.time < 1.0 * t_j && sim.particles[0].angle > -PI - 0.05 {
@@ -155,21 +137,24 @@ fn jeffery_ratio(
 /// The rigid projection follows an implicit (Crank–Nicolson) viscous step
 /// over the whole box, which relaxes the velocity inside the particle over
 /// about `sqrt(K)` cells before the projection restores it: the body is
-/// smeared by `O(sqrt(mu dt / rho))`, which made an ellipse tumble 6% fast at
-/// `K = 8` (and it grows with `K`). The accuracy tests keep `K <= 2` unless
-/// they test the carried multiplier, which removes the smearing.
+/// smeared by `O(sqrt(mu dt / rho))`, which made an ellipse tumble 7% fast at
+/// `K = 8` (and it grows with `K`). The accuracy tests keep `K` small.
 fn dt_for(cells_per_um: f64, k: f64) -> f64 {
     let h = 1e-6 / cells_per_um;
     k * RHO * h * h / MU
 }
 
-/// Disk (radius 1 um, H/d = 8) from rest in Couette flow, Re = 0.01, K = 2.
+/// Disk (radius 1 um, H/d = 8) in Couette flow, Re = 0.01, K = DISK_K.
 fn disk_case(cells_per_um: f64) -> f64 {
     disk_case_in(16.0, cells_per_um)
 }
 
+/// Viscous number of the disk runs: the projection smears the body over
+/// about `sqrt(K)` cells, so it is kept small.
+const DISK_K: f64 = 0.5;
+
 /// A disk of radius 1 um at the centre of an `h_um x h_um` Couette box,
-/// Re = rho G a^2 / mu = 0.01, K = 2; returns omega / (-G/2).
+/// Re = rho G a^2 / mu = 0.01, K = DISK_K; returns omega / (-G/2).
 fn disk_case_in(h_um: f64, cells_per_um: f64) -> f64 {
     let (a_um, re) = (1.0, 0.01);
     let g = re * MU / (RHO * (a_um * 1e-6f64).powi(2));
@@ -180,7 +165,7 @@ fn disk_case_in(h_um: f64, cells_per_um: f64) -> f64 {
         a_um,
         cells_per_um,
         g,
-        dt_for(cells_per_um, 2.0),
+        dt_for(cells_per_um, DISK_K),
         1.5 * tau,
         true,
     );
@@ -193,13 +178,16 @@ fn disk_case_in(h_um: f64, cells_per_um: f64) -> f64 {
     r
 }
 
-/// Measured: 0.9902 at a = 1.5 h, 0.9935 at a = 3 h (H/d = 8).
+/// With the rigid projection at K = 0.5, measured (H/d = 8): 0.99773 at
+/// a = 1.5 h, 0.99608 at a = 3 h; the walls' confinement correction alone is
+/// about 0.65 % here (next test). (The removed carried-multiplier coupling
+/// gave 0.9902 and 0.9935, shrinking towards the confined value with h; the
+/// projection's smearing hides that trend, so no order is claimed here.)
 #[test]
 fn disk_in_shear_turns_at_half_the_shear_rate() {
     let (r1, r2) = (disk_case(1.5), disk_case(3.0));
     let (e1, e2) = ((r1 - 1.0).abs(), (r2 - 1.0).abs());
-    assert!(e1 < 0.03 && e2 < 0.03, "errors {e1} {e2}");
-    assert!(e2 < e1, "the error shrinks with h: {e1} -> {e2}");
+    assert!(e1 < 0.01 && e2 < 0.01, "errors {e1} {e2}");
 }
 
 /// The remaining lag is the walls' confinement correction, not a numerical
@@ -236,56 +224,21 @@ fn disk_in_shear_fine_grid() {
 /// (H / 2a = 6), Re = rho G a^2 / mu = 0.1 with the advection term off
 /// (Stokes, as Jeffery; with it on the period is ~1.5% longer at Re = 0.1), K = 0.5.
 fn ellipse_case(cells_per_um: f64) -> f64 {
-    ellipse_case_at(cells_per_um, 0.5, 0.1, Coupling::default(), None)
+    ellipse_case_at(cells_per_um, 0.5, 0.1)
 }
 
-/// [`ellipse_case`] at the viscous number `k` with the given coupling.
-fn ellipse_case_at(
-    cells_per_um: f64,
-    k: f64,
-    re: f64,
-    coupling: Coupling,
-    shift: Option<f64>,
-) -> f64 {
+/// [`ellipse_case`] at the viscous number `k`.
+fn ellipse_case_at(cells_per_um: f64, k: f64, re: f64) -> f64 {
     let (a, b, l) = (2.0, 1.0, 24.0);
     let g = re * MU / (RHO * (a * 1e-6f64).powi(2));
     let t = Instant::now();
-    let r = jeffery_ratio(
-        l,
-        l,
-        a,
-        b,
-        cells_per_um,
-        g,
-        dt_for(cells_per_um, k),
-        coupling,
-        shift,
-    );
+    let r = jeffery_ratio(l, l, a, b, cells_per_um, g, dt_for(cells_per_um, k));
     eprintln!(
-        "ellipse b = {} h, K = {k}, Re = {re}, {coupling:?} shift {shift:?}: T/T_Jeffery = {r:.5} ({:.2} s)",
+        "ellipse b = {} h, K = {k}, Re = {re}: T/T_Jeffery = {r:.5} ({:.2} s)",
         b * cells_per_um,
         t.elapsed().as_secs_f64()
     );
     r
-}
-
-/// The multiplier memory removes the large-`K` smearing: at `K = 8`
-/// (Re = 0.1) and `K = 32` (Re = 0.02, to stay within the advective limit;
-/// the advection term is off, so Re only scales the unsteady inertia) the
-/// period is within 3% of Jeffery's, where the projection alone tumbles
-/// 7% fast at `K = 8`.
-///
-/// Measured (b = 4 h): projection 0.9985 (K = 0.5), 0.9694 (K = 2),
-/// 0.9298 (K = 8); multiplier 0.9965 (K = 0.5), 0.9839 (K = 8), see the log
-/// for K = 32.
-#[test]
-fn ellipse_tumbles_with_jeffery_period_at_large_k() {
-    let p8 = ellipse_case_at(4.0, 8.0, 0.1, Coupling::Projection, None);
-    let m8 = ellipse_case_at(4.0, 8.0, 0.1, Coupling::Multiplier, None);
-    let m32 = ellipse_case_at(4.0, 32.0, 0.02, Coupling::Multiplier, None);
-    assert!((p8 - 1.0).abs() > 0.05, "projection alone at K = 8: {p8}");
-    assert!((m8 - 1.0).abs() < 0.03, "multiplier at K = 8: {m8}");
-    assert!((m32 - 1.0).abs() < 0.03, "multiplier at K = 32: {m32}");
 }
 
 #[test]
@@ -298,9 +251,7 @@ fn explore_jeffery_vs_k() {
         (8.0, 0.02),
         (32.0, 0.02),
     ] {
-        for c in [Coupling::Projection, Coupling::Multiplier] {
-            ellipse_case_at(4.0, k, re, c, None);
-        }
+        ellipse_case_at(4.0, k, re);
     }
 }
 
@@ -356,7 +307,7 @@ fn horizontal_mode_keeps_the_height_exactly() {
         sim.particles[0].x_unwrapped,
         sim.particles[0].angle,
     );
-    let n = (1.0e-4 / sim.dt) as usize; // one viscous time rho H^2 / mu
+    let n = (1.0e-4 / sim.dt()) as usize; // one viscous time rho H^2 / mu
     for _ in 0..n {
         sim.step().expect("step");
         let q = &sim.particles[0];
@@ -392,7 +343,7 @@ fn free_particle_in_poiseuille_stays_sane() {
     let mut sim = poiseuille(p, 3.2);
     let u_max = 0.01;
     let x0 = sim.particles[0].x_unwrapped;
-    let n = (2.0e-4 / sim.dt) as usize;
+    let n = (2.0e-4 / sim.dt()) as usize;
     let rho = RHO;
     for _ in 0..n {
         sim.step().expect("step");
@@ -415,7 +366,7 @@ fn free_particle_in_poiseuille_stays_sane() {
         assert!(gaps[0] > 0.0 && gaps[1] > 0.0, "gaps {gaps:?}");
         assert!(q.velocity[0] < u_max, "V_x = {}", q.velocity[0]);
         // Free and neutrally buoyant: the projection moves no momentum.
-        let scale = q.mass(rho) * u_max / sim.dt;
+        let scale = q.mass(rho) * u_max / sim.dt();
         assert!(
             q.holding_force[0].abs() < 1e-9 * scale && q.holding_force[1].abs() < 1e-9 * scale,
             "holding {:?} vs {scale:e}",
@@ -432,75 +383,16 @@ fn free_particle_in_poiseuille_stays_sane() {
     assert!(q.velocity[0] > 0.0);
 }
 
-/// The carried multiplier moves no momentum into the fluid for a free
-/// particle: after its transport its net force and torque vanish to rounding
-/// (relative to its size `sum |f| h^2`), and the fluid's x-momentum after a
-/// step with it equals that after the same step without it up to the small
-/// share the walls take (the only momentum sink; x-momentum is otherwise
-/// untouched by the pressure projection).
-#[test]
-fn multiplier_memory_moves_no_momentum_when_free() {
-    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 5.0]\nangle_deg = 20.0\nmotion = \"free\"";
-    let mut sim = poiseuille(p, 3.2);
-    sim.particles[0].set_coupling(Coupling::Multiplier);
-    let n = (1.0e-4 / sim.dt) as usize;
-    let (mut worst_f, mut worst_t, mut worst_p) = (0.0f64, 0.0f64, 0.0f64);
-    let g = sim.grid.clone();
-    let (mut fu, mut fv) = (g.new_u(), g.new_v());
-    for k in 0..n {
-        sim.step().expect("step");
-        if k % 10 != 9 {
-            continue;
-        }
-        // Carry the multiplier to the current pose, as the next step will.
-        fu.fill_zero();
-        fv.fill_zero();
-        assert!(
-            sim.particles[0]
-                .add_multiplier_force(&g, &mut fu, &mut fv)
-                .unwrap()
-        );
-        let (f, t, size) = sim.particles[0].multiplier_totals();
-        assert!(size > 0.0);
-        let a = sim.particles[0].shape.long_axis();
-        worst_f = worst_f.max(f[0].abs().max(f[1].abs()) / size);
-        worst_t = worst_t.max(t.abs() / (size * a));
-        // One fluid step with and without it, from the same state.
-        let mut s1 = sim.state.clone();
-        let mut s2 = sim.state.clone();
-        sim.solver.step(&mut s1, None);
-        sim.solver.step(&mut s2, Some((&fu, &fv)));
-        let mom = |s: &rbcflow::fluid::FluidState| -> f64 {
-            (0..g.ny)
-                .map(|j| s.u.row(j).iter().sum::<f64>())
-                .sum::<f64>()
-        };
-        let dp = (mom(&s2) - mom(&s1)).abs();
-        // Scale: the momentum the force would add if it had a net part.
-        let scale = size / (g.h * g.h) * sim.dt / RHO;
-        worst_p = worst_p.max(dp / scale);
-    }
-    eprintln!(
-        "multiplier: |net force| / size {worst_f:e}, |torque| / (size L) {worst_t:e}, momentum {worst_p:e}"
-    );
-    assert!(worst_f < 1e-12 && worst_t < 1e-12, "{worst_f} {worst_t}");
-    // Measured 6.9e-5: not rounding but the walls' share of one implicit
-    // viscous step's response to the (net-zero) force, 3.5 um = 11 cells away
-    // at K = 2; a field with a net force would give ~1.
-    assert!(worst_p < 1e-3, "momentum change {worst_p}");
-}
-
 /// Cost and stability at the paper's setting (`particle-center-elliptic`,
-/// K ~ 82), 2 ms, with and without the multiplier memory.
+/// at the automatic step), 2 ms.
 #[test]
 #[ignore]
 fn paper_particle_cost() {
-    for c in [Coupling::Projection, Coupling::Multiplier] {
+    {
         let mut cfg = rbcflow::presets::get("particle-center-elliptic").expect("preset");
         cfg.time.end_ms = 2.0;
         let mut sim = Simulation::new(cfg).expect("builds");
-        sim.particles[0].set_coupling(c);
-        let k = MU * 1.2 * sim.dt / (RHO * sim.grid.h * sim.grid.h);
+        let k = MU * 1.2 * sim.dt() / (RHO * sim.grid.h * sim.grid.h);
         let t = Instant::now();
         while sim.time < 2e-3 - 1e-12 {
             sim.step().expect("step");
@@ -508,7 +400,7 @@ fn paper_particle_cost() {
         let w = t.elapsed().as_secs_f64();
         let q = &sim.particles[0];
         eprintln!(
-            "{c:?}: K = {k:.1}, {} steps, {:.3} wall s per simulated ms, V = {:?} omega = {:e}, angle {:.5}, health {:?}",
+            "projection: K = {k:.1}, {} steps, {:.3} wall s per simulated ms, V = {:?} omega = {:e}, angle {:.5}, health {:?}",
             sim.state.steps,
             w / (sim.time * 1e3),
             q.velocity,

@@ -21,14 +21,8 @@ use std::str::FromStr;
 /// kernel, in grid units (see the module docs; computed numerically).
 pub const COSINE4_FIRST_MOMENT_BOUND: f64 = 0.021_09;
 
-/// Which regularised delta kernel to use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum KernelKind {
-    /// `phi(r) = (1 + cos(pi r / 2)) / 4` for `|r| < 2`.
-    Cosine4,
-    /// Peskin's standard 4-point kernel.
-    Standard4,
-}
+/// Which regularised delta kernel to use (a config choice, `ib.kernel`).
+pub use crate::config::KernelKind;
 
 impl KernelKind {
     /// Parse `"cosine4"` or `"standard4"` (case-insensitive, surrounding blanks ignored).

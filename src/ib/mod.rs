@@ -6,7 +6,9 @@ pub mod kernel;
 pub mod transfer;
 
 pub use kernel::{KernelKind, delta_h, phi};
-pub use transfer::{interpolate, min_wall_distance, spread, support_hits_wall};
+pub use transfer::{
+    Comp, Stencil, interpolate, min_wall_distance, row_of, spread, stencil, support_hits_wall,
+};
 
 /// Errors of the immersed-boundary operators.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

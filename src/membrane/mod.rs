@@ -1,14 +1,20 @@
-//! Tsubota's two-dimensional spring model of the red-cell membrane:
-//! constitutive laws and forces ([`model`]), shape measures ([`geometry`]) and
-//! the deflated resting shape ([`rest_shape`]).
+//! Tsubota's two-dimensional spring model of the red-cell membrane, as
+//! mechanics only (it knows nothing of the fluid):
+//!
+//! * [`model`]: constitutive laws, energies, exact forces and the stiffness;
+//! * [`geometry`]: area, centroid, perimeter, inclination, placement;
+//! * [`rest_shape`]: the deflated resting shape by energy minimisation;
+//! * [`cell`]: a cell as an immersed body (nodes, forces, velocities, the
+//!   transfer to and from the grid through `ib`, the explicit node update).
+//!
+//! Its coupling to the fluid lives in `coupling` (explicit IB, the step
+//! mobility, the semi-implicit step); the resting shape made by deflation in
+//! the fluid in `rest_ib`.
 
 pub mod cell;
-pub mod coupling;
 pub mod geometry;
-pub mod green;
 pub mod model;
 pub mod rest_shape;
-pub mod semi_implicit;
 
 pub use model::{Energies, MembraneParams, capillary_number, energies, forces, stiffness};
 pub use rest_shape::{RestShape, RestShapeOptions, rest_shape, rest_shape_with};

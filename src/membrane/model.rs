@@ -13,17 +13,18 @@
 
 use super::MembraneError;
 use super::geometry;
+use crate::config::paper;
 
-/// Paper's resting-circle radius R0 (m).
-pub const R0_PAPER: f64 = 2.8e-6;
+/// Paper's resting-circle radius R0 (m) (from `config::paper`, the one place).
+pub const R0_PAPER: f64 = paper::RADIUS_M;
 /// Paper's stretching constant k_l (J/m).
-pub const K_L_PAPER: f64 = 5e-8;
+pub const K_L_PAPER: f64 = paper::K_L;
 /// Paper's bending constant k_b (J/m) at bending multiple 1.
-pub const K_B_PAPER: f64 = 5e-10;
+pub const K_B_PAPER: f64 = paper::K_B;
 /// Paper's area constant k_s (J/m).
-pub const K_S_PAPER: f64 = 1e-5;
+pub const K_S_PAPER: f64 = paper::K_S;
 /// Paper's number of membrane nodes.
-pub const N_PAPER: usize = 76;
+pub const N_PAPER: usize = paper::NODES;
 
 /// Constants of the spring model for one cell.
 #[derive(Debug, Clone, PartialEq)]

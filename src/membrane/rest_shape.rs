@@ -26,6 +26,7 @@
 use super::MembraneError;
 use super::geometry;
 use super::model::{Energies, MembraneParams, energies, forces, stiffness};
+use crate::linalg::{cholesky, cholesky_solve};
 
 /// Options of the rest-shape minimiser.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,48 +81,6 @@ pub fn rest_shape(p: &MembraneParams) -> Result<RestShape, MembraneError> {
 fn max_abs(f: &[[f64; 2]]) -> f64 {
     f.iter()
         .fold(0.0_f64, |m, v| m.max(v[0].abs()).max(v[1].abs()))
-}
-
-/// In-place Cholesky `A = L L^T` of the row-major `n x n` matrix `a` (lower
-/// triangle overwritten by L). False if `a` is not positive definite.
-fn cholesky(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        if d.is_nan() || d <= 0.0 || !d.is_finite() {
-            return false;
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-    true
-}
-
-/// Solve `L L^T x = b` in place (`b` becomes `x`).
-fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
 }
 
 /// The seeded circle: `n` nodes at `r = r0 (1 + eps cos 2 phi)`, node 0 at phi = 0, CCW.

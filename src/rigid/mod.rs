@@ -1,24 +1,21 @@
-//! A neutrally buoyant rigid particle in the periodic channel, coupled to the
-//! fluid by a distributed-Lagrange-multiplier / fictitious-domain method
-//! (Glowinski–Pan, Patankar): the fluid is solved on the whole box, then the
-//! velocity inside the particle is projected onto a rigid motion. By default
-//! the projection's multiplier is also carried from step to step and fed to the
-//! next fluid step as a body force ([`Coupling::Multiplier`]), which removes
-//! the smearing of the body by the implicit viscous step at large
-//! `K = mu dt / (rho h^2)`; [`Coupling::Projection`] keeps the plain scheme.
+//! A neutrally buoyant rigid particle, as mechanics only (it knows nothing of
+//! the fluid):
 //!
-//! * [`shape`]: body-frame geometry (signed distance, area, second moment, outline);
-//! * [`constraint`]: smoothed indicator and the momentum-conserving rigid projection;
-//! * [`particle`]: the particle's state, force report, motion update and wall repulsion.
+//! * [`shape`]: body-frame geometry (signed distance and its bounds, area,
+//!   second moment, outline);
+//! * [`particle`]: the particle's state, motion modes, Newton's law for the
+//!   hydrodynamic force, the motion update and the wall repulsion.
+//!
+//! Its coupling to the fluid (the distributed Lagrange (DLM) /
+//! fictitious-domain method, as the rigid projection) lives in
+//! `coupling::projection`.
 //!
 //! SI units throughout; areas, masses, forces and torques are per unit depth.
 
-pub mod constraint;
 pub mod particle;
 pub mod shape;
 
-pub use constraint::{ProjectionResult, RigidProjector, smoothed_indicator};
-pub use particle::{Coupling, Motion, Particle, WallRepulsion};
+pub use particle::{Motion, Particle, WallRepulsion};
 pub use shape::Shape;
 
 /// Bad input to the rigid-particle module.
@@ -99,7 +96,7 @@ pub enum RigidError {
         /// Stencil entries with chi > 0.
         points: usize,
     },
-    /// [`RigidProjector::project`] called before any [`RigidProjector::build_stencil`].
+    /// A projection asked for before any stencil was built.
     #[error("rigid projector used before its stencil was built")]
     NoStencil,
     /// The particle is too close to (or through) a wall.

@@ -1,74 +1,19 @@
-//! The rigid particle: state, force report, motion update and wall repulsion.
+//! The rigid particle: state, motion modes, Newton's law for its
+//! hydrodynamic force, the motion update and the wall repulsion.
 //!
-//! One time step of the coupled scheme, as the driver should call it:
+//! One time step, as a coupling scheme (see `coupling`) drives it:
 //!
 //! 1. fluid step on the whole box (the particle region is fluid too);
-//! 2. [`Particle::constrain`]: rigid projection of the new velocity (gives
-//!    `V^{n+1}`, `omega^{n+1}`, the hydrodynamic force and torque; with the
-//!    multiplier, `f_lambda += rho du / dt`), then the
-//!    wall repulsion as a velocity change of the particle and of the fluid inside;
+//! 2. the coupling finds the rigid motion `V^{n+1}`, `omega^{n+1}` and the
+//!    constraint force's net force and torque, and hands them to
+//!    [`Particle::take_motion`] (Newton's law gives the hydrodynamic force);
+//!    [`Particle::apply_wall_repulsion`] changes `V_y` near a wall;
 //! 3. [`Particle::advance`]: move the centre and the angle with the
 //!    trapezoidal rule `G^{n+1} = G^n + dt (V^n + V^{n+1}) / 2` (second order).
 
-use super::constraint::{ProjectionResult, RigidProjector};
 use super::{RigidError, Shape, finite, positive};
-use crate::grid::{Field, Grid};
-
-/// How the particle may move.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Motion {
-    /// Free, neutrally buoyant: translation in x and y, rotation.
-    #[default]
-    Free,
-    /// Held at its height: `V_y = 0` (the centre height never changes), free
-    /// to translate in x and to rotate; the holding force is reported.
-    Horizontal,
-}
-
-/// How the particle is coupled to the fluid.
-///
-/// Both end each step with the rigid projection `u <- u + chi (U_r - u)`
-/// ([`RigidProjector::project`]). They differ in what the fluid step sees:
-///
-/// * [`Coupling::Projection`]: nothing. The implicit viscous step runs over
-///   the whole box, so the velocity inside relaxes about
-///   `sqrt(K)` cells into the particle, `K = mu dt / (rho h^2)`, before the
-///   projection restores it: the body is smeared by `O(sqrt(mu dt / rho))`
-///   (an ellipse, `b = 4 h`, tumbles with `T/T_J = 0.937` at `K = 8`).
-/// * [`Coupling::Multiplier`] (default): a time-lagged distributed Lagrange
-///   multiplier. A force density `f_lambda` (N/m^3, on the u and v points with
-///   `chi > 0`) is carried from step to step with the particle's rigid motion
-///   ([`RigidProjector::rebuild_transported`]: pulled back, rotated, net force
-///   and torque removed) and added to the fluid step's body force; after the
-///   step the projection's increment `du = chi (U_r - u)` updates it,
-///
-///   ```text
-///   f_lambda <- f_lambda + rho du / dt.
-///   ```
-///
-///   This is an integral controller on the constraint `u = U_r` on the
-///   support of `chi`: its fixed point (`du = 0`) is a fluid step that
-///   itself yields a rigid field there, the Glowinski saddle point, so in
-///   quasi-steady motion the smearing disappears. For a localised force the
-///   step's response is `(dt / rho) / (1 + K lambda_h)` (`lambda_h >= 0` the
-///   mode's eigenvalue of `-h^2 lap`, before the divergence projection, which
-///   only removes gradients): with `chi <= 1` each mode's error is multiplied
-///   by `1 - chi / (1 + K lambda_h)` in `[0, 1)` per step, a monotone
-///   convergence at any `K` (high-frequency modes converge slowly, but their
-///   effect on the velocity is equally small; gradient fields are invisible to
-///   the fluid and are neither corrected nor amplified).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Coupling {
-    /// The rigid projection alone (the memoryless scheme; default). At large
-    /// `K = mu dt / (rho h^2)` the viscous step smears the body over about
-    /// sqrt(K) cells.
-    #[default]
-    Projection,
-    /// Projection plus the carried multiplier `f_lambda` (experimental: exact
-    /// Jeffery periods at large K, but it locks a particle on the centreline
-    /// of the paper's Poiseuille flow, unlike the paper and the projection).
-    Multiplier,
-}
+pub use crate::config::Motion;
+use crate::grid::Grid;
 
 /// Short-range wall repulsion (Glowinski, Pan, Hesla, Joseph & Périaux 1999 style).
 ///
@@ -159,14 +104,12 @@ pub struct Particle {
     pub omega: f64,
     /// Free or held at its height.
     pub motion: Motion,
-    /// Hydrodynamic force of the last [`Particle::constrain`] (N/m): `M (V^{n+1} - V^n)/dt - F_hold`.
+    /// Hydrodynamic force of the last [`Particle::take_motion`] (N/m): `M (V^{n+1} - V^n)/dt - F_hold`.
     pub force: [f64; 2],
-    /// Hydrodynamic torque of the last [`Particle::constrain`] (N): `I (omega^{n+1} - omega^n)/dt - T_hold`.
+    /// Hydrodynamic torque of the last [`Particle::take_motion`] (N): `I (omega^{n+1} - omega^n)/dt - T_hold`.
     pub torque: f64,
-    /// Holding force `sum lambda h^2` of the last step (N/m): the
-    /// projection's plus, with [`Coupling::Multiplier`], the carried
-    /// multiplier's that the fluid step saw. Zero to rounding when free, the
-    /// force keeping the height in horizontal mode.
+    /// Holding force `sum lambda h^2` of the last step (N/m): zero to
+    /// rounding when free, the force keeping the height in horizontal mode.
     pub holding_force: [f64; 2],
     /// Holding torque `sum r x lambda h^2` of the last projection (N).
     pub holding_torque: f64,
@@ -175,17 +118,9 @@ pub struct Particle {
     pub wall_force: [f64; 2],
     /// Wall repulsion parameters.
     pub repulsion: WallRepulsion,
-    /// Coupling to the fluid (change it with [`Particle::set_coupling`]).
-    coupling: Coupling,
-    /// Net force and torque of the multiplier added to the current step's
-    /// fluid force by [`Particle::add_multiplier_force`], if it was.
-    applied: Option<([f64; 2], f64)>,
-    /// Pose `(centre, angle)` the projector's stencil was last built at.
-    stencil_pose: Option<([f64; 2], f64)>,
     /// Velocity and angular velocity at the last position update (`V^n`, `omega^n`).
     last_velocity: [f64; 2],
     last_omega: f64,
-    projector: RigidProjector,
 }
 
 impl Particle {
@@ -225,92 +160,9 @@ impl Particle {
             repulsion: WallRepulsion::for_grid(grid),
             last_velocity: [0.0; 2],
             last_omega: 0.0,
-            coupling: Coupling::default(),
-            applied: None,
-            stencil_pose: None,
-            projector: RigidProjector::new(),
         };
-        let mut p = p;
-        p.projector.set_memory(p.coupling == Coupling::Multiplier);
         p.fits_in_channel(grid)?;
         Ok(p)
-    }
-
-    /// The coupling to the fluid.
-    pub fn coupling(&self) -> Coupling {
-        self.coupling
-    }
-
-    /// Choose the coupling; the carried multiplier restarts from zero.
-    pub fn set_coupling(&mut self, coupling: Coupling) {
-        self.coupling = coupling;
-        self.projector.set_memory(coupling == Coupling::Multiplier);
-        self.stencil_pose = None;
-    }
-
-    /// Override the indicator's inward shift (units of `h`; default
-    /// [`RigidProjector::MEMORY_SHIFT`] with the multiplier, 0 without), for
-    /// studies; call after [`Particle::set_coupling`].
-    pub fn set_full_gain(&mut self, on: bool) {
-        self.projector.full_gain = on;
-    }
-
-    /// Override the indicator's inward shift.
-    pub fn set_indicator_shift(&mut self, shift: f64) {
-        self.projector.set_indicator_shift(shift);
-        self.stencil_pose = None;
-    }
-
-    /// Builder form of [`Particle::set_coupling`].
-    pub fn with_coupling(mut self, coupling: Coupling) -> Self {
-        self.set_coupling(coupling);
-        self
-    }
-
-    /// Rebuild the stencil at the current pose, unless it is already there;
-    /// with [`Coupling::Multiplier`] the multiplier is carried along
-    /// ([`RigidProjector::rebuild_transported`]).
-    fn sync_stencil(&mut self, grid: &Grid) -> Result<(), RigidError> {
-        let pose = (self.center, self.angle);
-        if self.stencil_pose == Some(pose) {
-            return Ok(());
-        }
-        self.projector.rebuild_transported(
-            grid,
-            &self.shape,
-            self.motion,
-            self.center,
-            self.angle,
-        )?;
-        self.stencil_pose = Some(pose);
-        Ok(())
-    }
-
-    /// Before the fluid step: bring the stencil (and, with
-    /// [`Coupling::Multiplier`], the carried multiplier `f_lambda`) to the
-    /// current pose and add `f_lambda` (N/m^3) into the body-force fields
-    /// `fu`, `fv` (u and v points of `grid`). Adds nothing with
-    /// [`Coupling::Projection`]. Returns whether anything was added.
-    pub fn add_multiplier_force(
-        &mut self,
-        grid: &Grid,
-        fu: &mut Field,
-        fv: &mut Field,
-    ) -> Result<bool, RigidError> {
-        if self.coupling != Coupling::Multiplier {
-            return Ok(false);
-        }
-        self.sync_stencil(grid)?;
-        self.projector.add_multiplier_force(fu, fv)?;
-        let (f, t, _) = self.projector.multiplier_totals();
-        self.applied = Some((f, t));
-        Ok(true)
-    }
-
-    /// Net force (N/m), torque about the centre (N) and size `sum |f| h^2`
-    /// (N/m) of the carried multiplier, see [`RigidProjector::multiplier_totals`].
-    pub fn multiplier_totals(&self) -> ([f64; 2], f64, f64) {
-        self.projector.multiplier_totals()
     }
 
     /// Replace the wall repulsion parameters.
@@ -418,69 +270,48 @@ impl Particle {
         Ok(())
     }
 
-    /// Rigid projection of the fluid velocity `u`, `v` (in place), after a
-    /// fluid step of `dt` (s), fluid density `rho` (kg/m^3).
-    ///
-    /// Sets `velocity`, `omega` (`V^{n+1}`, `omega^{n+1}`), the holding
-    /// force and torque (the multiplier's integrals), and the hydrodynamic
-    /// force and torque from Newton's law for the neutrally buoyant particle,
-    /// `M = rho A`, `I = rho J`:
+    /// Take the rigid motion a coupling found at the end of a step of `dt`
+    /// (s), fluid density `rho` (kg/m^3): `velocity`, `omega` become
+    /// `V^{n+1}`, `omega^{n+1}`, the constraint force's integrals the holding force
+    /// and torque, and Newton's law for the neutrally buoyant particle,
+    /// `M = rho A`, `I = rho J`, gives the hydrodynamic force and torque:
     ///
     /// ```text
     /// F = M (V^{n+1} - V^n) / dt - F_hold,     T = I (omega^{n+1} - omega^n) / dt - T_hold
     /// ```
     ///
     /// (the holding terms vanish to rounding for a free particle; in
-    /// horizontal mode `F_y = -F_hold,y`). Then, free and with walls, applies
-    /// [`Particle::apply_wall_repulsion`] and passes the velocity change to
-    /// the fluid inside (weight `chi`). Ghost cells are not refilled.
-    pub fn constrain(
+    /// horizontal mode `F_y = -F_hold,y`).
+    pub fn take_motion(
         &mut self,
-        grid: &Grid,
-        u: &mut Field,
-        v: &mut Field,
+        velocity: [f64; 2],
+        omega: f64,
+        holding: ([f64; 2], f64),
         rho: f64,
         dt: f64,
-    ) -> Result<ProjectionResult, RigidError> {
-        positive("fluid density rho", rho)?;
-        positive("time step dt", dt)?;
-        self.sync_stencil(grid)?;
-        let res = self.projector.project(self.motion, u, v, rho, dt)?;
+    ) {
         let m = self.mass(rho);
         let i = self.moment_of_inertia(rho);
-        // The carried multiplier acted on the fluid in this step too.
-        let (cf, ct) = self.applied.take().unwrap_or(([0.0; 2], 0.0));
-        self.holding_force = [res.lambda_force[0] + cf[0], res.lambda_force[1] + cf[1]];
-        self.holding_torque = res.lambda_torque + ct;
-        for k in 0..2 {
-            self.force[k] = m * (res.velocity[k] - self.velocity[k]) / dt - self.holding_force[k];
+        self.holding_force = holding.0;
+        self.holding_torque = holding.1;
+        for (k, f) in self.force.iter_mut().enumerate() {
+            *f = m * (velocity[k] - self.velocity[k]) / dt - self.holding_force[k];
         }
-        self.torque = i * (res.omega - self.omega) / dt - self.holding_torque;
-        self.velocity = res.velocity;
-        self.omega = res.omega;
-        let dvy = self.apply_wall_repulsion(grid, rho, dt)?;
-        if dvy != 0.0 {
-            self.projector.add_rigid_velocity(u, v, [0.0, dvy], 0.0)?;
-        }
-        Ok(res)
+        self.torque = i * (omega - self.omega) / dt - self.holding_torque;
+        self.velocity = velocity;
+        self.omega = omega;
     }
 
     /// Wall repulsion on the particle's velocity only (see [`WallRepulsion`]):
     /// `V_y += F dt / M`, then the kinematic safeguard. Returns the total
     /// change of `V_y` (m/s) and records `wall_force = M dV_y / dt`. Does
-    /// nothing in horizontal mode or without walls.
-    /// [`Particle::constrain`] calls it and passes the change to the fluid.
-    pub fn apply_wall_repulsion(
-        &mut self,
-        grid: &Grid,
-        rho: f64,
-        dt: f64,
-    ) -> Result<f64, RigidError> {
-        positive("fluid density rho", rho)?;
-        positive("time step dt", dt)?;
+    /// nothing in horizontal mode or without walls. The coupling passes the
+    /// change to the fluid inside. `rho` and `dt` are positive (checked
+    /// once, by the setup).
+    pub fn apply_wall_repulsion(&mut self, grid: &Grid, rho: f64, dt: f64) -> f64 {
         self.wall_force = [0.0; 2];
         if grid.periodic_y || self.motion == Motion::Horizontal {
-            return Ok(0.0);
+            return 0.0;
         }
         let m = self.mass(rho);
         let ([rb, rt], [db, dtop]) = self.wall_contact(grid);
@@ -505,7 +336,7 @@ impl Particle {
         }
         let dv = self.velocity[1] - v0;
         self.wall_force = [0.0, m * dv / dt];
-        Ok(dv)
+        dv
     }
 
     /// Move the particle over `dt` (s): trapezoidal rule
@@ -514,8 +345,7 @@ impl Particle {
     /// with `V^n` the velocity at the previous call and `V^{n+1}` the current
     /// one. In horizontal mode `G_y` never changes. The centre x is wrapped
     /// into `[0, Lx)`, `x_unwrapped` and `angle` are not wrapped.
-    pub fn advance(&mut self, grid: &Grid, dt: f64) -> Result<(), RigidError> {
-        positive("time step dt", dt)?;
+    pub fn advance(&mut self, grid: &Grid, dt: f64) {
         let dx = 0.5 * dt * (self.last_velocity[0] + self.velocity[0]);
         self.x_unwrapped += dx;
         self.center[0] = wrap(self.center[0] + dx, grid.lx());
@@ -529,7 +359,6 @@ impl Particle {
         self.angle += 0.5 * dt * (self.last_omega + self.omega);
         self.last_velocity = self.velocity;
         self.last_omega = self.omega;
-        Ok(())
     }
 }
 
@@ -549,10 +378,7 @@ mod tests {
     use super::*;
 
     const H: f64 = 1.5625e-7;
-    const RHO: f64 = 1000.0;
     const DT: f64 = 1e-6;
-
-    use crate::testutil::Lcg;
 
     fn grid() -> Grid {
         Grid::new(96, 48, H, false)
@@ -560,124 +386,6 @@ mod tests {
 
     fn cell() -> Shape {
         Shape::cell_rest_standin(7e-6, 1.6e-11).unwrap()
-    }
-
-    fn lowest_outline_y(p: &Particle) -> f64 {
-        p.outline_world(720)
-            .iter()
-            .fold(f64::INFINITY, |m, q| m.min(q[1]))
-    }
-
-    /// Each step, impose a uniform downward fluid velocity `-vdown` (and a
-    /// shear in x), then constrain and advance.
-    fn push_down(p: &mut Particle, g: &Grid, vdown: f64, steps: usize) -> f64 {
-        let (mut u, mut v) = (g.new_u(), g.new_v());
-        let mut min_gap = f64::INFINITY;
-        for _ in 0..steps {
-            for j in 0..g.ny {
-                for i in 0..g.nx {
-                    *u.at_mut(i, j) = 0.02;
-                }
-            }
-            for j in 1..g.ny {
-                for i in 0..g.nx {
-                    *v.at_mut(i, j) = -vdown;
-                }
-            }
-            p.constrain(g, &mut u, &mut v, RHO, DT).unwrap();
-            p.advance(g, DT).unwrap();
-            let gap = p.wall_gaps(g).unwrap()[0];
-            assert!(gap > 0.0, "gap {gap}");
-            assert!(lowest_outline_y(p) >= 0.0);
-            min_gap = min_gap.min(gap);
-        }
-        min_gap
-    }
-
-    #[test]
-    fn wall_repulsion_stops_a_pushed_particle() {
-        let g = grid();
-        let s = cell();
-        let b = s.support([0.0, -1.0]);
-        let mut p = Particle::new(s, [0.5 * g.lx(), b + 3.0 * H], 0.0, Motion::Free, &g).unwrap();
-        let min_gap = push_down(&mut p, &g, 0.05, 2000);
-        // The soft force alone holds it: equilibrium at ((r - d)/r)^2 = 0.05 M / (F0 dt), d ~ 0.6 r.
-        assert!(min_gap > 0.4 * p.repulsion.range, "{min_gap}");
-        assert!(p.wall_force[1] > 0.0);
-        // Tilted, with the repulsion made negligible: the safeguard still holds it off the wall.
-        let s = cell();
-        let tilt: f64 = 0.5;
-        let lo = s.support([-tilt.sin(), -tilt.cos()]);
-        let mut p = Particle::new(s, [0.1 * H, lo + 2.5 * H], tilt, Motion::Free, &g)
-            .unwrap()
-            .with_repulsion(WallRepulsion::new(2.0 * H, 1e-12).unwrap());
-        let min_gap = push_down(&mut p, &g, 0.05, 2000);
-        let floor = WallRepulsion::SAFEGUARD_FLOOR * p.repulsion.range;
-        assert!(
-            min_gap > 0.99 * floor && min_gap < 1.01 * floor,
-            "{min_gap}"
-        );
-    }
-
-    #[test]
-    fn top_wall_repels_too() {
-        let g = grid();
-        let s = cell();
-        let b = s.support([0.0, 1.0]);
-        let mut p = Particle::new(
-            s,
-            [0.3 * g.lx(), g.ly() - b - 2.5 * H],
-            0.0,
-            Motion::Free,
-            &g,
-        )
-        .unwrap();
-        let (mut u, mut v) = (g.new_u(), g.new_v());
-        for _ in 0..1000 {
-            for j in 1..g.ny {
-                for i in 0..g.nx {
-                    *v.at_mut(i, j) = 0.05;
-                }
-            }
-            p.constrain(&g, &mut u, &mut v, RHO, DT).unwrap();
-            p.advance(&g, DT).unwrap();
-            let top = p.wall_gaps(&g).unwrap()[1];
-            assert!(top > 0.3 * p.repulsion.range, "{top}");
-        }
-        assert!(p.wall_force[1] < 0.0);
-    }
-
-    #[test]
-    fn horizontal_mode_keeps_the_height() {
-        let g = grid();
-        let mut rng = Lcg(3);
-        let y0 = 0.43 * g.ly();
-        let mut p = Particle::new(cell(), [0.9 * g.lx(), y0], 0.2, Motion::Horizontal, &g).unwrap();
-        let (mut u, mut v) = (g.new_u(), g.new_v());
-        for _ in 0..300 {
-            for j in 0..g.ny {
-                for i in 0..g.nx {
-                    *u.at_mut(i, j) = 0.05 + rng.sym_amp(0.02);
-                }
-            }
-            for j in 1..g.ny {
-                for i in 0..g.nx {
-                    *v.at_mut(i, j) = -0.03 + rng.sym_amp(0.02);
-                }
-            }
-            let res = p.constrain(&g, &mut u, &mut v, RHO, DT).unwrap();
-            assert_eq!(res.velocity[1], 0.0);
-            assert_eq!(p.velocity[1], 0.0);
-            p.advance(&g, DT).unwrap();
-            assert_eq!(p.center[1], y0);
-            // Holding force balances the downward push: F_y = -F_hold,y.
-            assert!(p.holding_force[1] > 0.0);
-            assert_eq!(p.force[1], -p.holding_force[1]);
-        }
-        // It moved along x across the seam; x_unwrapped keeps going.
-        assert!(p.x_unwrapped > g.lx());
-        assert!(p.center[0] >= 0.0 && p.center[0] < g.lx());
-        assert!((p.x_unwrapped.rem_euclid(g.lx()) - p.center[0]).abs() < 1e-12);
     }
 
     #[test]
@@ -694,7 +402,7 @@ mod tests {
         let om = 1.0e5;
         p.set_velocity([0.0, 0.0], om).unwrap();
         for _ in 0..100 {
-            p.advance(&g, DT).unwrap();
+            p.advance(&g, DT);
         }
         assert!((p.angle - 100.0 * DT * om).abs() < 1e-12);
         assert!(p.angle > 2.0 * std::f64::consts::PI);
@@ -711,30 +419,10 @@ mod tests {
         let acc = 1.0e3; // m/s^2
         for n in 1..=50 {
             q.velocity = [0.0, acc * n as f64 * DT];
-            q.advance(&g, DT).unwrap();
+            q.advance(&g, DT);
         }
         let t = 50.0 * DT;
         assert!((q.center[1] - y0 - 0.5 * acc * t * t).abs() < 1e-18);
-    }
-
-    #[test]
-    fn free_particle_force_is_newtons_law() {
-        let g = grid();
-        let mut p =
-            Particle::new(cell(), [0.5 * g.lx(), 0.5 * g.ly()], 0.7, Motion::Free, &g).unwrap();
-        let (mut u, mut v) = (g.new_u(), g.new_v());
-        for j in 0..g.ny {
-            for i in 0..g.nx {
-                *u.at_mut(i, j) = 0.01;
-            }
-        }
-        p.constrain(&g, &mut u, &mut v, RHO, DT).unwrap();
-        assert!((p.velocity[0] - 0.01).abs() < 1e-15);
-        let m = p.mass(RHO);
-        assert!((p.force[0] - m * 0.01 / DT).abs() < 1e-9 * m * 0.01 / DT);
-        assert!(p.holding_force[0].abs() < 1e-12 * m * 0.01 / DT);
-        assert!(p.torque.abs() < 1e-9 * m * 0.01 / DT * 1e-6);
-        assert!((p.moment_of_inertia(RHO) - RHO * p.shape.polar_moment()).abs() == 0.0);
     }
 
     #[test]

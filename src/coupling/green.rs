@@ -17,11 +17,9 @@
 //! x weights of a source and a destination are correlated into 7 first), in
 //! parallel over the columns of `M`, with no allocation after the first.
 
-use super::cell::Cell;
-use super::coupling::StepMobility;
+use super::mobility::StepMobility;
 use crate::grid::{Field, Grid};
-use crate::ib::KernelKind;
-use crate::ib::transfer::{Comp, Stencil, row_of, stencil};
+use crate::ib::{Comp, KernelKind, Stencil, row_of, stencil};
 use rayon::prelude::*;
 
 /// Tabulated Green's functions of the linear fluid step.
@@ -35,9 +33,14 @@ pub struct GreenMobility {
     /// component `b` in row `r`; each block holds `[a][row][di + w]`.
     offsets: [Vec<Option<usize>>; 2],
     data: Vec<f64>,
+}
+
+/// Reused buffers of one caller's assemblies (no allocation per step).
+#[derive(Debug, Clone, Default)]
+pub struct AssemblyScratch {
     /// Node stencils of the current assembly, `[2 node + component]`.
     stencils: Vec<Stencil>,
-    /// Their destination rows in the table (or none), reused between assemblies.
+    /// Their destination rows in the table (or none).
     drows: Vec<[Option<usize>; 4]>,
 }
 
@@ -89,9 +92,12 @@ impl GreenMobility {
             rows,
             offsets,
             data,
-            stencils: vec![],
-            drows: vec![],
         }
+    }
+
+    /// The grid the table was made on.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
     }
 
     /// Half width (cells) needed for a cell of perimeter `perimeter` (m): its
@@ -101,29 +107,34 @@ impl GreenMobility {
     }
 
     /// Fill `m` (row-major `2N x 2N`, `m[(2i+a) * 2N + (2j+b)]`) with the step
-    /// mobility of `cell`'s nodes.
-    pub fn assemble(&mut self, cell: &Cell, m: &mut [f64]) {
-        let n = cell.nodes.len();
+    /// mobility between the points `nodes` (m) for the delta kernel `kind`.
+    pub fn assemble(
+        &self,
+        nodes: &[[f64; 2]],
+        kind: KernelKind,
+        scratch: &mut AssemblyScratch,
+        m: &mut [f64],
+    ) {
+        let n = nodes.len();
         let n2 = 2 * n;
         assert_eq!(m.len(), n2 * n2);
         let g = &self.grid;
-        let kind: KernelKind = cell.kernel;
         let inv_h2 = 1.0 / (g.h * g.h);
         let nx = g.nx as i64;
-        self.stencils.clear();
-        for p in &cell.nodes {
+        scratch.stencils.clear();
+        for p in nodes {
             for c in 0..2 {
-                self.stencils.push(stencil(g, kind, *p, comp(c)));
+                scratch.stencils.push(stencil(g, kind, *p, comp(c)));
             }
         }
-        let sts = &self.stencils;
+        let sts = &scratch.stencils;
         let (offsets, rows, data) = (&self.offsets, self.rows, &self.data);
         let width = 2 * self.w + 1 + 2 * PAD;
         let w = self.w as i64;
         let half = nx / 2;
         // Destination rows (table row index or None) per stencil, computed once.
-        self.drows.clear();
-        self.drows.extend(sts.iter().enumerate().map(|(k, d)| {
+        scratch.drows.clear();
+        scratch.drows.extend(sts.iter().enumerate().map(|(k, d)| {
             let a = k % 2;
             let mut r = [None; 4];
             for (dy, slot) in r.iter_mut().enumerate() {
@@ -132,7 +143,7 @@ impl GreenMobility {
             }
             r
         }));
-        let drows = &self.drows;
+        let drows = &scratch.drows;
         // Fill M^T row by row (= M column by column) in parallel, then
         // transpose in place. Along x the source and destination weights
         // meet only through the column offset, so they are first correlated

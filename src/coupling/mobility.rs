@@ -13,13 +13,14 @@
 //! is the fixed point `dt = 2 / |lambda_max(M(dt) K)|`, found by a few power
 //! iterations at each trial dt.
 
-use super::cell::Cell;
-use super::model::stiffness;
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::{Field, Grid};
-use crate::ib::{interpolate, spread};
+use crate::ib::{KernelKind, interpolate, spread};
+use crate::membrane::cell::Cell;
+use crate::membrane::model::stiffness;
 
-/// Applies the step mobility `M(dt)` of one cell's node configuration.
+/// The linear fluid step from rest, `B`, and through it the step mobility
+/// `M(dt) = J B S` of a set of points.
 pub struct StepMobility {
     solver: FluidSolver,
     state: FluidState,
@@ -28,7 +29,20 @@ pub struct StepMobility {
 }
 
 impl StepMobility {
-    /// For a fluid of density `rho` (kg/m^3) and viscosity `mu` (Pa s) on `grid`, step `dt` (s).
+    /// The linear step of `solver` ([`FluidSolver::linear_step`]: the same
+    /// grid, fluid and `dt`, no drive, walls at rest, no advection).
+    pub fn of(solver: &FluidSolver) -> Self {
+        let grid = &solver.grid;
+        Self {
+            solver: solver.linear_step(),
+            state: FluidState::at_rest(grid),
+            fu: grid.new_u(),
+            fv: grid.new_v(),
+        }
+    }
+
+    /// For a fluid of density `rho` (kg/m^3) and viscosity `mu` (Pa s) on
+    /// `grid`, at a trial step `dt` (s) (the stability estimate tries several).
     pub fn new(grid: &Grid, rho: f64, mu: f64, dt: f64) -> Self {
         let params = FluidParams {
             density: rho,
@@ -61,17 +75,22 @@ impl StepMobility {
         &self.state
     }
 
-    /// `out = M f`: node velocities after one step from rest under node forces `f`.
-    pub fn apply(&mut self, cell: &Cell, f: &[[f64; 2]], out: &mut [[f64; 2]]) {
+    /// `out = M f`: velocities at `nodes` (m) after one step from rest under
+    /// point forces `f` (N/m) there, transferred with the kernel `kind`.
+    pub fn apply(
+        &mut self,
+        nodes: &[[f64; 2]],
+        kind: KernelKind,
+        f: &[[f64; 2]],
+        out: &mut [[f64; 2]],
+    ) {
         let grid = self.solver.grid.clone();
         let (mut fu, mut fv) = (std::mem::take(&mut self.fu), std::mem::take(&mut self.fv));
         fu.fill_zero();
         fv.fill_zero();
-        spread(&grid, cell.kernel, &cell.nodes, f, &mut fu, &mut fv)
-            .expect("cell nodes were checked");
+        spread(&grid, kind, nodes, f, &mut fu, &mut fv).expect("nodes were checked");
         let st = self.respond(&fu, &fv);
-        interpolate(&grid, cell.kernel, &st.u, &st.v, &cell.nodes, out)
-            .expect("cell nodes were checked");
+        interpolate(&grid, kind, &st.u, &st.v, nodes, out).expect("nodes were checked");
         self.fu = fu;
         self.fv = fv;
     }
@@ -114,7 +133,7 @@ pub fn max_rate(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell, iterations
                 .sum();
             kz[r / 2][r % 2] = s;
         }
-        mob.apply(cell, &kz, &mut y);
+        mob.apply(&cell.nodes, cell.kernel, &kz, &mut y);
         rate = norm(&y);
         std::mem::swap(&mut z, &mut y);
     }
