@@ -7,8 +7,8 @@
 
 use crate::config::{CellConfig, Config, ConfigError, Derived, ParticleConfig, config_error};
 use crate::diagnostics::{cell_row, particle_outline, particle_row};
-use crate::fluid::step::{divergence_max, mean_profile};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::fluid::{divergence_max, mean_profile};
 use crate::grid::{Field, Grid};
 use crate::ib::{KernelKind, min_wall_distance};
 use crate::io::{IoError, Recorder};

@@ -1,7 +1,7 @@
 //! Fluid solver against known answers (MODEL.md section 7).
 
-use rbcflow::fluid::step::{divergence_max, mean_profile, poiseuille_u_max};
 use rbcflow::fluid::{FluidParams, FluidSolver, FluidState};
+use rbcflow::fluid::{divergence_max, mean_profile, poiseuille_u_max};
 use rbcflow::grid::{Field, Grid};
 use std::f64::consts::PI;
 

@@ -1,0 +1,239 @@
+//! The versions of the step agree: the fused sweeps with the pass-by-pass
+//! reference, the two-band parallel step with the serial one, and
+//! concurrent parallel steps with a step alone.
+
+use super::{FluidParams, FluidSolver, FluidState};
+use crate::grid::{Field, Grid};
+
+/// Largest difference over the largest value, interior points.
+fn rel_diff(a: &Field, b: &Field) -> f64 {
+    let mut num = 0.0_f64;
+    let mut den = 0.0_f64;
+    for j in 0..a.rows {
+        for (x, y) in a.row(j).iter().zip(b.row(j)) {
+            num = num.max((x - y).abs());
+            den = den.max(y.abs());
+        }
+    }
+    num / den
+}
+
+/// The fused sweeps between walls reproduce the pass-by-pass step to
+/// rounding: moving walls, a body force, a localised force blob, advection.
+#[test]
+fn fused_sweeps_match_the_pass_by_pass_step() {
+    let (nx, ny) = (48, 20);
+    let h = 1e-5 / ny as f64;
+    let g = Grid::new(nx, ny, h, false);
+    let params = FluidParams {
+        density: 1000.0,
+        viscosity: 1.2e-3,
+        dt: 2e-8,
+        body_force_x: 7.2e6,
+        wall_bottom: -0.05,
+        wall_top: 0.1,
+        advection: true,
+    };
+    let mut fu = g.new_u();
+    let mut fv = g.new_v();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = g.u_pos(i, j);
+            let r2 = ((x - 4e-6).powi(2) + (y - 4e-6).powi(2)) / 4e-12;
+            *fu.at_mut(i, j) = 3e7 * (-r2).exp();
+        }
+    }
+    for j in 1..ny {
+        for i in 0..nx {
+            let (x, y) = g.v_pos(i, j);
+            let r2 = ((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12;
+            *fv.at_mut(i, j) = -2e7 * (-r2).exp();
+        }
+    }
+    let mut passes = FluidSolver::new(&g, params.clone());
+    let mut b = FluidState::at_rest(&g);
+    for _ in 0..40 {
+        passes.step_passes(&mut b, Some((&fu, &fv)));
+    }
+    // One thread (inverse FFTs inside sweep 3) and two (after it).
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut fused = FluidSolver::new(&g, params.clone());
+        let mut a = FluidState::at_rest(&g);
+        pool.install(|| {
+            for _ in 0..40 {
+                fused.step_walls(&mut a, Some((&fu, &fv)));
+            }
+        });
+        check_close(&g, &mut fused, &a, &mut passes, &b);
+    }
+}
+
+/// The two-band parallel step is deterministic and the same for any pool
+/// of two threads or more, and agrees with the serial step to rounding
+/// over many steps (walls moving, a localised force, advection).
+#[test]
+fn split_step_matches_the_serial_step() {
+    let (nx, ny) = (40, 13);
+    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+    let params = FluidParams {
+        density: 1000.0,
+        viscosity: 1.2e-3,
+        dt: 5e-8,
+        body_force_x: 7.2e6,
+        wall_bottom: 0.02,
+        wall_top: -0.03,
+        advection: true,
+    };
+    let mut fu = g.new_u();
+    let mut fv = g.new_v();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = g.u_pos(i, j);
+            *fu.at_mut(i, j) = 2e7 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
+            let (x, y) = g.v_pos(i, j);
+            *fv.at_mut(i, j) = -1e7 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
+        }
+    }
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut solver = FluidSolver::new(&g, params.clone());
+        let mut state = FluidState::at_rest(&g);
+        pool.install(|| {
+            for _ in 0..60 {
+                solver.step(&mut state, Some((&fu, &fv)));
+            }
+        });
+        let p = solver.pressure(&state);
+        (state, p)
+    };
+    let (one, p1) = run(1);
+    let (two, p2) = run(2);
+    assert!(
+        one.v.max_abs() > 1e-3 * one.u.max_abs(),
+        "the flow must be 2D"
+    );
+    let (du, dv, dp) = (
+        rel_diff(&two.u, &one.u),
+        rel_diff(&two.v, &one.v),
+        rel_diff(&p2, &p1),
+    );
+    assert!(
+        du < 1e-13 && dv < 1e-13 && dp < 1e-12,
+        "u {du:e}, v {dv:e}, p {dp:e}"
+    );
+    for i in 0..nx {
+        assert_eq!(two.v.at(i, 0), 0.0);
+        assert_eq!(two.v.at(i, ny), 0.0);
+    }
+    for threads in [2, 3] {
+        let (again, pa) = run(threads);
+        assert!(
+            again.u.data == two.u.data && again.v.data == two.v.data && pa.data == p2.data,
+            "{threads} threads differ from 2"
+        );
+    }
+    // The split step on one thread: the caller sweeps both bands in turn.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut solver = FluidSolver::new(&g, params.clone());
+    let mut state = FluidState::at_rest(&g);
+    pool.install(|| {
+        for _ in 0..60 {
+            solver.fill_velocity_ghosts(&mut state);
+            solver.step_walls_split(&mut state, Some((&fu, &fv)));
+            state.has_prev = true;
+            state.steps += 1;
+        }
+    });
+    let p = solver.pressure(&state);
+    assert!(
+        state.u.data == two.u.data && state.v.data == two.v.data && p.data == p2.data,
+        "the split step on one thread differs from two"
+    );
+}
+
+/// Several callers stepping their own solvers on one two-thread pool at
+/// once (from outside the pool, and from inside a parallel iterator of
+/// it) neither deadlock nor disturb each other: every run ends with the
+/// result of a run alone.
+#[test]
+fn concurrent_split_steps_are_independent() {
+    let (nx, ny) = (32, 10);
+    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+    let params = FluidParams {
+        density: 1000.0,
+        viscosity: 1.2e-3,
+        dt: 5e-8,
+        body_force_x: 7.2e6,
+        wall_bottom: 0.0,
+        wall_top: 0.05,
+        advection: true,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let run = || {
+        let mut solver = FluidSolver::new(&g, params.clone());
+        let mut state = FluidState::at_rest(&g);
+        pool.install(|| {
+            for _ in 0..30 {
+                solver.step(&mut state, None);
+            }
+        });
+        state.u.data
+    };
+    let alone = run();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (0..3).map(|_| s.spawn(run)).collect();
+        for h in handles {
+            assert!(h.join().unwrap() == alone, "a concurrent run differs");
+        }
+    });
+    let inside: Vec<Vec<f64>> = pool.install(|| {
+        use rayon::prelude::*;
+        (0..4)
+            .into_par_iter()
+            .map(|_| {
+                let mut solver = FluidSolver::new(&g, params.clone());
+                let mut state = FluidState::at_rest(&g);
+                for _ in 0..30 {
+                    solver.step(&mut state, None);
+                }
+                state.u.data
+            })
+            .collect()
+    });
+    assert!(inside.iter().all(|u| *u == alone), "a nested run differs");
+}
+
+fn check_close(
+    g: &Grid,
+    fused: &mut FluidSolver,
+    a: &FluidState,
+    passes: &mut FluidSolver,
+    b: &FluidState,
+) {
+    let nx = g.nx;
+    let ny = g.ny;
+    let (du, dv) = (rel_diff(&a.u, &b.u), rel_diff(&a.v, &b.v));
+    assert!(du < 1e-13 && dv < 1e-13, "u {du:e}, v {dv:e}");
+    assert!(a.v.max_abs() > 1e-3 * a.u.max_abs(), "the flow must be 2D");
+    // Pressure: same up to rounding (both pin the same k = 0 value).
+    let (pa, pb) = (fused.pressure(a), passes.pressure(b));
+    let dp = rel_diff(&pa, &pb);
+    assert!(dp < 1e-12, "p {dp:e}");
+    for i in 0..nx {
+        assert_eq!(a.v.at(i, 0), 0.0);
+        assert_eq!(a.v.at(i, ny), 0.0);
+    }
+}

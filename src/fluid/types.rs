@@ -1,0 +1,70 @@
+//! The fluid's data: its parameters, its state, and the Poiseuille flow
+//! that a constant body force drives between walls at rest.
+
+use crate::grid::{Field, Grid};
+use realfft::num_complex::Complex64;
+
+/// Physical and numerical parameters of the fluid step (SI).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FluidParams {
+    /// Density rho (kg/m^3).
+    pub density: f64,
+    /// Dynamic viscosity mu (Pa s).
+    pub viscosity: f64,
+    /// Time step (s).
+    pub dt: f64,
+    /// Constant body force along x, the driving pressure gradient `-dp/dx` (N/m^3).
+    pub body_force_x: f64,
+    /// Tangential velocity of the wall at y = 0 (m/s).
+    pub wall_bottom: f64,
+    /// Tangential velocity of the wall at y = H (m/s).
+    pub wall_top: f64,
+    /// Whether the nonlinear advection term is included.
+    pub advection: bool,
+}
+
+/// The evolving fluid state: velocities in physical space, pressure in
+/// (unnormalised) Fourier space along x, and the advection history for AB2.
+#[derive(Debug, Clone)]
+pub struct FluidState {
+    /// x-velocity on vertical faces (m/s).
+    pub u: Field,
+    /// y-velocity on horizontal faces (m/s); wall rows stay zero.
+    pub v: Field,
+    /// Pressure p^{n-1/2}, row-wise real FFT (unnormalised), `ny * (nx/2+1)`.
+    pub p_hat: Vec<Complex64>,
+    /// Advection term N(u^{n-1}) at u points.
+    pub nu_prev: Field,
+    /// Advection term N(u^{n-1}) at v points.
+    pub nv_prev: Field,
+    /// Whether `n*_prev` hold a previous step (false: first step is forward Euler in N).
+    pub has_prev: bool,
+    /// Steps taken.
+    pub steps: u64,
+}
+
+impl FluidState {
+    /// Fluid at rest on `grid`.
+    pub fn at_rest(grid: &Grid) -> Self {
+        let nk = grid.nx / 2 + 1;
+        Self {
+            u: grid.new_u(),
+            v: grid.new_v(),
+            p_hat: vec![Complex64::new(0.0, 0.0); grid.ny * nk],
+            nu_prev: grid.new_u(),
+            nv_prev: grid.new_v(),
+            has_prev: false,
+            steps: 0,
+        }
+    }
+}
+
+/// Exact Poiseuille centreline velocity `f H^2 / (8 mu)` (m/s) for a body force `f` (N/m^3).
+pub fn poiseuille_u_max(body_force: f64, height: f64, viscosity: f64) -> f64 {
+    body_force * height * height / (8.0 * viscosity)
+}
+
+/// Body force `8 mu u_max / H^2` (N/m^3) that drives a Poiseuille flow with centreline speed `u_max`.
+pub fn body_force_for_u_max(u_max: f64, height: f64, viscosity: f64) -> f64 {
+    8.0 * viscosity * u_max / (height * height)
+}
