@@ -18,3 +18,28 @@ impl Lcg {
         amp * (2.0 * self.next() - 1.0)
     }
 }
+
+/// Runs `f` on a thread of its own and returns its result, or panics if it
+/// has not finished within `secs` seconds: a test whose threads deadlock
+/// (a barrier never released, a pool waiting on itself) fails instead of
+/// hanging the suite. A panic of `f` is passed on to the caller unchanged.
+pub fn with_timeout<T: Send + 'static>(secs: u64, f: impl FnOnce() -> T + Send + 'static) -> T {
+    use std::sync::mpsc::{RecvTimeoutError, channel};
+    let (done, finished) = channel();
+    let handle = std::thread::spawn(move || {
+        let out = f();
+        // The receiver is gone only after a timeout, which has already failed the test.
+        let _ = done.send(());
+        out
+    });
+    match finished.recv_timeout(std::time::Duration::from_secs(secs)) {
+        Ok(()) => handle.join().expect("finished without panicking"),
+        Err(RecvTimeoutError::Disconnected) => match handle.join() {
+            Ok(out) => out,
+            Err(panic) => std::panic::resume_unwind(panic),
+        },
+        // The thread is left running (it may spin for good): the test process
+        // ends when the suite does.
+        Err(RecvTimeoutError::Timeout) => panic!("timed out after {secs} s: deadlock?"),
+    }
+}

@@ -209,3 +209,208 @@ fn taylor_green_is_second_order() {
     }
     assert!(errs[2] < 1e-3, "errors {errs:?}");
 }
+
+/// A manufactured flow between no-slip walls, periodic in x, box `1 x 1`:
+/// the stream function `psi = g(t) sin(kx) Y(y)` with `Y = y^2 (1 - y)^2`
+/// (so u = psi_y and v = -psi_x vanish on both walls), `g = G cos(t)`, and
+/// the pressure `p = q(t) cos(kx) sin(pi y)` with `q = Q (1 + sin t)/2`,
+/// whose normal derivative does not vanish on the walls. The body force
+/// `f = rho (u_t + (u.grad) u) + grad p - mu lap u` makes them exact.
+struct Manufactured {
+    rho: f64,
+    mu: f64,
+    k: f64,
+}
+
+impl Manufactured {
+    const G: f64 = 5.0;
+    const Q: f64 = 2.0;
+
+    fn g(t: f64) -> (f64, f64) {
+        (Self::G * t.cos(), -Self::G * t.sin())
+    }
+
+    fn q(t: f64) -> f64 {
+        Self::Q * 0.5 * (1.0 + t.sin())
+    }
+
+    /// `Y` and its first three derivatives.
+    fn y_poly(y: f64) -> [f64; 4] {
+        [
+            y * y * (1.0 - y) * (1.0 - y),
+            2.0 * y - 6.0 * y * y + 4.0 * y * y * y,
+            2.0 - 12.0 * y + 12.0 * y * y,
+            -12.0 + 24.0 * y,
+        ]
+    }
+
+    fn psi(&self, x: f64, y: f64, t: f64) -> f64 {
+        Self::g(t).0 * (self.k * x).sin() * Self::y_poly(y)[0]
+    }
+
+    fn u(&self, x: f64, y: f64, t: f64) -> f64 {
+        Self::g(t).0 * (self.k * x).sin() * Self::y_poly(y)[1]
+    }
+
+    fn v(&self, x: f64, y: f64, t: f64) -> f64 {
+        -Self::g(t).0 * self.k * (self.k * x).cos() * Self::y_poly(y)[0]
+    }
+
+    fn p(&self, x: f64, y: f64, t: f64) -> f64 {
+        Self::q(t) * (self.k * x).cos() * (PI * y).sin()
+    }
+
+    /// The body force `(f_x, f_y)` at `(x, y, t)` (N/m^3).
+    fn force(&self, x: f64, y: f64, t: f64) -> (f64, f64) {
+        let (rho, mu, k) = (self.rho, self.mu, self.k);
+        let (g, gt) = Self::g(t);
+        let q = Self::q(t);
+        let [y0, y1, y2, y3] = Self::y_poly(y);
+        let (s, c) = ((k * x).sin(), (k * x).cos());
+        let (u, v) = (g * s * y1, -g * k * c * y0);
+        let (u_t, u_x, u_y) = (gt * s * y1, g * k * c * y1, g * s * y2);
+        let lap_u = -g * k * k * s * y1 + g * s * y3;
+        let (v_t, v_x, v_y) = (-gt * k * c * y0, g * k * k * s * y0, -g * k * c * y1);
+        let lap_v = g * k * k * k * c * y0 - g * k * c * y2;
+        let p_x = -q * k * s * (PI * y).sin();
+        let p_y = q * PI * c * (PI * y).cos();
+        (
+            rho * (u_t + u * u_x + v * u_y) + p_x - mu * lap_u,
+            rho * (v_t + u * v_x + v * v_y) + p_y - mu * lap_v,
+        )
+    }
+}
+
+/// Errors `(velocity, pressure)` of the manufactured flow at `t_end` on an
+/// `n x n` grid with `steps` steps: max over the u and v unknowns over max
+/// |u|, and max over the cells (means removed) over max |p|.
+fn manufactured_errors(n: usize, steps: usize, t_end: f64) -> (f64, f64) {
+    let m = Manufactured {
+        rho: 1.0,
+        mu: 0.05,
+        k: 2.0 * PI,
+    };
+    let h = 1.0 / n as f64;
+    let g = Grid::new(n, n, h, false);
+    let dt = t_end / steps as f64;
+    let params = FluidParams {
+        density: m.rho,
+        viscosity: m.mu,
+        dt,
+        body_force_x: 0.0,
+        wall_bottom: 0.0,
+        wall_top: 0.0,
+        advection: true,
+    };
+    let mut solver = FluidSolver::new(&g, params);
+    let mut st = FluidState::at_rest(&g);
+    // Start exactly divergence-free: u, v as differences of psi at the corners.
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = (i as f64 * h, j as f64 * h);
+            *st.u.at_mut(i, j) = (m.psi(x, y + h, 0.0) - m.psi(x, y, 0.0)) / h;
+        }
+    }
+    for j in 1..n {
+        for i in 0..n {
+            let (x, y) = (i as f64 * h, j as f64 * h);
+            *st.v.at_mut(i, j) = -(m.psi(x + h, y, 0.0) - m.psi(x, y, 0.0)) / h;
+        }
+    }
+    let mut p0 = g.new_p();
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = g.p_pos(i, j);
+            *p0.at_mut(i, j) = m.p(x, y, -0.5 * dt);
+        }
+    }
+    solver.set_pressure(&mut st, &p0);
+    let (mut fu, mut fv) = (g.new_u(), g.new_v());
+    for step in 0..steps {
+        // The force of the step from t^n to t^{n+1}, at t^{n+1/2}.
+        let t = (step as f64 + 0.5) * dt;
+        for j in 0..n {
+            for i in 0..n {
+                let (x, y) = g.u_pos(i, j);
+                *fu.at_mut(i, j) = m.force(x, y, t).0;
+            }
+        }
+        for j in 1..n {
+            for i in 0..n {
+                let (x, y) = g.v_pos(i, j);
+                *fv.at_mut(i, j) = m.force(x, y, t).1;
+            }
+        }
+        solver.step(&mut st, Some((&fu, &fv)));
+    }
+    let (mut eu, mut umax) = (0.0_f64, 0.0_f64);
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = g.u_pos(i, j);
+            let ue = m.u(x, y, t_end);
+            eu = eu.max((st.u.at(i, j) - ue).abs());
+            umax = umax.max(ue.abs());
+        }
+    }
+    for j in 1..n {
+        for i in 0..n {
+            let (x, y) = g.v_pos(i, j);
+            eu = eu.max((st.v.at(i, j) - m.v(x, y, t_end)).abs());
+        }
+    }
+    // The pressure after the last step is p^{N-1/2}.
+    let p = solver.pressure(&st);
+    let tp = t_end - 0.5 * dt;
+    let cells = (n * n) as f64;
+    let (mut mean_num, mut mean_ex) = (0.0, 0.0);
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = g.p_pos(i, j);
+            mean_num += p.at(i, j) / cells;
+            mean_ex += m.p(x, y, tp) / cells;
+        }
+    }
+    let (mut ep, mut pmax) = (0.0_f64, 0.0_f64);
+    for j in 0..n {
+        for i in 0..n {
+            let (x, y) = g.p_pos(i, j);
+            let pe = m.p(x, y, tp) - mean_ex;
+            ep = ep.max((p.at(i, j) - mean_num - pe).abs());
+            pmax = pmax.max(pe.abs());
+        }
+    }
+    (eu / umax, ep / pmax)
+}
+
+/// The production case (walls, advection, a pressure with a non-zero normal
+/// gradient at the walls, a force) converges at second order in velocity
+/// and pressure with h and dt refined together (dt = h/4, CFL about 0.25).
+///
+/// Measured (n = 16, 32, 64, 128): velocity errors 3.42e-2, 8.84e-3,
+/// 2.22e-3, 5.57e-4 (orders 1.954, 1.991, 1.996); pressure errors (max norm,
+/// walls included) 2.45e-2, 5.97e-3, 1.47e-3, 3.67e-4 (orders 2.040, 2.016,
+/// 2.006). The bounds leave a margin of 0.05 below the lowest measured order
+/// and about 10% above the finest errors. With the force taken at t^n
+/// instead of t^{n+1/2} the velocity orders fall to 1.77, 1.64, 1.41.
+#[test]
+fn manufactured_channel_flow_converges() {
+    let t_end = 0.5;
+    let (mut eu, mut ep) = (vec![], vec![]);
+    for n in [16, 32, 64, 128] {
+        let (u, p) = manufactured_errors(n, 2 * n, t_end);
+        eu.push(u);
+        ep.push(p);
+    }
+    let order = |e: &[f64]| -> Vec<f64> { e.windows(2).map(|w| (w[0] / w[1]).log2()).collect() };
+    let (ou, op) = (order(&eu), order(&ep));
+    assert!(
+        ou.iter().all(|&o| o > 1.9),
+        "velocity errors {eu:?}, orders {ou:?}"
+    );
+    assert!(
+        op.iter().all(|&o| o > 1.95),
+        "pressure errors {ep:?}, orders {op:?}"
+    );
+    assert!(eu[3] < 6e-4, "velocity errors {eu:?}");
+    assert!(ep[3] < 4e-4, "pressure errors {ep:?}");
+}

@@ -4,6 +4,7 @@
 
 use super::{FluidParams, FluidSolver, FluidState};
 use crate::grid::{Field, Grid};
+use crate::testutil::with_timeout;
 
 /// Largest difference over the largest value, interior points.
 fn rel_diff(a: &Field, b: &Field) -> f64 {
@@ -22,54 +23,56 @@ fn rel_diff(a: &Field, b: &Field) -> f64 {
 /// rounding: moving walls, a body force, a localised force blob, advection.
 #[test]
 fn fused_sweeps_match_the_pass_by_pass_step() {
-    let (nx, ny) = (48, 20);
-    let h = 1e-5 / ny as f64;
-    let g = Grid::new(nx, ny, h, false);
-    let params = FluidParams {
-        density: 1000.0,
-        viscosity: 1.2e-3,
-        dt: 2e-8,
-        body_force_x: 7.2e6,
-        wall_bottom: -0.05,
-        wall_top: 0.1,
-        advection: true,
-    };
-    let mut fu = g.new_u();
-    let mut fv = g.new_v();
-    for j in 0..ny {
-        for i in 0..nx {
-            let (x, y) = g.u_pos(i, j);
-            let r2 = ((x - 4e-6).powi(2) + (y - 4e-6).powi(2)) / 4e-12;
-            *fu.at_mut(i, j) = 3e7 * (-r2).exp();
-        }
-    }
-    for j in 1..ny {
-        for i in 0..nx {
-            let (x, y) = g.v_pos(i, j);
-            let r2 = ((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12;
-            *fv.at_mut(i, j) = -2e7 * (-r2).exp();
-        }
-    }
-    let mut passes = FluidSolver::new(&g, params.clone());
-    let mut b = FluidState::at_rest(&g);
-    for _ in 0..40 {
-        passes.step_passes(&mut b, Some((&fu, &fv)));
-    }
-    // One thread (inverse FFTs inside sweep 3) and two (after it).
-    for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut fused = FluidSolver::new(&g, params.clone());
-        let mut a = FluidState::at_rest(&g);
-        pool.install(|| {
-            for _ in 0..40 {
-                fused.step_walls(&mut a, Some((&fu, &fv)));
+    with_timeout(60, || {
+        let (nx, ny) = (48, 20);
+        let h = 1e-5 / ny as f64;
+        let g = Grid::new(nx, ny, h, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 2e-8,
+            body_force_x: 7.2e6,
+            wall_bottom: -0.05,
+            wall_top: 0.1,
+            advection: true,
+        };
+        let mut fu = g.new_u();
+        let mut fv = g.new_v();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (x, y) = g.u_pos(i, j);
+                let r2 = ((x - 4e-6).powi(2) + (y - 4e-6).powi(2)) / 4e-12;
+                *fu.at_mut(i, j) = 3e7 * (-r2).exp();
             }
-        });
-        check_close(&g, &mut fused, &a, &mut passes, &b);
-    }
+        }
+        for j in 1..ny {
+            for i in 0..nx {
+                let (x, y) = g.v_pos(i, j);
+                let r2 = ((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12;
+                *fv.at_mut(i, j) = -2e7 * (-r2).exp();
+            }
+        }
+        let mut passes = FluidSolver::new(&g, params.clone());
+        let mut b = FluidState::at_rest(&g);
+        for _ in 0..40 {
+            passes.step_passes(&mut b, Some((&fu, &fv)));
+        }
+        // One thread (inverse FFTs inside sweep 3) and two (after it).
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut fused = FluidSolver::new(&g, params.clone());
+            let mut a = FluidState::at_rest(&g);
+            pool.install(|| {
+                for _ in 0..40 {
+                    fused.step_walls(&mut a, Some((&fu, &fv)));
+                }
+            });
+            check_close(&g, &mut fused, &a, &mut passes, &b);
+        }
+    });
 }
 
 /// The two-band parallel step is deterministic and the same for any pool
@@ -77,88 +80,91 @@ fn fused_sweeps_match_the_pass_by_pass_step() {
 /// over many steps (walls moving, a localised force, advection).
 #[test]
 fn split_step_matches_the_serial_step() {
-    let (nx, ny) = (40, 13);
-    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
-    let params = FluidParams {
-        density: 1000.0,
-        viscosity: 1.2e-3,
-        dt: 5e-8,
-        body_force_x: 7.2e6,
-        wall_bottom: 0.02,
-        wall_top: -0.03,
-        advection: true,
-    };
-    let mut fu = g.new_u();
-    let mut fv = g.new_v();
-    for j in 0..ny {
-        for i in 0..nx {
-            let (x, y) = g.u_pos(i, j);
-            *fu.at_mut(i, j) = 2e7 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
-            let (x, y) = g.v_pos(i, j);
-            *fv.at_mut(i, j) = -1e7 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
+    with_timeout(60, || {
+        let (nx, ny) = (40, 13);
+        let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 5e-8,
+            body_force_x: 7.2e6,
+            wall_bottom: 0.02,
+            wall_top: -0.03,
+            advection: true,
+        };
+        let mut fu = g.new_u();
+        let mut fv = g.new_v();
+        for j in 0..ny {
+            for i in 0..nx {
+                let (x, y) = g.u_pos(i, j);
+                *fu.at_mut(i, j) = 2e7 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
+                let (x, y) = g.v_pos(i, j);
+                *fv.at_mut(i, j) =
+                    -1e7 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
+            }
         }
-    }
-    let run = |threads: usize| {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let mut solver = FluidSolver::new(&g, params.clone());
+            let mut state = FluidState::at_rest(&g);
+            pool.install(|| {
+                for _ in 0..60 {
+                    solver.step(&mut state, Some((&fu, &fv)));
+                }
+            });
+            let p = solver.pressure(&state);
+            (state, p)
+        };
+        let (one, p1) = run(1);
+        let (two, p2) = run(2);
+        assert!(
+            one.v.max_abs() > 1e-3 * one.u.max_abs(),
+            "the flow must be 2D"
+        );
+        let (du, dv, dp) = (
+            rel_diff(&two.u, &one.u),
+            rel_diff(&two.v, &one.v),
+            rel_diff(&p2, &p1),
+        );
+        assert!(
+            du < 1e-13 && dv < 1e-13 && dp < 1e-12,
+            "u {du:e}, v {dv:e}, p {dp:e}"
+        );
+        for i in 0..nx {
+            assert_eq!(two.v.at(i, 0), 0.0);
+            assert_eq!(two.v.at(i, ny), 0.0);
+        }
+        for threads in [2, 3] {
+            let (again, pa) = run(threads);
+            assert!(
+                again.u.data == two.u.data && again.v.data == two.v.data && pa.data == p2.data,
+                "{threads} threads differ from 2"
+            );
+        }
+        // The split step on one thread: the caller sweeps both bands in turn.
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
+            .num_threads(1)
             .build()
             .unwrap();
         let mut solver = FluidSolver::new(&g, params.clone());
         let mut state = FluidState::at_rest(&g);
         pool.install(|| {
             for _ in 0..60 {
-                solver.step(&mut state, Some((&fu, &fv)));
+                solver.fill_velocity_ghosts(&mut state);
+                solver.step_walls_split(&mut state, Some((&fu, &fv)));
+                state.has_prev = true;
+                state.steps += 1;
             }
         });
         let p = solver.pressure(&state);
-        (state, p)
-    };
-    let (one, p1) = run(1);
-    let (two, p2) = run(2);
-    assert!(
-        one.v.max_abs() > 1e-3 * one.u.max_abs(),
-        "the flow must be 2D"
-    );
-    let (du, dv, dp) = (
-        rel_diff(&two.u, &one.u),
-        rel_diff(&two.v, &one.v),
-        rel_diff(&p2, &p1),
-    );
-    assert!(
-        du < 1e-13 && dv < 1e-13 && dp < 1e-12,
-        "u {du:e}, v {dv:e}, p {dp:e}"
-    );
-    for i in 0..nx {
-        assert_eq!(two.v.at(i, 0), 0.0);
-        assert_eq!(two.v.at(i, ny), 0.0);
-    }
-    for threads in [2, 3] {
-        let (again, pa) = run(threads);
         assert!(
-            again.u.data == two.u.data && again.v.data == two.v.data && pa.data == p2.data,
-            "{threads} threads differ from 2"
+            state.u.data == two.u.data && state.v.data == two.v.data && p.data == p2.data,
+            "the split step on one thread differs from two"
         );
-    }
-    // The split step on one thread: the caller sweeps both bands in turn.
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let mut solver = FluidSolver::new(&g, params.clone());
-    let mut state = FluidState::at_rest(&g);
-    pool.install(|| {
-        for _ in 0..60 {
-            solver.fill_velocity_ghosts(&mut state);
-            solver.step_walls_split(&mut state, Some((&fu, &fv)));
-            state.has_prev = true;
-            state.steps += 1;
-        }
     });
-    let p = solver.pressure(&state);
-    assert!(
-        state.u.data == two.u.data && state.v.data == two.v.data && p.data == p2.data,
-        "the split step on one thread differs from two"
-    );
 }
 
 /// Several callers stepping their own solvers on one two-thread pool at
@@ -167,53 +173,55 @@ fn split_step_matches_the_serial_step() {
 /// result of a run alone.
 #[test]
 fn concurrent_split_steps_are_independent() {
-    let (nx, ny) = (32, 10);
-    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
-    let params = FluidParams {
-        density: 1000.0,
-        viscosity: 1.2e-3,
-        dt: 5e-8,
-        body_force_x: 7.2e6,
-        wall_bottom: 0.0,
-        wall_top: 0.05,
-        advection: true,
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(2)
-        .build()
-        .unwrap();
-    let run = || {
-        let mut solver = FluidSolver::new(&g, params.clone());
-        let mut state = FluidState::at_rest(&g);
-        pool.install(|| {
-            for _ in 0..30 {
-                solver.step(&mut state, None);
-            }
-        });
-        state.u.data
-    };
-    let alone = run();
-    std::thread::scope(|s| {
-        let handles: Vec<_> = (0..3).map(|_| s.spawn(run)).collect();
-        for h in handles {
-            assert!(h.join().unwrap() == alone, "a concurrent run differs");
-        }
-    });
-    let inside: Vec<Vec<f64>> = pool.install(|| {
-        use rayon::prelude::*;
-        (0..4)
-            .into_par_iter()
-            .map(|_| {
-                let mut solver = FluidSolver::new(&g, params.clone());
-                let mut state = FluidState::at_rest(&g);
+    with_timeout(60, || {
+        let (nx, ny) = (32, 10);
+        let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+        let params = FluidParams {
+            density: 1000.0,
+            viscosity: 1.2e-3,
+            dt: 5e-8,
+            body_force_x: 7.2e6,
+            wall_bottom: 0.0,
+            wall_top: 0.05,
+            advection: true,
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let run = || {
+            let mut solver = FluidSolver::new(&g, params.clone());
+            let mut state = FluidState::at_rest(&g);
+            pool.install(|| {
                 for _ in 0..30 {
                     solver.step(&mut state, None);
                 }
-                state.u.data
-            })
-            .collect()
+            });
+            state.u.data
+        };
+        let alone = run();
+        std::thread::scope(|s| {
+            let handles: Vec<_> = (0..3).map(|_| s.spawn(run)).collect();
+            for h in handles {
+                assert!(h.join().unwrap() == alone, "a concurrent run differs");
+            }
+        });
+        let inside: Vec<Vec<f64>> = pool.install(|| {
+            use rayon::prelude::*;
+            (0..4)
+                .into_par_iter()
+                .map(|_| {
+                    let mut solver = FluidSolver::new(&g, params.clone());
+                    let mut state = FluidState::at_rest(&g);
+                    for _ in 0..30 {
+                        solver.step(&mut state, None);
+                    }
+                    state.u.data
+                })
+                .collect()
+        });
+        assert!(inside.iter().all(|u| *u == alone), "a nested run differs");
     });
-    assert!(inside.iter().all(|u| *u == alone), "a nested run differs");
 }
 
 fn check_close(

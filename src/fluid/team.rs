@@ -147,50 +147,55 @@ impl<T> Shared<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testutil::with_timeout;
 
     /// A thread that panics with a guard poisons the barrier: the other
     /// panics in `wait` instead of hanging.
     #[test]
     fn a_panicking_thread_poisons_the_barrier() {
-        let barrier = SpinBarrier::new(2);
-        let results: Vec<bool> = std::thread::scope(|s| {
-            let a = s.spawn(|| {
-                let _g = barrier.guard();
-                panic!("worker failed before the barrier");
+        with_timeout(60, || {
+            let barrier = SpinBarrier::new(2);
+            let results: Vec<bool> = std::thread::scope(|s| {
+                let a = s.spawn(|| {
+                    let _g = barrier.guard();
+                    panic!("worker failed before the barrier");
+                });
+                let b = s.spawn(|| {
+                    let _g = barrier.guard();
+                    barrier.wait();
+                });
+                vec![a.join().is_err(), b.join().is_err()]
             });
-            let b = s.spawn(|| {
-                let _g = barrier.guard();
-                barrier.wait();
-            });
-            vec![a.join().is_err(), b.join().is_err()]
+            assert_eq!(results, [true, true]);
         });
-        assert_eq!(results, [true, true]);
     }
 
     /// Every round of the barrier sees every write of the round before it.
     #[test]
     fn barrier_orders_rounds() {
-        let workers = 3;
-        let rounds = 200;
-        let barrier = SpinBarrier::new(workers);
-        let mut cells = vec![0usize; workers];
-        let shared = Shared::new(&mut cells);
-        std::thread::scope(|s| {
-            for t in 0..workers {
-                let barrier = &barrier;
-                s.spawn(move || {
-                    for r in 0..rounds {
-                        // SAFETY: each worker writes only its own cell between barriers.
-                        unsafe { shared.slice_mut(t, 1)[0] = r + 1 };
-                        barrier.wait();
-                        // SAFETY: between these barriers every cell is only read.
-                        let all = unsafe { shared.all() };
-                        assert!(all.iter().all(|&c| c == r + 1), "round {r}: {all:?}");
-                        barrier.wait();
-                    }
-                });
-            }
+        with_timeout(60, || {
+            let workers = 3;
+            let rounds = 200;
+            let barrier = SpinBarrier::new(workers);
+            let mut cells = vec![0usize; workers];
+            let shared = Shared::new(&mut cells);
+            std::thread::scope(|s| {
+                for t in 0..workers {
+                    let barrier = &barrier;
+                    s.spawn(move || {
+                        for r in 0..rounds {
+                            // SAFETY: each worker writes only its own cell between barriers.
+                            unsafe { shared.slice_mut(t, 1)[0] = r + 1 };
+                            barrier.wait();
+                            // SAFETY: between these barriers every cell is only read.
+                            let all = unsafe { shared.all() };
+                            assert!(all.iter().all(|&c| c == r + 1), "round {r}: {all:?}");
+                            barrier.wait();
+                        }
+                    });
+                }
+            });
+            assert!(cells.iter().all(|&c| c == rounds));
         });
-        assert!(cells.iter().all(|&c| c == rounds));
     }
 }
