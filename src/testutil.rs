@@ -43,3 +43,27 @@ pub fn with_timeout<T: Send + 'static>(secs: u64, f: impl FnOnce() -> T + Send +
         Err(RecvTimeoutError::Timeout) => panic!("timed out after {secs} s: deadlock?"),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::with_timeout;
+
+    #[test]
+    #[should_panic(expected = "timed out after 1 s")]
+    fn with_timeout_fails_a_hanging_body() {
+        with_timeout(1, || {
+            std::thread::sleep(std::time::Duration::from_secs(3600))
+        });
+    }
+
+    #[test]
+    #[should_panic(expected = "the body's own panic")]
+    fn with_timeout_passes_a_panic_on() {
+        with_timeout(60, || panic!("the body's own panic"));
+    }
+
+    #[test]
+    fn with_timeout_returns_the_result() {
+        assert_eq!(with_timeout(60, || 6 * 7), 42);
+    }
+}
