@@ -222,8 +222,8 @@ fn zero_mean(x: DVector<f64>) -> DVector<f64> {
 /// wall values not unknowns) and periodic y agree with an LU solve of the
 /// densely assembled operator, for a random right-hand side.
 /// Measured relative differences (u, v, periodic): 6.4e-16, 8.3e-16, 1.2e-15;
-/// the bound 1e-12 is rounding with a wide margin, far below any error of the
-/// operator (a wrong diagonal or closure gives differences of order 1).
+/// the bound 1e-12 is rounding with a wide margin, far below an error of the
+/// operator (the dense u closed as a face-centred wall instead gives 0.24).
 #[test]
 fn helmholtz_solves_match_a_dense_direct_solve() {
     let (nx, ny, h) = (12, 9, 0.3);
