@@ -1,4 +1,6 @@
-//! The second-order incremental projection step (Brown, Cortez & Minion 2001 style):
+//! The scheme, and the step pass by pass: its readable reference version.
+//!
+//! The step is the second-order incremental projection (Brown, Cortez & Minion 2001 style):
 //!
 //! ```text
 //! rho (u* - u^n)/dt + rho [3/2 N(u^n) - 1/2 N(u^{n-1})] = -grad p^{n-1/2} + mu/2 lap(u* + u^n) + f

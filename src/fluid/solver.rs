@@ -253,11 +253,12 @@ impl FluidSolver {
         fill_ghosts(&mut state.v, self.v_ghosts());
     }
 
-    /// Advance `state` by one step of `params.dt`, with an optional extra body-force
-    /// density `(f_u, f_v)` (N/m^3) on the u and v points (immersed bodies).
+    /// Advance `state` by one step of [`FluidSolver::dt`], with an optional extra
+    /// body-force density `(f_u, f_v)` (N/m^3) on the u and v points (immersed bodies).
     ///
-    /// With walls this runs the fused sweeps of [`FluidSolver::step_walls`];
-    /// periodic y takes the pass-by-pass path [`FluidSolver::step_passes`].
+    /// With walls this runs the fused sweeps (`step_walls` in `fused.rs`, on
+    /// two threads the two-band step of `split.rs`); periodic y takes the
+    /// pass-by-pass reference step (`step_passes` in `reference.rs`).
     pub fn step(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
         if self.sweeps.is_some() {
             self.step_walls(state, force);
