@@ -13,6 +13,7 @@
 //! - [`advection`]: the advection term and the right-hand-side rows;
 //! - [`fast_solver`]: row FFTs and the factored solves along y;
 //! - `simd.rs`, `team.rs`: vector lanes and AVX2 dispatch; the two-thread barrier.
+//! - `step_tests.rs`: tests that the versions of the step agree.
 
 pub mod advection;
 mod diagnostics;
