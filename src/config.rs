@@ -264,8 +264,6 @@ pub struct IbSection {
     pub kernel: KernelKind,
 }
 
-
-
 /// `[output]`: what is written besides the histories.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]

@@ -3,7 +3,6 @@
 //! crash never destroys what was there.
 
 use serde::Serialize;
-use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Errors of the output layer.
@@ -98,27 +97,53 @@ fn opt(v: Option<f64>) -> String {
 }
 
 impl HistoryRow {
-    fn write_to(&self, s: &mut String) {
-        let _ = writeln!(
-            s,
-            "{:.6},{},{:.6},{:.6},{:.4},{:.6},{:.6},{},{},{},{:.6e},{:.6e},{:.6e},{},{},{}",
-            self.time_ms,
-            self.body,
-            self.x_um,
-            self.y_um,
-            self.angle_deg,
-            self.area_um2,
-            self.perimeter_um,
+    /// The row's fields as written, in the order of [`HISTORY_HEADER`].
+    fn fields(&self) -> [String; 16] {
+        [
+            format!("{:.6}", self.time_ms),
+            self.body.clone(),
+            format!("{:.6}", self.x_um),
+            format!("{:.6}", self.y_um),
+            format!("{:.4}", self.angle_deg),
+            format!("{:.6}", self.area_um2),
+            format!("{:.6}", self.perimeter_um),
             opt(self.stretch_energy),
             opt(self.bending_energy),
             opt(self.area_energy),
-            self.vx_m_s,
-            self.vy_m_s,
-            self.angular_velocity_rad_s,
+            format!("{:.6e}", self.vx_m_s),
+            format!("{:.6e}", self.vy_m_s),
+            format!("{:.6e}", self.angular_velocity_rad_s),
             opt(self.force_x),
             opt(self.force_y),
             opt(self.torque),
-        );
+        ]
+    }
+}
+
+/// A CSV table built in memory with the `csv` crate.
+struct Table(csv::Writer<Vec<u8>>);
+
+impl Table {
+    fn new(header: &str) -> Self {
+        let mut w = csv::Writer::from_writer(vec![]);
+        w.write_record(header.split(','))
+            .expect("writing to memory cannot fail");
+        Self(w)
+    }
+
+    fn row<I, T>(&mut self, fields: I)
+    where
+        I: IntoIterator<Item = T>,
+        T: AsRef<[u8]>,
+    {
+        self.0
+            .write_record(fields)
+            .expect("writing to memory cannot fail");
+    }
+
+    fn bytes(&mut self) -> &[u8] {
+        self.0.flush().expect("flushing to memory cannot fail");
+        self.0.get_ref()
     }
 }
 
@@ -126,8 +151,8 @@ impl HistoryRow {
 /// atomically, at most every `flush_every` seconds of wall time and at the end.
 pub struct Recorder {
     dir: PathBuf,
-    history: String,
-    shapes: String,
+    history: Table,
+    shapes: Table,
     has_bodies: bool,
     last_flush: std::time::Instant,
     /// Wall seconds between flushes.
@@ -139,8 +164,8 @@ impl Recorder {
     pub fn new(dir: &Path, has_bodies: bool) -> Self {
         Self {
             dir: dir.to_path_buf(),
-            history: format!("{HISTORY_HEADER}\n"),
-            shapes: format!("{SHAPES_HEADER}\n"),
+            history: Table::new(HISTORY_HEADER),
+            shapes: Table::new(SHAPES_HEADER),
             has_bodies,
             last_flush: std::time::Instant::now(),
             flush_every: 5.0,
@@ -149,18 +174,20 @@ impl Recorder {
 
     /// Add a history row.
     pub fn history(&mut self, row: &HistoryRow) {
-        row.write_to(&mut self.history);
+        self.history.row(row.fields());
     }
 
     /// Add a snapshot of a body's outline (nodes in m).
     pub fn shape(&mut self, time_ms: f64, body: &str, nodes: &[[f64; 2]]) {
+        let t = format!("{time_ms:.6}");
         for (k, p) in nodes.iter().enumerate() {
-            let _ = writeln!(
-                self.shapes,
-                "{time_ms:.6},{body},{k},{:.6},{:.6}",
-                p[0] * 1e6,
-                p[1] * 1e6
-            );
+            self.shapes.row([
+                t.clone(),
+                body.to_string(),
+                k.to_string(),
+                format!("{:.6}", p[0] * 1e6),
+                format!("{:.6}", p[1] * 1e6),
+            ]);
         }
     }
 
@@ -170,8 +197,8 @@ impl Recorder {
             return Ok(());
         }
         if self.has_bodies {
-            atomic_write(&self.dir.join("history.csv"), self.history.as_bytes())?;
-            atomic_write(&self.dir.join("shapes.csv"), self.shapes.as_bytes())?;
+            atomic_write(&self.dir.join("history.csv"), self.history.bytes())?;
+            atomic_write(&self.dir.join("shapes.csv"), self.shapes.bytes())?;
         }
         self.last_flush = std::time::Instant::now();
         Ok(())
@@ -180,11 +207,14 @@ impl Recorder {
 
 /// Write `profile.csv`: `y_um,u_m_s`, one row per cell row.
 pub fn write_profile(dir: &Path, h: f64, profile: &[f64]) -> Result<(), IoError> {
-    let mut s = String::from("y_um,u_m_s\n");
+    let mut t = Table::new("y_um,u_m_s");
     for (j, u) in profile.iter().enumerate() {
-        let _ = writeln!(s, "{:.6},{:.9e}", (j as f64 + 0.5) * h * 1e6, u);
+        t.row([
+            format!("{:.6}", (j as f64 + 0.5) * h * 1e6),
+            format!("{u:.9e}"),
+        ]);
     }
-    atomic_write(&dir.join("profile.csv"), s.as_bytes())
+    atomic_write(&dir.join("profile.csv"), t.bytes())
 }
 
 /// Write any serialisable value as pretty JSON.
@@ -209,15 +239,22 @@ mod tests {
 
     #[test]
     fn history_rows_have_the_header_columns() {
-        let mut s = String::new();
-        HistoryRow {
-            body: "cell0".into(),
-            ..Default::default()
-        }
-        .write_to(&mut s);
+        let mut t = Table::new(HISTORY_HEADER);
+        t.row(
+            HistoryRow {
+                body: "cell0".into(),
+                stretch_energy: Some(1.5e-11),
+                ..Default::default()
+            }
+            .fields(),
+        );
+        let text = String::from_utf8(t.bytes().to_vec()).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], HISTORY_HEADER);
         assert_eq!(
-            s.trim_end().split(',').count(),
-            HISTORY_HEADER.split(',').count()
+            lines[1],
+            "0.000000,cell0,0.000000,0.000000,0.0000,0.000000,0.000000,1.500000000e-11,,,\
+             0.000000e0,0.000000e0,0.000000e0,,,"
         );
     }
 }
