@@ -166,24 +166,62 @@ mod tests {
         assert_eq!(phi_standard4(1.0), 0.25);
     }
 
+    /// Moments at 20000 random offsets in [-20, 20) plus the offsets
+    /// `k/64` (every sixty-fourth of a cell, where the stencil changes at
+    /// the integers), and the second-order sums: `sum_i phi(r - i)^2 = 3/8`
+    /// for the standard kernel (Peskin's defining condition), and for the
+    /// cosine kernel the closed form of its (non-constant) second moment
+    /// `m2(f) = f^2 - f + 3/2 - f sin(pi f/2) + (f - 1) cos(pi f/2)`.
     #[test]
     fn partition_of_unity_and_first_moment() {
         let mut rng = Lcg(12345);
         let mut worst_cos = 0.0_f64;
-        for _ in 0..20000 {
-            let r = (rng.next() - 0.5) * 40.0;
+        // Worst errors: standard m0, m1, sum phi^2; cosine m0, m1, m2.
+        let mut w = [0.0_f64; 6];
+        let offsets: Vec<f64> = (0..20000)
+            .map(|_| (rng.next() - 0.5) * 40.0)
+            .chain((-256..=256).map(|k| k as f64 / 64.0))
+            .collect();
+        for &r in &offsets {
             let (m0, m1) = moments(KernelKind::Standard4, r);
-            assert!((m0 - 1.0).abs() < 1e-14, "standard4 m0 {m0} at {r}");
-            assert!(m1.abs() < 1e-14, "standard4 m1 {m1} at {r}");
+            let base = r.floor() as i64;
+            let sq: f64 = (base - 3..=base + 3)
+                .map(|i| phi(KernelKind::Standard4, r - i as f64).powi(2))
+                .sum();
+            w[0] = w[0].max((m0 - 1.0).abs());
+            w[1] = w[1].max(m1.abs());
+            w[2] = w[2].max((sq - 0.375).abs());
             let (c0, c1) = moments(KernelKind::Cosine4, r);
-            assert!((c0 - 1.0).abs() < 1e-14, "cosine4 m0 {c0} at {r}");
-            // Closed form of the cosine kernel's first moment.
+            let c2: f64 = (base - 3..=base + 3)
+                .map(|i| (r - i as f64).powi(2) * phi(KernelKind::Cosine4, r - i as f64))
+                .sum();
+            // Closed forms of the cosine kernel's first and second moments.
             let f = r - r.floor();
-            let exact = f - 0.5 + 0.5 * ((0.5 * PI * f).cos() - (0.5 * PI * f).sin());
-            assert!((c1 - exact).abs() < 1e-12, "cosine4 m1 {c1} vs {exact}");
+            let (s, c) = (0.5 * PI * f).sin_cos();
+            let exact1 = f - 0.5 + 0.5 * (c - s);
+            let exact2 = f * f - f + 1.5 - f * s + (f - 1.0) * c;
+            w[3] = w[3].max((c0 - 1.0).abs());
+            w[4] = w[4].max((c1 - exact1).abs());
+            w[5] = w[5].max((c2 - exact2).abs());
             assert!(c1.abs() <= COSINE4_FIRST_MOMENT_BOUND);
             worst_cos = worst_cos.max(c1.abs());
         }
+        println!(
+            "standard4: m0 {:.1e}, m1 {:.1e}, sum phi^2 {:.1e}; cosine4: m0 {:.1e}, m1 {:.1e}, m2 {:.1e}",
+            w[0], w[1], w[2], w[3], w[4], w[5]
+        );
+        // Measured: standard4 m0 2.2e-16, m1 1.9e-16, sum phi^2 - 3/8
+        // 1.7e-16; cosine4 m0 2.2e-16, m1 2.4e-16 and m2 5.6e-16 from their
+        // closed forms (a few ulps of sums of four terms); tolerances 5e-16
+        // and, for m2 (terms up to 4), 1.5e-15 (2.1x .. 2.9x).
+        assert!(
+            w[0] < 5e-16 && w[1] < 5e-16 && w[2] < 5e-16,
+            "standard4 {w:?}"
+        );
+        assert!(
+            w[3] < 5e-16 && w[4] < 5e-16 && w[5] < 1.5e-15,
+            "cosine4 {w:?}"
+        );
         // The bound is sharp: random sampling gets close to it.
         assert!(worst_cos > 0.0210, "{worst_cos}");
         // And the maximum sits where d m1/df = 1 - pi/4 (sin + cos) = 0.

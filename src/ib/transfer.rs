@@ -326,8 +326,16 @@ mod tests {
             .zip(&vel)
             .map(|(f, w)| (f[0] * w[0]).abs() + (f[1] * w[1]).abs())
             .sum::<f64>();
+        println!(
+            "{kind} periodic_y {}: adjoint rel {:.2e}",
+            g.periodic_y,
+            (lhs - rhs).abs() / scale
+        );
+        // Measured 1.5e-17 .. 8.6e-17 of sum |F_k . U_k| (walls with and
+        // without nodes reaching them, periodic y, nodes across the seam);
+        // tolerance 2.5e-16 (2.9x).
         assert!(
-            (lhs - rhs).abs() <= 1e-12 * scale,
+            (lhs - rhs).abs() <= 2.5e-16 * scale,
             "{kind}: {lhs} vs {rhs} (scale {scale})"
         );
     }

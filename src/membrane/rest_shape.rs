@@ -270,49 +270,69 @@ mod tests {
     use super::*;
     use std::f64::consts::PI;
 
-    fn check(s: f64, long_um: f64, biconcave: bool) -> RestShape {
+    /// Rest shape for s* = `s` (N = 76, 1 k_b), checked against the paper's
+    /// long axis `long_um` (um) to the relative tolerance `long_tol`.
+    fn check(s: f64, long_um: f64, long_tol: f64, biconcave: bool) -> RestShape {
         let p = MembraneParams::paper(76, s, 1.0).unwrap();
-        let t = std::time::Instant::now();
         let r = rest_shape(&p).unwrap();
-        let dt = t.elapsed();
+        let long_dev = r.long_axis / (long_um * 1e-6) - 1.0;
+        let area_dev = r.area / p.area_target - 1.0;
+        let perim_dev = r.perimeter / (2.0 * PI * p.r0) - 1.0;
         println!(
-            "s* = {s}: long {:.4} um, short {:.4} um, area/s_e - 1 = {:.2e}, perimeter/(2 pi R0) - 1 = {:.2e}, biconcave {}, {} iterations, |F| {:.1e} N/m, {:?}",
+            "s* = {s}: long {:.5} um ({:+.4} % from the paper's {long_um}), short {:.5} um, \
+             area/s_e - 1 = {area_dev:.2e}, perimeter/(2 pi R0) - 1 = {perim_dev:.2e}, \
+             biconcave {}, {} iterations, |F| {:.1e} N/m",
             r.long_axis * 1e6,
+            100.0 * long_dev,
             r.short_axis * 1e6,
-            r.area / p.area_target - 1.0,
-            r.perimeter / (2.0 * PI * p.r0) - 1.0,
             r.biconcave,
             r.iterations,
             r.grad_norm,
-            dt
         );
-        assert!(
-            (r.long_axis - long_um * 1e-6).abs() < 0.02 * long_um * 1e-6,
-            "long axis {}",
-            r.long_axis
-        );
+        assert!(long_dev.abs() < long_tol, "long axis {:e}", r.long_axis);
         assert_eq!(r.biconcave, biconcave);
-        assert!((r.area / p.area_target - 1.0).abs() < 1e-4);
-        assert!((r.perimeter / (2.0 * PI * p.r0) - 1.0).abs() < 1e-3);
+        // The area penalty leaves the area above s_e by the balance of the
+        // penalty pressure against the membrane's tension (measured
+        // +6.8e-6 at 0.481, +9.35e-6 at 0.9); tolerance 3e-5 (3.2x).
+        assert!(
+            area_dev > 0.0 && area_dev < 3e-5,
+            "area/s_e - 1 = {area_dev:e}"
+        );
+        // The springs are nearly unstretched: perimeter ~ N l0 = 2 pi R0
+        // (measured -3.58e-5 at 0.481, -4.92e-5 at 0.9); tolerance 1.5e-4 (3x).
+        assert!(
+            perim_dev.abs() < 1.5e-4,
+            "perimeter/(2 pi R0) - 1 = {perim_dev:e}"
+        );
         assert!(r.grad_norm <= 1e-9 * p.k_b / p.l0);
         assert!(r.long_axis > r.short_axis);
         let c = geometry::centroid(&r.nodes);
         assert!(c[0].abs() < 1e-15 && c[1].abs() < 1e-15);
         assert!(geometry::inclination_deg(&r.nodes).abs() < 1e-6);
         assert!(geometry::area(&r.nodes) > 0.0);
-        assert!(dt.as_secs_f64() < 5.0);
         r
     }
 
     #[test]
     fn biconcave_rest_shape_at_0_481() {
-        check(0.481, 7.65, true);
+        // Measured +0.038 % (7.65292 um vs the paper's 7.65 um); tolerance 0.1 % (2.6x).
+        check(0.481, 7.65, 1e-3, true);
     }
 
     #[test]
     fn elliptic_rest_shape_at_0_9() {
-        let r = check(0.9, 6.825, false);
-        assert!((r.short_axis - 3.95e-6).abs() < 0.02 * 3.95e-6);
+        // Measured +0.028 % (6.82694 um vs the paper's 6.825 um); tolerance 0.08 % (2.8x).
+        let r = check(0.9, 6.825, 8e-4, false);
+        // Regression value, not from the paper (which gives no short axis):
+        // this code's 3.9487 um (measured 3.94865 um, -1.2e-5 relative, and
+        // 1.3e-5 is the rounding of the 5 digits); tolerance 4e-5.
+        let dev = r.short_axis / 3.9487e-6 - 1.0;
+        println!(
+            "short axis {:.5} um ({:+.4} % from 3.9487)",
+            r.short_axis * 1e6,
+            100.0 * dev
+        );
+        assert!(dev.abs() < 4e-5, "short axis {:e}", r.short_axis);
     }
 
     #[test]
@@ -327,8 +347,18 @@ mod tests {
         };
         let b = rest_shape_with(&p, &opt).unwrap();
         let (ea, eb) = (a.energies.total(), b.energies.total());
-        assert!((ea - eb).abs() < 1e-6 * ea, "{ea:e} {eb:e}");
-        assert!((a.long_axis - b.long_axis).abs() < 0.005 * a.long_axis);
+        println!(
+            "seed 1e-3 vs 1e-2: energies rel {:.2e}, long axes {:.5} {:.5} um (rel {:.2e})",
+            (ea - eb).abs() / ea,
+            a.long_axis * 1e6,
+            b.long_axis * 1e6,
+            (a.long_axis - b.long_axis).abs() / a.long_axis
+        );
+        // Measured 4.2e-16: the same minimum. Tolerance: the rounding bound
+        // of a sum of 76 terms, N eps ~ 8e-15, rounded up to 1e-14.
+        assert!((ea - eb).abs() < 1e-14 * ea, "{ea:e} {eb:e}");
+        // Measured 7.9e-6 (the nodes slide along the outline); tolerance 2.5e-5 (3.2x).
+        assert!((a.long_axis - b.long_axis).abs() < 2.5e-5 * a.long_axis);
         assert!(
             rest_shape_with(
                 &p,

@@ -699,4 +699,255 @@ mod tests {
             assert!(inside > 2000);
         }
     }
+
+    /// The `cell-rest` particle shapes as `simulation::particle_shape` builds
+    /// them: the membrane's resting shape (N = 76, 1 k_b) made a polygon.
+    fn cell_rest_polygon(s: f64) -> (Shape, Vec<[f64; 2]>) {
+        use crate::membrane::model::{MembraneParams, N_PAPER};
+        let params = MembraneParams::paper(N_PAPER, s, 1.0).unwrap();
+        let rest = crate::membrane::rest_shape::rest_shape(&params).unwrap();
+        let shape = Shape::polygon(rest.nodes.clone()).unwrap();
+        (shape, rest.nodes)
+    }
+
+    fn points_of(shape: &Shape) -> &[[f64; 2]] {
+        match shape {
+            Shape::Polygon { points } => points,
+            _ => unreachable!("a polygon"),
+        }
+    }
+
+    /// Brute-force signed distance to a closed polygon, written independently
+    /// of `polygon_signed_distance`: the smallest distance to every edge
+    /// (projection clamped to the segment), negative where the winding
+    /// number (sum of the signed angles subtended by the edges) is nonzero.
+    fn brute_signed_distance(pts: &[[f64; 2]], p: [f64; 2]) -> f64 {
+        let n = pts.len();
+        let mut d = f64::INFINITY;
+        let mut winding = 0.0;
+        for i in 0..n {
+            let (a, b) = (pts[i], pts[(i + 1) % n]);
+            let e = [b[0] - a[0], b[1] - a[1]];
+            let t = (((p[0] - a[0]) * e[0] + (p[1] - a[1]) * e[1]) / (e[0] * e[0] + e[1] * e[1]))
+                .clamp(0.0, 1.0);
+            let q = [a[0] + t * e[0], a[1] + t * e[1]];
+            d = d.min((p[0] - q[0]).hypot(p[1] - q[1]));
+            let (u, v) = ([a[0] - p[0], a[1] - p[1]], [b[0] - p[0], b[1] - p[1]]);
+            winding += (u[0] * v[1] - u[1] * v[0]).atan2(u[0] * v[0] + u[1] * v[1]);
+        }
+        // winding / (2 pi) is 0 outside and 1 inside a CCW simple polygon.
+        if winding.abs() > PI { -d } else { d }
+    }
+
+    /// The biconcave (s* = 0.481, non-convex) and elliptic (0.9) resting
+    /// shapes: signed distance against brute force at random points and at
+    /// lattice points near the boundary.
+    #[test]
+    fn cell_rest_polygon_distance_matches_brute_force() {
+        for s in [0.481, 0.9] {
+            let (shape, _) = cell_rest_polygon(s);
+            let pts = points_of(&shape);
+            let r = shape.bounding_radius();
+            assert_eq!(crate::membrane::geometry::is_concave(pts), s < 0.5);
+            let mut rng = crate::testutil::Lcg(31);
+            let mut worst = 0.0_f64;
+            let (mut n_in, mut n_near) = (0, 0);
+            let mut check = |p: [f64; 2]| {
+                let d = shape.signed_distance(p);
+                let b = brute_signed_distance(pts, p);
+                worst = worst.max((d - b).abs() / r);
+                if d < 0.0 {
+                    n_in += 1;
+                }
+                (d, b)
+            };
+            for _ in 0..20000 {
+                let p = [rng.sym_amp(1.2 * r), rng.sym_amp(1.2 * r)];
+                let (d, b) = check(p);
+                assert_eq!(d < 0.0, b < 0.0, "sign at {p:?}: {d:e} vs {b:e}");
+            }
+            // Lattice points within 2 g of the boundary.
+            let g = 2e-8;
+            let m = (1.1 * r / g).ceil() as i64;
+            for j in -m..=m {
+                for i in -m..=m {
+                    let p = [i as f64 * g + 0.3 * g, j as f64 * g + 0.1 * g];
+                    let b = brute_signed_distance(pts, p);
+                    if b.abs() > 2.0 * g {
+                        continue;
+                    }
+                    n_near += 1;
+                    let (d, b) = check(p);
+                    assert!(
+                        d < 0.0 && b < 0.0 || d > 0.0 && b > 0.0 || b.abs() < 1e-15 * r,
+                        "sign at {p:?}: {d:e} vs {b:e}"
+                    );
+                }
+            }
+            println!(
+                "s* = {s}: worst |d - brute| / R = {worst:.2e} over 20000 random points ({n_in} inside) and {n_near} near the boundary"
+            );
+            assert!(n_near > 1000);
+            // Measured 2.2e-16 (s* = 0.481), 2.5e-16 (0.9); tolerance 6e-16 (2.4x).
+            assert!(worst < 6e-16, "worst {worst:e}");
+        }
+        // The dimple: a point on the short axis between the dimple and the
+        // rim's height is outside the polygon though inside its convex hull.
+        let (shape, _) = cell_rest_polygon(0.481);
+        let pts = points_of(&shape);
+        let ymax = pts.iter().fold(0.0_f64, |m, p| m.max(p[1]));
+        let mut y = ymax;
+        while shape.signed_distance([0.0, y]) > 0.0 {
+            y -= 1e-9;
+        }
+        // y is now (to 1 nm) the dimple's top at x = 0.
+        let p = [0.0, 0.5 * (y + ymax)];
+        println!("dimple depth {:.4} um", (ymax - y) * 1e6);
+        assert!(ymax - y > 0.1e-6);
+        assert!(shape.signed_distance(p) > 0.0 && brute_signed_distance(pts, p) > 0.0);
+        assert!(shape.support([0.0, 1.0]) > p[1]);
+    }
+
+    /// Lattice bounds of the biconcave polygon contain the brute-force
+    /// distance at every point of a finer, shifted lattice.
+    #[test]
+    fn cell_rest_polygon_distance_bounds() {
+        let (shape, _) = cell_rest_polygon(0.481);
+        let pts = points_of(&shape);
+        let g = 4e-8;
+        let bounds = DistanceBounds::new(&shape, g, 3e-7);
+        let r = shape.bounding_radius() + 3e-7;
+        let gq = 0.37 * g;
+        let m = (r / gq).floor() as i64;
+        let (mut n, mut widest) = (0, 0.0_f64);
+        for j in -m..=m {
+            for i in -m..=m {
+                let p = [i as f64 * gq + 0.011 * g, j as f64 * gq - 0.007 * g];
+                let Some((lo, hi)) = bounds.bounds(p) else {
+                    continue;
+                };
+                let d = brute_signed_distance(pts, p);
+                assert!(lo <= d && d <= hi, "{d:e} not in [{lo:e}, {hi:e}] at {p:?}");
+                // Nearest node within g / sqrt 2: width <= sqrt 2 g (+ the widening).
+                assert!(
+                    hi - lo <= 2f64.sqrt() * g * (1.0 + 1e-8),
+                    "width {:e}",
+                    hi - lo
+                );
+                widest = widest.max(hi - lo);
+                n += 1;
+            }
+        }
+        println!("{n} lattice points, widest bound {:.4} g", widest / g);
+        assert!(n > 40000);
+    }
+
+    /// Area, centroid and polar moment of the resting-shape polygons against
+    /// boundary integrals (Green's theorem, each edge integrated exactly by
+    /// Gauss–Legendre quadrature): `A = ∮ x dy`, `A C = (∮ x^2/2 dy, -∮ y^2/2 dx)`,
+    /// `J = ∮ (x^3 dy - y^3 dx) / 3`.
+    #[test]
+    fn cell_rest_polygon_area_centroid_moment() {
+        for s in [0.481, 0.9] {
+            let (shape, nodes) = cell_rest_polygon(s);
+            let pts = points_of(&shape);
+            let n = pts.len();
+            // 2-point Gauss–Legendre on [0, 1]: exact for cubics.
+            let gl = [0.5 - 0.5 / 3f64.sqrt(), 0.5 + 0.5 / 3f64.sqrt()];
+            let (mut a, mut mx, mut my, mut j) = (0.0, 0.0, 0.0, 0.0);
+            for i in 0..n {
+                let (p, q) = (pts[i], pts[(i + 1) % n]);
+                let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+                for t in gl {
+                    let (x, y) = (p[0] + t * dx, p[1] + t * dy);
+                    let w = 0.5;
+                    a += w * x * dy;
+                    mx += w * 0.5 * x * x * dy;
+                    my -= w * 0.5 * y * y * dx;
+                    j += w * (x * x * x * dy - y * y * y * dx) / 3.0;
+                }
+            }
+            let r = shape.bounding_radius();
+            let c = shape.centroid();
+            let (ra, rj) = (
+                (shape.area() - a).abs() / a,
+                (shape.polar_moment() - j).abs() / j,
+            );
+            let (cx, cy) = (mx / a, my / a);
+            println!(
+                "s* = {s}: area rel {ra:.1e}, polar moment rel {rj:.1e}, centroid ({:.1e}, {:.1e}) R, code's ({:.1e}, {:.1e}) R",
+                cx / r,
+                cy / r,
+                c[0] / r,
+                c[1] / r
+            );
+            // Measured: area 2.7e-16, 2.9e-16 (s* = 0.481, 0.9), tolerance
+            // 1e-15 (3.4x); polar moment 1.1e-15, 2.6e-16, tolerance 3e-15
+            // (2.7x); centroid (both formulas) up to 3.2e-16 R, tolerance 1e-15 R.
+            assert!(ra < 1e-15 && rj < 3e-15, "{ra:e} {rj:e}");
+            assert!(cx.abs() < 1e-15 * r && cy.abs() < 1e-15 * r);
+            assert!(c[0].abs() < 1e-15 * r && c[1].abs() < 1e-15 * r);
+            // The polygon is the resting shape's outline (already centred):
+            // the recentring moves it by the rest shape's residual centroid.
+            let shift = pts.iter().zip(&nodes).fold(0.0_f64, |m, (p, q)| {
+                m.max((p[0] - q[0]).abs()).max((p[1] - q[1]).abs())
+            });
+            // And the area is the membrane's own (geometry::area).
+            let ga = crate::membrane::geometry::area(&nodes);
+            println!(
+                "s* = {s}: shift {:.1e} R, geometry::area rel {:.1e}",
+                shift / r,
+                (ga - a).abs() / a
+            );
+            // Measured shift 2.2e-16, 3.7e-16 R, tolerance 1e-15 R (2.7x);
+            // geometry::area 2.7e-16, 0, tolerance 1e-15 (3.7x).
+            assert!(shift < 1e-15 * r);
+            assert!((ga - a).abs() < 1e-15 * a);
+        }
+    }
+
+    /// Support function, support point, bounding and inner radius of the
+    /// biconcave polygon against brute force over the vertices.
+    #[test]
+    fn cell_rest_polygon_support() {
+        let (shape, _) = cell_rest_polygon(0.481);
+        let pts = points_of(&shape);
+        let mut rng = crate::testutil::Lcg(8);
+        for k in 0..2000 {
+            let dir = if k < 4 {
+                [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]][k]
+            } else {
+                [rng.sym_amp(2.0), rng.sym_amp(2.0)]
+            };
+            let best = pts
+                .iter()
+                .map(|p| p[0] * dir[0] + p[1] * dir[1])
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(shape.support(dir), best);
+            let sp = shape.support_point(dir);
+            assert!(pts.contains(&sp));
+            assert_eq!(sp[0] * dir[0] + sp[1] * dir[1], best);
+            // No boundary point goes further (outline points lie on edges).
+        }
+        for q in shape.outline(500) {
+            let dir = [0.6, -0.8];
+            assert!(q[0] * dir[0] + q[1] * dir[1] <= shape.support(dir) * (1.0 + 1e-15));
+        }
+        let xs = pts.iter().map(|p| p[0]);
+        let long = xs.clone().fold(f64::NEG_INFINITY, f64::max) - xs.fold(f64::INFINITY, f64::min);
+        assert_eq!(shape.long_axis(), long);
+        assert_eq!(shape.support([1.0, 0.0]) + shape.support([-1.0, 0.0]), long);
+        let rmax = pts.iter().map(|p| p[0].hypot(p[1])).fold(0.0, f64::max);
+        assert_eq!(shape.bounding_radius(), rmax);
+        let inner = -brute_signed_distance(pts, [0.0, 0.0]);
+        println!(
+            "inner radius {:.4} um, bounding {:.4} um, inner vs brute {:.1e} R",
+            inner * 1e6,
+            rmax * 1e6,
+            (shape.inner_radius() - inner).abs() / rmax
+        );
+        assert!(inner > 0.0);
+        // Measured 2.8e-17 R; tolerance 1e-16 R (3.6x).
+        assert!((shape.inner_radius() - inner).abs() < 1e-16 * rmax);
+    }
 }
