@@ -188,15 +188,40 @@ mod tests {
         let e = ellipse(a, b, n);
         // Inscribed polygon area: n/2 a b sin(2 pi/n).
         let exact = 0.5 * n as f64 * a * b * (2.0 * PI / n as f64).sin();
-        assert!((area(&e) - exact).abs() < 1e-12 * exact);
+        // Measured 6.9e-16; tolerance 2e-15 (2.9x).
+        assert!((area(&e) - exact).abs() < 2e-15 * exact);
         assert!((area(&e) - PI * a * b).abs() < 1e-3 * PI * a * b);
         let m = second_moment(&e);
+        // The continuum ellipse's moments, to the inscribed polygon's O(1/n^2).
         assert!((m[0][0] - PI * a.powi(3) * b / 4.0).abs() < 1e-3 * m[0][0]);
         assert!((m[1][1] - PI * a * b.powi(3) / 4.0).abs() < 1e-3 * m[1][1]);
-        assert!(m[0][1].abs() < 1e-12 * m[0][0]);
-        assert!(inclination_deg(&e).abs() < 1e-9);
+        // Exact moments of the inscribed polygon: the affine image (x, y) ->
+        // (a x, b y) of the regular n-gon on the unit circle, whose moments
+        // are isotropic, I = n sin(th) (2 + cos th) / 24 with th = 2 pi / n
+        // (each triangle (0, p_i, p_i+1) has polar moment sin th (2 + cos th) / 12).
+        let th = 2.0 * PI / n as f64;
+        let unit = n as f64 * th.sin() * (2.0 + th.cos()) / 24.0;
+        let (ixx, iyy) = (a.powi(3) * b * unit, a * b.powi(3) * unit);
+        let (ex, ey) = ((m[0][0] - ixx).abs() / ixx, (m[1][1] - iyy).abs() / iyy);
+        println!(
+            "second moments vs exact polygon: {ex:.1e} {ey:.1e}, I_xy {:.1e}",
+            m[0][1].abs() / m[0][0]
+        );
+        // Measured 3.7e-16, 1.1e-15, tolerance 3e-15 (2.7x); I_xy (exactly 0)
+        // 1.0e-17 of I_xx, tolerance 3e-17.
+        assert!(ex < 3e-15 && ey < 3e-15, "{ex:e} {ey:e}");
+        assert!(m[0][1].abs() < 3e-17 * m[0][0]);
+        // Measured 7.9e-16 deg; tolerance 2.5e-15 deg (3.2x).
+        assert!(inclination_deg(&e).abs() < 2.5e-15);
         let (l, s) = axis_lengths(&e);
-        assert!((l - 2.0 * a).abs() < 1e-12 && (s - 2.0 * b).abs() < 1e-3 * b);
+        // Nodes sit on both axes' tips (n divisible by 4).
+        println!(
+            "axes: {:.1e} {:.1e}",
+            (l - 2.0 * a).abs() / a,
+            (s - 2.0 * b).abs() / b
+        );
+        // Measured 0 and 0; tolerance 1e-15 relative (a few ulps).
+        assert!((l - 2.0 * a).abs() < 1e-15 * a && (s - 2.0 * b).abs() < 1e-15 * b);
         assert!(!is_concave(&e));
         // Perimeter (Ramanujan's approximation is ~1e-5 accurate here).
         let h = ((a - b) / (a + b)).powi(2);
@@ -207,16 +232,20 @@ mod tests {
             let c = [7e-6, -2e-6];
             let r = place(&e, c, f64::to_radians(deg));
             let want: f64 = if deg > 90.0 { deg - 180.0 } else { deg };
-            assert!((inclination_deg(&r) - want).abs() < 1e-9, "{deg}");
-            let g = centroid(&r);
-            assert!((g[0] - c[0]).abs() < 1e-18 && (g[1] - c[1]).abs() < 1e-18);
-            assert!((area(&r) - area(&e)).abs() < 1e-12 * area(&e));
             let (l2, s2) = axis_lengths(&r);
-            assert!((l2 - l).abs() < 1e-12 && (s2 - s).abs() < 1e-12);
+            let g = centroid(&r);
+            // Measured over the five angles: inclination <= 2.5e-14 deg,
+            // centroid <= 8.5e-22 m (1.2e-16 of |c|), area <= 1.0e-15,
+            // axes <= 5.6e-16 relative; tolerances 2.8x .. 3x of those.
+            assert!((inclination_deg(&r) - want).abs() < 7e-14, "{deg}");
+            assert!((g[0] - c[0]).abs() < 2.5e-21 && (g[1] - c[1]).abs() < 2.5e-21);
+            assert!((area(&r) - area(&e)).abs() < 3e-15 * area(&e));
+            assert!((l2 - l).abs() < 1.5e-15 * l && (s2 - s).abs() < 1.5e-15 * s);
         }
         // Clockwise copy: negative area, same moments.
         let cw: Vec<_> = e.iter().rev().copied().collect();
-        assert!((area(&cw) + area(&e)).abs() < 1e-12 * exact);
+        // Measured 6.9e-16; tolerance 2e-15 (2.9x).
+        assert!((area(&cw) + area(&e)).abs() < 2e-15 * exact);
         assert!(second_moment(&cw)[0][0] > 0.0);
         assert!(!is_concave(&cw));
     }
