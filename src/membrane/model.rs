@@ -396,7 +396,7 @@ mod tests {
             .collect()
     }
 
-    fn fd_gradient_check(p: &MembraneParams, x: &[[f64; 2]]) {
+    fn fd_gradient_check(p: &MembraneParams, x: &[[f64; 2]], tol: f64) {
         let mut f = vec![[0.0; 2]; x.len()];
         let e = forces(p, x, &mut f).unwrap();
         assert_eq!(e, energies(p, x).unwrap());
@@ -419,7 +419,8 @@ mod tests {
                 err = err.max((f[k][d] + g).abs());
             }
         }
-        assert!(err < 1e-6 * fmax, "FD error {err:e} vs |F| {fmax:e}");
+        println!("FD gradient error {:.2e} of |F|", err / fmax);
+        assert!(err < tol * fmax, "FD error {err:e} vs |F| {fmax:e}");
     }
 
     fn only(p: &MembraneParams, which: usize) -> MembraneParams {
@@ -441,10 +442,15 @@ mod tests {
         let p = MembraneParams::paper(N_PAPER, 0.481, 1.0).unwrap();
         for seed in [1, 2] {
             let x = perturbed(&p, seed);
+            // Measured (seeds 1, 2; rounding of E / h dominates): stretching
+            // 1.2e-9, 1.3e-9; bending 9.6e-10, 4.9e-10; total 1.2e-9, 1.3e-9
+            // of max |F|, tolerance 4e-9 (3x); the area term alone (small
+            // forces against a large energy) 4.3e-8, 1.1e-7, tolerance 3e-7.
             for which in 0..3 {
-                fd_gradient_check(&only(&p, which), &x);
+                let tol = if which == 2 { 3e-7 } else { 4e-9 };
+                fd_gradient_check(&only(&p, which), &x, tol);
             }
-            fd_gradient_check(&p, &x);
+            fd_gradient_check(&p, &x, 4e-9);
         }
     }
 
