@@ -3,9 +3,11 @@
 //!
 //! A config is read as a TOML table, `--set a.b.c=VALUE` overrides are applied
 //! to the table (VALUE is a TOML value; a bare word is taken as a string), and
-//! the result is deserialised with unknown keys rejected. [`Config::resolve`]
-//! then checks every value and fills in what was left to the code (the time
-//! step), giving the fully resolved config that is written next to the output.
+//! the result is deserialised with unknown keys rejected and every choice
+//! (coupling, kernel, shape, motion) checked against its allowed values as a
+//! serde enum. `setup` then checks every value and fills in what was left to
+//! the code (the time step), giving the fully resolved config that is written
+//! next to the output. The paper's numbers live here, in [`paper`].
 
 use serde::{Deserialize, Serialize};
 use std::fmt;

@@ -1,10 +1,46 @@
 //! Per-body diagnostics: the rows of `history.csv` and the outlines of
-//! `shapes.csv`, in output units (um, ms, degrees).
+//! `shapes.csv`, in output units (um, ms, degrees); `io` writes them.
 
-use crate::io::HistoryRow;
 use crate::membrane::cell::Cell;
 use crate::membrane::geometry;
 use crate::rigid::Particle;
+
+/// One row of `history.csv`; `None` fields are left empty (not defined for that body).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HistoryRow {
+    /// Time (ms).
+    pub time_ms: f64,
+    /// Body name, e.g. `cell0`, `particle0`.
+    pub body: String,
+    /// Mass centre (um); x unwrapped (keeps growing downstream).
+    pub x_um: f64,
+    /// Mass centre height (um).
+    pub y_um: f64,
+    /// Inclination (degrees): (-90, 90] for a cell, unwrapped for a particle.
+    pub angle_deg: f64,
+    /// Area (um^2).
+    pub area_um2: f64,
+    /// Perimeter (um).
+    pub perimeter_um: f64,
+    /// Membrane stretch energy (J/m).
+    pub stretch_energy: Option<f64>,
+    /// Membrane bending energy (J/m).
+    pub bending_energy: Option<f64>,
+    /// Area penalty energy (J/m).
+    pub area_energy: Option<f64>,
+    /// Mass-centre velocity (m/s).
+    pub vx_m_s: f64,
+    /// Mass-centre velocity (m/s).
+    pub vy_m_s: f64,
+    /// Angular velocity (rad/s).
+    pub angular_velocity_rad_s: f64,
+    /// Hydrodynamic force (N/m).
+    pub force_x: Option<f64>,
+    /// Hydrodynamic force (N/m).
+    pub force_y: Option<f64>,
+    /// Hydrodynamic torque (N).
+    pub torque: Option<f64>,
+}
 
 /// Outline points written for a smooth rigid shape (disk, ellipse).
 pub const OUTLINE_POINTS: usize = 72;

@@ -1,6 +1,6 @@
 //! The paper's way to a resting shape: deflation of the circle in quiescent
 //! fluid by the full immersed boundary method (compare
-//! [`crate::membrane::rest_shape`], the direct energy minimisation).
+//! [`crate::membrane::rest_shape()`], the direct energy minimisation).
 //!
 //! # Procedure ([`deflate_in_fluid_with`])
 //!
@@ -16,7 +16,7 @@
 //!    and then held.
 //! 3. The cell moves by the explicit IB coupling (spread `-dE/dX`, fluid
 //!    step, interpolate, `X += dt U`) at the measured stable dt of
-//!    [`crate::membrane::coupling::explicit_stable_dt`] times `time.safety`
+//!    [`crate::coupling::explicit_stable_dt`] times `time.safety`
 //!    (2.5e-8 s at s* = 0.481, 3.1e-8 s at 0.9 on the paper's grid).
 //!    An IB membrane is slightly permeable: fluid leaks through it at a rate
 //!    set by the pressure jump, so the enclosed area follows the penalty

@@ -2,6 +2,7 @@
 //! same folder, then a rename), so a reader never sees half a file and a
 //! crash never destroys what was there.
 
+pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -54,43 +55,6 @@ stretch_energy,bending_energy,area_energy,vx_m_s,vy_m_s,angular_velocity_rad_s,f
 
 /// Header of `shapes.csv`.
 pub const SHAPES_HEADER: &str = "time_ms,body,node,x_um,y_um";
-
-/// One row of `history.csv`; `None` fields are left empty (not defined for that body).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct HistoryRow {
-    /// Time (ms).
-    pub time_ms: f64,
-    /// Body name, e.g. `cell0`, `particle0`.
-    pub body: String,
-    /// Mass centre (um); x unwrapped (keeps growing downstream).
-    pub x_um: f64,
-    /// Mass centre height (um).
-    pub y_um: f64,
-    /// Inclination (degrees): (-90, 90] for a cell, unwrapped for a particle.
-    pub angle_deg: f64,
-    /// Area (um^2).
-    pub area_um2: f64,
-    /// Perimeter (um).
-    pub perimeter_um: f64,
-    /// Membrane stretch energy (J/m).
-    pub stretch_energy: Option<f64>,
-    /// Membrane bending energy (J/m).
-    pub bending_energy: Option<f64>,
-    /// Area penalty energy (J/m).
-    pub area_energy: Option<f64>,
-    /// Mass-centre velocity (m/s).
-    pub vx_m_s: f64,
-    /// Mass-centre velocity (m/s).
-    pub vy_m_s: f64,
-    /// Angular velocity (rad/s).
-    pub angular_velocity_rad_s: f64,
-    /// Hydrodynamic force (N/m).
-    pub force_x: Option<f64>,
-    /// Hydrodynamic force (N/m).
-    pub force_y: Option<f64>,
-    /// Hydrodynamic torque (N).
-    pub torque: Option<f64>,
-}
 
 fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.9e}")).unwrap_or_default()

@@ -1,6 +1,6 @@
 //! Generic linear algebra the physics needs, kept out of the physics files:
 //! dense LU with partial pivoting ([`lu`]) and Cholesky solves
-//! ([`cholesky`]). The fluid's tridiagonal (Thomas) solves stay with the fast
+//! ([`mod@cholesky`]). The fluid's tridiagonal (Thomas) solves stay with the fast
 //! solvers in `fluid::fast_solver`: they are batched over wavenumbers and
 //! fused with the FFT sweeps, which no generic routine could be.
 

@@ -3,7 +3,7 @@
 //!
 //! * [`model`]: constitutive laws, energies, exact forces and the stiffness;
 //! * [`geometry`]: area, centroid, perimeter, inclination, placement;
-//! * [`rest_shape`]: the deflated resting shape by energy minimisation;
+//! * [`mod@rest_shape`]: the deflated resting shape by energy minimisation;
 //! * [`cell`]: a cell as an immersed body (nodes, forces, velocities, the
 //!   transfer to and from the grid through `ib`, the explicit node update).
 //!
