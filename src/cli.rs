@@ -2,7 +2,7 @@
 //! 2 bad input (nothing was run), 3 the run diverged (outputs kept),
 //! 130 interrupted (outputs kept), 1 any other failure.
 
-use crate::config::{Config, ConfigError, MembraneCoupling};
+use crate::config::{Config, ConfigError, MembraneCoupling, ms_to_s, s_to_ms};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::Grid;
 use crate::io::{Recorder, atomic_write, ensure_dir, write_json, write_profile};
@@ -234,10 +234,10 @@ fn rest_shape_cmd(
             if !(ib_max_ms > 0.0 && ib_max_ms.is_finite()) {
                 return Err(CliError::Input("--ib-max-ms must be positive".into()).into());
             }
-            let r = crate::rest_ib::deflate_in_fluid(&cell_cfg, ib_max_ms * 1e-3)?;
+            let r = crate::rest_ib::deflate_in_fluid(&cell_cfg, ms_to_s(ib_max_ms))?;
             (
                 r.nodes,
-                serde_json::json!({"simulated_ms": r.time * 1e3, "steps": r.steps,
+                serde_json::json!({"simulated_ms": s_to_ms(r.time), "steps": r.steps,
                     "deflation_reached": r.deflation_reached, "converged": r.converged,
                     "dt_s": r.dt, "grid": [r.grid.0, r.grid.1]}),
             )
@@ -353,7 +353,7 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
         d.h * 1e6,
         d.reynolds,
         d.u_max,
-        sim.dt() * 1e3
+        s_to_ms(sim.dt())
     );
     for l in &sim.dt_limits {
         eprintln!("  dt limit {}: {:.4e} ms", l.label(), l.ms);
@@ -369,7 +369,7 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
     {
         eprintln!(
             "  warning: dt = {:.4e} ms is beyond the {} limit {:.4e} ms (time.skip_stability_check)",
-            sim.dt() * 1e3,
+            s_to_ms(sim.dt()),
             l.what,
             l.ms
         );
@@ -406,7 +406,7 @@ fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
     let start = Instant::now();
     let mut last_log = 0.0;
     let mut progress = |t: f64, steps: u64| {
-        let ms = t * 1e3;
+        let ms = s_to_ms(t);
         let frac = (ms / end).min(1.0);
         if let Some(b) = &bar {
             b.set_position((frac * 1000.0) as u64);
@@ -595,10 +595,10 @@ fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32> {
         let (dt, per_ms) = pool.install(|| -> Result<(f64, f64)> {
             let mut sim = Simulation::new(cfg)?;
             let t0 = Instant::now();
-            while sim.time < ms * 1e-3 - 0.5 * sim.dt() {
+            while sim.time < ms_to_s(ms) - 0.5 * sim.dt() {
                 sim.step().map_err(anyhow::Error::msg)?;
             }
-            Ok((sim.dt(), t0.elapsed().as_secs_f64() / (sim.time * 1e3)))
+            Ok((sim.dt(), t0.elapsed().as_secs_f64() / s_to_ms(sim.time)))
         })?;
         rows.push((coupling, dt, per_ms));
     }

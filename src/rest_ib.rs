@@ -53,7 +53,7 @@
 //!   node-scale wrinkles are invisible to the grid, so they never relax
 //!   (long axis 5.7-6.8 um after 3-13 ms).
 
-use crate::config::{CellConfig, InitialShape, MembraneCoupling, config_error};
+use crate::config::{CellConfig, InitialShape, MembraneCoupling, config_error, s_to_ms};
 use crate::membrane::geometry;
 use crate::membrane::rest_shape::seeded_circle;
 use crate::simulation::{SimError, Simulation};
@@ -170,8 +170,8 @@ pub fn deflate_in_fluid_watch(
     cfg.channel.cells_per_um = opt.cells_per_um;
     cfg.fluid.max_velocity_m_s = None;
     cfg.fluid.pressure_gradient_pa_m = Some(0.0);
-    cfg.time.end_ms = opt.max_time * 1e3;
-    cfg.time.output_every_ms = (opt.check_every * 1e3).max(1e-6);
+    cfg.time.end_ms = s_to_ms(opt.max_time);
+    cfg.time.output_every_ms = s_to_ms(opt.check_every).max(1e-6);
     cfg.cells = vec![c];
     cfg.time.dt_ms = None;
     cfg.time.membrane_coupling = MembraneCoupling::Explicit;
@@ -212,7 +212,7 @@ pub fn deflate_in_fluid_watch(
             if !(a.is_finite() && a > 0.0 && sim.state.u.all_finite() && sim.state.v.all_finite()) {
                 return Err(fail(format!(
                     "the membrane folded or blew up (area {a:e}) at t = {:.4} ms",
-                    sim.time * 1e3
+                    s_to_ms(sim.time)
                 ))
                 .into());
             }

@@ -390,16 +390,16 @@ pub fn derive(config: &Config) -> Result<Derived, ConfigError> {
     }
     if let Some(dt) = t.dt_ms {
         positive("time.dt_ms", dt)?;
-        if dt * 1e-3 > dt_advective {
+        if ms_to_s(dt) > dt_advective {
             return Err(config_error(
                 "time.dt_ms",
                 format!(
                     "= {dt} ms is beyond the explicit advection limit h / u_max = {:.4e} ms \
                      (u_max = {velocity_scale:.4} m/s, h = {:.4e} um); allowed range (0, {:.4e}] \
                      (or leave it out to have it chosen)",
-                    dt_advective * 1e3,
+                    s_to_ms(dt_advective),
                     h * 1e6,
-                    dt_advective * 1e3
+                    s_to_ms(dt_advective)
                 ),
             ));
         }

@@ -12,7 +12,7 @@
 
 use super::semi_implicit::{RefreshRule, SemiImplicit};
 use super::{Coupling, CouplingError, ForceDensity, StepContext};
-use crate::config::MembraneCoupling;
+use crate::config::{MembraneCoupling, s_to_ms};
 use crate::fluid::FluidState;
 use crate::ib::min_wall_distance;
 use crate::membrane::cell::Cell;
@@ -107,7 +107,7 @@ impl Coupling<Cell> for CellCoupling {
                 "{} came within the kernel support (2h) of a wall at t = {:.4} ms; \
                  kernel points beyond the walls are dropped there (see ib::transfer)",
                 cell.name,
-                (cx.time + cx.dt) * 1e3
+                s_to_ms(cx.time + cx.dt)
             ));
         }
         Ok(())

@@ -1,0 +1,289 @@
+//! Whole-run physics checks of the coupled problem (issue 15): mirror
+//! symmetry about the centreline, the global momentum budget with walls, and
+//! one thread against two. Scaled down (a 25 x 10 um channel at half the
+//! paper's resolution) so that each takes about a second.
+
+use rbcflow::config::{Config, MembraneCoupling};
+use rbcflow::simulation::Simulation;
+
+const H_UM: f64 = 10.0;
+
+/// Mirror-test bounds for the particle (um, deg): 3x the measured 3.6e-15 um,
+/// 1.6e-14 deg (rounding).
+const PARTICLE_MIRROR: (f64, f64) = (1.1e-14, 5e-14);
+
+/// One-vs-two-thread bounds for the particle (um, deg): 3x the measured
+/// 1.8e-15 um, 5.3e-14 deg (rounding).
+const PARTICLE_THREADS: (f64, f64) = (6e-15, 1.6e-13);
+
+/// The small channel with one body table (`[[cell]]` or `[[particle]]` text).
+fn case(body: &str) -> Config {
+    let text = format!(
+        r#"
+[channel]
+length_um = 25.0
+height_um = {H_UM}
+cells_per_um = 3.2
+[fluid]
+max_velocity_m_s = 0.075
+[time]
+end_ms = 1.0
+output_every_ms = 1.0
+{body}
+"#
+    );
+    Config::from_toml_with_overrides(&text, &[]).expect("valid config")
+}
+
+fn cell(y_um: f64, angle_deg: f64) -> String {
+    format!(
+        "[[cell]]\ncenter_um = [5.0, {y_um}]\nangle_deg = {angle_deg}\nswelling_ratio = 0.481\nbending_multiple = 100.0"
+    )
+}
+
+fn particle(y_um: f64, angle_deg: f64) -> String {
+    format!(
+        "[[particle]]\nshape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [5.0, {y_um}]\nangle_deg = {angle_deg}"
+    )
+}
+
+/// Height (um) and angle (deg) of the body after each of `steps` steps.
+fn track(cfg: Config, steps: usize) -> Vec<(f64, f64)> {
+    run(Simulation::new(cfg).expect("builds"), steps)
+}
+
+fn run(mut sim: Simulation, steps: usize) -> Vec<(f64, f64)> {
+    (0..steps)
+        .map(|_| {
+            sim.step().expect("step");
+            body_pose(&sim)
+        })
+        .collect()
+}
+
+fn body_pose(sim: &Simulation) -> (f64, f64) {
+    if let Some(c) = sim.cells.first() {
+        let m = c.measures();
+        (m.centroid[1] * 1e6, m.angle_deg)
+    } else {
+        let p = &sim.particles[0];
+        (p.center[1] * 1e6, p.angle.to_degrees())
+    }
+}
+
+/// Largest |y + y' - H| (um) and |angle + angle'| (deg) of a run and its mirror image.
+fn mirror_error(a: &[(f64, f64)], b: &[(f64, f64)]) -> (f64, f64) {
+    a.iter().zip(b).fold((0.0f64, 0.0f64), |(ey, ea), (p, q)| {
+        (ey.max((p.0 + q.0 - H_UM).abs()), ea.max((p.1 + q.1).abs()))
+    })
+}
+
+/// The mirror image of `sim`'s body about the centreline, as a second
+/// simulation of the same config: the cell's nodes reflected `(x, H - y)`
+/// (order reversed to stay counter-clockwise, node 0 kept), the particle's
+/// polygon reflected in its body frame and its angle negated.
+fn mirrored(cfg: Config) -> Simulation {
+    let a = Simulation::new(cfg.clone()).expect("builds");
+    let mut b = Simulation::new(cfg).expect("builds");
+    let h = a.grid.ly();
+    if let Some(c) = a.cells.first() {
+        let n = c.nodes.len();
+        b.cells[0].nodes = (0..n)
+            .map(|k| {
+                let p = c.nodes[(n - k) % n];
+                [p[0], h - p[1]]
+            })
+            .collect();
+    } else {
+        let p = &a.particles[0];
+        let q = &mut b.particles[0];
+        if let rbcflow::rigid::Shape::Polygon { points } = &p.shape {
+            let n = points.len();
+            let reflected = (0..n)
+                .map(|k| {
+                    let v = points[(n - k) % n];
+                    [v[0], -v[1]]
+                })
+                .collect();
+            q.shape = rbcflow::rigid::Shape::polygon(reflected).expect("a polygon");
+        }
+        q.center = [p.center[0], h - p.center[1]];
+        q.angle = -p.angle;
+    }
+    b
+}
+
+/// A start mirrored about the centreline gives the mirrored history, to
+/// rounding: the channel, the drive and the scheme are symmetric about it
+/// (rows j <-> ny - 1 - j). The mirror must be made of the body's own nodes:
+/// the resting shapes' nodes are NOT mirror-symmetric (the minimiser lets
+/// them slide along the contour: node 0 of the s* = 0.9 shape sits 0.04 um
+/// off its long axis), so a start at `-theta` is not the mirror image of a
+/// start at `theta` (measured: 1.9e-4 um and 3e-3 deg apart after 150 steps
+/// for a cell, 1.3e-6 deg after one step for a particle).
+#[test]
+fn mirrored_starts_give_mirrored_histories() {
+    let steps = 150;
+    // Measured: explicit 5.3e-15 um, 3.5e-13 deg (rounding); semi-implicit
+    // 2.6e-9 um, 9.0e-8 deg (its stiffness is a finite difference of the
+    // forces, step 1e-5 l0, and its positive eigenvalues are clipped: rounding
+    // differences of the two runs' sums come out of K amplified); bounds 3x.
+    for (coupling, tol_um, tol_deg) in [
+        (MembraneCoupling::Explicit, 2e-14, 1e-12),
+        (MembraneCoupling::SemiImplicit, 8e-9, 3e-7),
+    ] {
+        let mut cfg = case(&cell(3.8, 30.0));
+        cfg.time.membrane_coupling = coupling;
+        let ha = track(cfg.clone(), steps);
+        let hb = run(mirrored(cfg), steps);
+        let moved = (ha[steps - 1].0 - 3.8).abs() + (ha[steps - 1].1 - 30.0).abs();
+        let (ey, ea) = mirror_error(&ha, &hb);
+        eprintln!("cell {coupling:?}: mirror errors {ey:e} um, {ea:e} deg (moved {moved:.3})");
+        assert!(
+            moved > 1e-3,
+            "the cell must move for the test to mean anything"
+        );
+        assert!(ey < tol_um && ea < tol_deg, "{ey:e} um, {ea:e} deg");
+    }
+    let cfg = case(&particle(3.8, 30.0));
+    let (ha, hb) = (track(cfg.clone(), steps), run(mirrored(cfg), steps));
+    let (ey, ea) = mirror_error(&ha, &hb);
+    eprintln!("particle: mirror errors {ey:e} um, {ea:e} deg");
+    assert!(
+        ey < PARTICLE_MIRROR.0 && ea < PARTICLE_MIRROR.1,
+        "{ey:e} um, {ea:e} deg"
+    );
+}
+
+/// A mirror-symmetric body on the centreline at 0 degrees stays there: an
+/// s* = 0.9 cell whose nodes start on the ellipse of its resting long and
+/// short axes at `phi_k = 2 pi k / N` (symmetric under k -> N - k; it relaxes
+/// towards its resting shape as it goes; explicit coupling, the reference),
+/// and an ellipse particle.
+#[test]
+fn a_symmetric_body_on_the_centreline_stays_there() {
+    let body = cell(H_UM / 2.0, 0.0).replace("0.481", "0.9");
+    let mut cfg = case(&body);
+    cfg.time.membrane_coupling = MembraneCoupling::Explicit;
+    let mut sim = Simulation::new(cfg).expect("builds");
+    let (cx, cy) = (5e-6, 0.5 * sim.grid.ly());
+    let (a, b) = (3.4135e-6, 1.9743e-6);
+    let n = sim.cells[0].nodes.len();
+    sim.cells[0].nodes = (0..n)
+        .map(|k| {
+            let t = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+            [cx + a * t.cos(), cy + b * t.sin()]
+        })
+        .collect();
+    let cell_history = run(sim, 150);
+    let ellipse =
+        "[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [3.0, 1.5]\ncenter_um = [5.0, 5.0]";
+    let particle_history = track(case(ellipse), 150);
+    // Measured: cell 2.3e-14 um, 5.3e-13 deg; ellipse 0 um, 1.0e-14 deg; bounds 3x.
+    for (what, hist, tol_um, tol_deg) in [
+        ("cell", cell_history, 7e-14, 1.6e-12),
+        ("ellipse", particle_history, 1e-14, 3e-14),
+    ] {
+        let (ey, ea) = mirror_error(&hist, &hist);
+        eprintln!("{what} on the centreline: |2y - H| {ey:e} um, |2 angle| {ea:e} deg");
+        assert!(ey < tol_um && ea < tol_deg, "{what}: {ey:e} um, {ea:e} deg");
+    }
+}
+
+/// The fluid's x-momentum changes by the drive minus the wall shear, step by
+/// step: `rho sum (u^{n+1} - u^n) h^2 = dt (f_p L H - tau_bottom L - tau_top L)`
+/// with the Crank–Nicolson wall shear `mu sum_i 2 (u_{i,0} + u_{i,ny-1})/h h`
+/// averaged over the step; the membrane's and the projection's forces carry no
+/// net momentum.
+#[test]
+fn momentum_budget_with_walls() {
+    for (what, body, coupling) in [
+        ("no body", String::new(), MembraneCoupling::Explicit),
+        ("explicit cell", cell(4.5, 30.0), MembraneCoupling::Explicit),
+        (
+            "semi-implicit cell",
+            cell(4.5, 30.0),
+            MembraneCoupling::SemiImplicit,
+        ),
+        ("particle", particle(4.5, 30.0), MembraneCoupling::Explicit),
+    ] {
+        let mut cfg = case(&body);
+        cfg.time.membrane_coupling = coupling;
+        let mut sim = Simulation::new(cfg).expect("builds");
+        let g = sim.grid.clone();
+        let (rho, mu) = (
+            sim.config.fluid.density_kg_m3,
+            sim.config.fluid.viscosity_pa_s,
+        );
+        let f_p = sim.derived.body_force;
+        let dt = sim.dt();
+        let momentum = |s: &Simulation| -> f64 {
+            (0..g.ny)
+                .map(|j| s.state.u.row(j).iter().sum::<f64>())
+                .sum::<f64>()
+                * rho
+                * g.h
+                * g.h
+        };
+        let wall = |s: &Simulation| -> f64 {
+            (0..g.nx)
+                .map(|i| s.state.u.at(i, 0) + s.state.u.at(i, g.ny - 1))
+                .sum::<f64>()
+                * 2.0
+                * mu
+        };
+        let drive = f_p * g.lx() * g.ly();
+        let mut worst = 0.0f64;
+        for _ in 0..200 {
+            let (p0, w0) = (momentum(&sim), wall(&sim));
+            sim.step().expect("step");
+            let (p1, w1) = (momentum(&sim), wall(&sim));
+            let budget = dt * (drive - 0.5 * (w0 + w1));
+            worst = worst.max(((p1 - p0) - budget).abs() / (dt * drive));
+        }
+        eprintln!("{what}: momentum budget residual {worst:e} of the drive per step");
+        // Measured: no body 3.0e-14, explicit cell 4.9e-14, particle 5.1e-15
+        // (rounding); semi-implicit cell 2.07e-9: its force F^n + K dX has a
+        // net part, because the finite-difference, eigenvalue-clipped K has
+        // no exact translation null space (a known defect of that scheme,
+        // pinned as it is; see the README). Bounds 3-4x.
+        let tol = if coupling == MembraneCoupling::SemiImplicit
+            && !body.is_empty()
+            && what.contains("cell")
+        {
+            6e-9
+        } else {
+            2e-13
+        };
+        assert!(worst < tol, "{what}: {worst:e}");
+    }
+}
+
+/// A whole run on one thread and on two agrees to rounding (the two-band
+/// fluid step solves the same equations in another order), for a cell and a
+/// particle.
+#[test]
+fn one_thread_and_two_agree() {
+    for body in [cell(4.5, 30.0), particle(4.5, 30.0)] {
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| track(case(&body), 150))
+        };
+        let (a, b) = (run(1), run(2));
+        let (ey, ea) = a.iter().zip(&b).fold((0.0f64, 0.0f64), |(ey, ea), (p, q)| {
+            (ey.max((p.0 - q.0).abs()), ea.max((p.1 - q.1).abs()))
+        });
+        eprintln!("1 vs 2 threads: {ey:e} um, {ea:e} deg");
+        // Measured: semi-implicit cell 3.2e-9 um, 3.0e-7 deg (see the mirror
+        // test for why its rounding grows); particle: PARTICLE_THREADS. Bounds 3x.
+        let tol = if body.contains("[[cell]]") {
+            (1e-8, 1e-6)
+        } else {
+            PARTICLE_THREADS
+        };
+        assert!(ey < tol.0 && ea < tol.1, "{body}: {ey:e} um, {ea:e} deg");
+    }
+}
