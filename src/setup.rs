@@ -576,3 +576,7 @@ pub fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Parti
     Particle::new(shape, center, p.angle_deg.to_radians(), p.motion, grid)
         .map_err(|e| config_error(key("center_um"), e.to_string()))
 }
+
+#[cfg(test)]
+#[path = "setup_tests.rs"]
+mod tests;

@@ -1,0 +1,113 @@
+//! Tests of the time-step policy and the derived numbers.
+
+use super::*;
+
+fn small() -> Config {
+    Config::from_toml_with_overrides(
+        r#"
+[channel]
+length_um = 20.0
+height_um = 10.0
+cells_per_um = 1.6
+[fluid]
+max_velocity_m_s = 0.075
+[time]
+end_ms = 1.0
+output_every_ms = 0.05
+"#,
+        &[],
+    )
+    .unwrap()
+}
+
+fn limit(kind: LimitKind, seconds: f64, estimate: bool) -> DtLimit {
+    DtLimit::new(kind, "test", seconds, estimate)
+}
+
+/// The automatic step is `safety x` the smallest binding limit, shortened to
+/// land exactly on the output times; information limits do not bind.
+#[test]
+fn automatic_dt_lands_on_the_output_times() {
+    let mut cfg = small();
+    let limits = [
+        limit(LimitKind::Stability, 3e-6, false),
+        limit(LimitKind::Accuracy, 2e-6, false),
+        limit(LimitKind::Info, 1e-9, true),
+    ];
+    let dt = choose_dt(&mut cfg, &limits).unwrap();
+    // 0.8 x 2e-6 = 1.6e-6 s; 5e-5 s / 1.6e-6 = 31.25 -> 32 steps per output.
+    assert_eq!(dt, 5e-5 / 32.0);
+    assert_eq!(cfg.time.dt_ms, Some(s_to_ms(dt)));
+    let n = ms_to_s(cfg.time.output_every_ms) / dt;
+    assert!((n - n.round()).abs() < 1e-9, "{n} steps per output");
+}
+
+/// A given step beyond a stability limit is refused naming `time.dt_ms` and
+/// the limit; beyond an accuracy or information limit it is accepted;
+/// `skip_stability_check` lets it past estimates only.
+#[test]
+fn a_given_dt_is_checked_against_stability_only() {
+    let limits = [
+        limit(LimitKind::Stability, 1e-6, true),
+        limit(LimitKind::Accuracy, 1e-7, false),
+        limit(LimitKind::Info, 1e-8, false),
+    ];
+    let mut cfg = small();
+    cfg.time.dt_ms = Some(5e-4);
+    assert_eq!(choose_dt(&mut cfg, &limits).unwrap(), ms_to_s(5e-4));
+    cfg.time.dt_ms = Some(2e-3);
+    let e = choose_dt(&mut cfg, &limits).unwrap_err();
+    assert_eq!(e.key, "time.dt_ms");
+    assert!(
+        e.message.contains("allowed range (0, 1.0000e-3]"),
+        "{}",
+        e.message
+    );
+    cfg.time.skip_stability_check = true;
+    assert_eq!(choose_dt(&mut cfg, &limits).unwrap(), ms_to_s(2e-3));
+    let hard = [limit(LimitKind::Stability, 1e-6, false)];
+    assert!(choose_dt(&mut cfg, &hard).is_err());
+}
+
+/// The drive by u_max, by Re and by the pressure gradient give the same
+/// Poiseuille flow: f = 8 mu u_max / H^2 = 12 mu U / H^2, Re = rho U H / mu.
+#[test]
+fn the_three_drives_agree() {
+    let by_umax = derive(&small()).unwrap();
+    // Exact: f = 8 x 1.2e-3 x 0.075 / (1e-5)^2 = 7.2e6 N/m^3, Re = 1000 x 0.05 x 1e-5 / 1.2e-3.
+    assert!((by_umax.body_force - 7.2e6).abs() < 1e-9 * 7.2e6);
+    assert!((by_umax.reynolds - 0.5 / 1.2).abs() < 1e-12);
+    assert!((by_umax.wall_shear_rate - 3.0e4).abs() < 1e-9 * 3e4);
+    let mut c = small();
+    c.fluid.max_velocity_m_s = None;
+    c.fluid.reynolds = Some(by_umax.reynolds);
+    let by_re = derive(&c).unwrap();
+    assert!((by_re.body_force - by_umax.body_force).abs() < 1e-12 * by_umax.body_force);
+    c.fluid.reynolds = None;
+    c.fluid.pressure_gradient_pa_m = Some(7.2e6);
+    let by_f = derive(&c).unwrap();
+    assert!((by_f.u_max - 0.075).abs() < 1e-15);
+    assert_eq!((by_f.nx, by_f.ny), (32, 16));
+}
+
+/// The paper's R0 is the same number in um and in m.
+#[test]
+fn paper_radius_in_um_and_m_agree() {
+    assert!((paper::RADIUS_UM * 1e-6 - paper::RADIUS_M).abs() <= f64::EPSILON * paper::RADIUS_M);
+}
+
+/// Keys of bodies in errors are spelled as `--set` takes them.
+#[test]
+fn body_errors_name_the_set_key() {
+    let mut c = small();
+    c.cells
+        .push(crate::presets::paper_cell([5.0, 5.0], 0.0, 0.481, 1.0));
+    c.cells[0].swelling_ratio = 2.0;
+    let e = cell_params(0, &c.cells[0]).unwrap_err();
+    assert_eq!(e.key, "cell.0.swelling_ratio");
+    let mut p = crate::presets::paper_particle([5.0, 5.0], 0.0, 0.9, crate::config::Motion::Free);
+    p.radius_um = Some(1.0);
+    let g = Grid::new(32, 16, 6.25e-7, false);
+    let e = build_particle(0, &p, &g).err().unwrap();
+    assert_eq!(e.key, "particle.0.radius_um");
+}
