@@ -4,11 +4,16 @@
 //! work in place on a row-major buffer that the caller reuses (the
 //! rest-shape minimiser's `2N x 2N` Levenberg–Marquardt systems), and
 //! [`solve_spd`] solves the 2 x 2 and 3 x 3 normal equations of the rigid
-//! projection on the stack. They are kept (rather than nalgebra's
-//! `Cholesky`) because their results are bit-identical to the ones the
-//! project's pinned histories were made with, and because nalgebra is not
-//! faster here: see `cargo run --release --example linalg` and the README's
-//! Layout section for the measurement.
+//! projection on the stack. Measured with `cargo run --release --example
+//! linalg` (2-core Xeon, loaded): the 3 x 3 solve takes 18 ns against 92 ns
+//! for nalgebra's `Matrix3::cholesky().solve()` (5x faster: kept). The
+//! 152 x 152 factor and solve takes 605 us against 222 us for nalgebra's
+//! (2.7x slower); it runs only in the rest-shape minimiser, a few dozen
+//! times per run, and is kept because the minimiser converges to its
+//! tolerance along a path set by this rounding: with nalgebra's Cholesky
+//! the resting shapes move at 1e-7 relative and every pinned history
+//! (tests/pin.rs) changes in its 6th digit (tried). Switch together with a
+//! deliberate regeneration of the pins.
 
 /// In-place Cholesky `A = L L^T` of the row-major `n x n` matrix `a` (lower
 /// triangle overwritten by L). False if `a` is not positive definite.

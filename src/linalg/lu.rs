@@ -3,10 +3,15 @@
 //! Hand-written because the semi-implicit membrane step factors a new
 //! `2N x 2N` matrix (152 x 152 for the paper's cell) every time step and must
 //! not allocate per step: nalgebra's `LU::new` takes the matrix by value
-//! (a copy and an allocation per factorisation). Measured with
-//! `cargo run --release --example linalg` (see the README's Layout section
-//! for the figures): factor and solve of a 152 x 152 matrix, this type vs
-//! nalgebra's `lu()` on a clone.
+//! (a copy and an allocation per factorisation) and gives no way to reuse
+//! its storage. Measured with `cargo run --release --example linalg`
+//! (2-core Xeon, loaded): factor and solve of a 152 x 152 matrix, 658 us
+//! here vs 540 us for nalgebra's `lu()` on a clone — nalgebra is 18 %
+//! faster even with the allocation, i.e. ~0.1 ms of a ~3 ms semi-implicit
+//! step. It is kept because the pinned semi-implicit history (tests/pin.rs)
+//! is bit-for-bit this factorisation's rounding and that scheme is being
+//! replaced (issue 11); a blocked, column-oriented version or nalgebra
+//! (accepting the allocation) is the next step.
 
 use nalgebra::DMatrix;
 
