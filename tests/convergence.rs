@@ -49,7 +49,13 @@ fn orders(q: [[f64; 2]; 3]) -> [f64; 2] {
     [0, 1].map(|k| ((q[0][k] - q[1][k]).abs() / (q[1][k] - q[2][k]).abs()).log2())
 }
 
-/// The semi-implicit coupling converges in dt (0.2 ms, 2e-6, 1e-6, 5e-7 s).
+/// The semi-implicit coupling converges in dt: height and angle at 0.2 ms
+/// with dt = 2e-6, 1e-6, 5e-7 s. Measured: 4.62789, 4.62032, 4.61778 um and
+/// 25.8483, 26.0412, 26.0887 deg, observed orders 1.58 (height) and 2.02
+/// (angle). Over this short start-up its error is near second order; the
+/// first-order error of the linearly implicit step shows as extra damping
+/// over many oscillation periods (README, issue 11), which this test is too
+/// short to see. Asserted: orders > 1.3 (the margin below 1.58).
 #[test]
 fn semi_implicit_converges_in_dt() {
     let dt = 2.0e-3; // ms, below the advective limit 2.6e-3 ms of this grid
@@ -57,12 +63,26 @@ fn semi_implicit_converges_in_dt() {
         [1.0, 2.0, 4.0].map(|d| at_end(case(3.2, MembraneCoupling::SemiImplicit, Some(dt / d))));
     let p = orders(q);
     eprintln!("semi-implicit: {q:?}, orders {p:?}");
+    for o in p {
+        assert!(o > 1.3, "order {o}");
+    }
 }
 
-/// Three grids at one dt.
+/// Three grids (3.2, 6.4, 12.8 cells/um) at one dt (5e-7 s). With the
+/// paper's fixed N = 76 nodes the node spacing goes from 0.7 h to 2.9 h, so
+/// this is not a clean refinement: measured heights 4.61778, 4.61387,
+/// 4.61030 um (order 0.13: still drifting by 0.004 um per level) and angles
+/// 26.089, 25.057, 24.985 deg (order 3.8). What is asserted is what holds:
+/// the angle's level differences shrink (order > 2) and the height moves by
+/// less than 0.01 um per level. 10 s: outside CI.
 #[test]
-fn semi_implicit_converges_in_h() {
+#[ignore]
+fn semi_implicit_grid_study() {
     let q = [3.2, 6.4, 12.8].map(|c| at_end(case(c, MembraneCoupling::SemiImplicit, Some(5e-4))));
     let p = orders(q);
     eprintln!("semi-implicit in h: {q:?}, orders {p:?}");
+    assert!(p[1] > 2.0, "angle order {}", p[1]);
+    for w in q.windows(2) {
+        assert!((w[0][0] - w[1][0]).abs() < 0.01, "{q:?}");
+    }
 }
