@@ -189,6 +189,29 @@ pub fn choose_dt(config: &mut Config, limits: &[DtLimit]) -> Result<f64, ConfigE
     }
 }
 
+/// `case.name` names the default output folder `out/<name>`: it must be one
+/// plain path component, so that no config writes outside the output root.
+fn check_case_name(name: &str) -> Result<(), ConfigError> {
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && name != "."
+        && name != ".."
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '+'));
+    if ok {
+        Ok(())
+    } else {
+        Err(config_error(
+            "case.name",
+            format!(
+                "= {name:?}: must be 1 to 100 characters of letters, digits, '-', '_', '.', '+' \
+                 (it names the folder out/<name>), not \".\" or \"..\""
+            ),
+        ))
+    }
+}
+
 /// Everything a run is made of, built once from a config.
 pub struct Model {
     /// The fully resolved config (dt filled in).
@@ -305,6 +328,7 @@ pub struct Derived {
 /// Check every value of the channel, fluid, time and output sections; return
 /// the derived numbers. Does not choose dt.
 pub fn derive(config: &Config) -> Result<Derived, ConfigError> {
+    check_case_name(&config.case.name)?;
     let c = &config.channel;
     positive("channel.length_um", c.length_um)?;
     positive("channel.height_um", c.height_um)?;

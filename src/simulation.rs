@@ -26,11 +26,14 @@ use std::sync::atomic::{AtomicBool, Ordering};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RunStatus {
+    /// Still running (written at the start; a run killed without a chance to
+    /// finish leaves it so).
+    Running,
     /// Reached `time.end_ms`.
     Completed,
     /// Stopped because the solution blew up (non-finite or runaway velocity).
     Diverged,
-    /// Stopped by the user (Ctrl-C).
+    /// Stopped by a signal (Ctrl-C / SIGINT, or SIGTERM).
     Interrupted,
 }
 
@@ -59,9 +62,27 @@ pub struct BodySummary {
     pub final_angle_deg: f64,
 }
 
+/// Which code produced a run, how, and when.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Provenance {
+    /// `rbcflow` version.
+    pub version: String,
+    /// Git commit of the build ("unknown" outside a checkout).
+    pub git_commit: String,
+    /// The command line.
+    pub command_line: Vec<String>,
+    /// Start time, UTC (RFC 3339).
+    pub started_utc: String,
+    /// Worker threads.
+    pub threads: usize,
+}
+
 /// The contents of `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// What produced it (set by the command line).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
     /// Case name.
     pub case: String,
     /// How the run ended.
@@ -410,6 +431,7 @@ impl Simulation {
         let umax = prof.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         let scale = self.derived.velocity_scale.max(1e-12);
         Summary {
+            provenance: None,
             case: self.config.case.name.clone(),
             status,
             message,

@@ -1,10 +1,22 @@
-//! Output files: every file is written atomically (a temporary file in the
-//! same folder, then a rename), so a reader never sees half a file and a
-//! crash never destroys what was there.
+//! Output files, written so that nothing is lost on failure:
+//!
+//! * whole files (`config.toml`, `summary.json`, `profile.csv`) atomically:
+//!   a uniquely named temporary file in the same folder, fsync, rename over
+//!   the target, fsync of the folder ([`atomic_write`]);
+//! * the growing histories (`history.csv`, `shapes.csv`) appended at each
+//!   output time in whole rows and synced every few seconds of wall time
+//!   ([`Recorder`]): a killed run leaves parseable files that lack at most the
+//!   last output interval;
+//! * the output folder claimed by one run at a time ([`OutputDir`]: a lock
+//!   file), and a folder holding another run's outputs refused unless the
+//!   caller clears it.
 
 pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
+use std::fs::{File, OpenOptions};
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Errors of the output layer.
 #[derive(Debug, thiserror::Error)]
@@ -25,19 +37,68 @@ pub enum IoError {
         /// The cause.
         source: std::io::Error,
     },
+    /// Another run holds the folder.
+    #[error(
+        "output folder {path} is in use by another run ({holder}); if that run is gone, remove {lock}"
+    )]
+    Locked {
+        /// The folder.
+        path: PathBuf,
+        /// What the lock file says.
+        holder: String,
+        /// The lock file.
+        lock: PathBuf,
+    },
+    /// The folder holds another run's outputs.
+    #[error(
+        "output folder {path} holds the outputs of another run ({found}); choose another --out, or pass --force to clear them"
+    )]
+    NotEmpty {
+        /// The folder.
+        path: PathBuf,
+        /// The output files found.
+        found: String,
+    },
 }
 
-/// Write `bytes` to `path` atomically: `path.tmp` first, then rename over `path`.
+/// Counter that makes temporary names unique within the process.
+static TEMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Write `bytes` to `path` atomically: a temporary file
+/// `.NAME.PID.N.tmp` in the same folder, synced, renamed over `path`, and the
+/// folder synced, so a reader sees the old file or the new one, never half a
+/// file, and two writers never share a temporary file.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
     let wrap = |source| IoError::Write {
         path: path.to_path_buf(),
         source,
     };
-    std::fs::write(&tmp, bytes).map_err(wrap)?;
-    std::fs::rename(&tmp, path).map_err(wrap)
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{}.{n}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)?;
+        sync_dir(dir)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(wrap)
+}
+
+/// fsync a folder (its entries: a rename is durable after this).
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    File::open(dir)?.sync_all()
 }
 
 /// Make the output folder (and parents).
@@ -46,6 +107,108 @@ pub fn ensure_dir(dir: &Path) -> Result<(), IoError> {
         path: dir.to_path_buf(),
         source,
     })
+}
+
+/// The files a run writes into its folder.
+pub const RUN_FILES: [&str; 5] = [
+    "config.toml",
+    "summary.json",
+    "history.csv",
+    "shapes.csv",
+    "profile.csv",
+];
+
+/// Name of the lock file of a claimed output folder.
+pub const LOCK_FILE: &str = ".rbcflow.lock";
+
+/// An output folder claimed by this run: created if missing, locked against a
+/// second writer (the lock file is made with `create_new`, so of two runs
+/// only one gets it; it is removed when this value is dropped), and checked
+/// for another run's outputs.
+#[derive(Debug)]
+pub struct OutputDir {
+    path: PathBuf,
+    lock: PathBuf,
+}
+
+impl OutputDir {
+    /// Claim `path`. A folder with another run's outputs is refused, unless
+    /// `force`, which removes them (only the files a run writes). A lock left
+    /// by a process that no longer exists (Linux: no `/proc/PID`) is taken over.
+    pub fn claim(path: &Path, force: bool) -> Result<Self, IoError> {
+        ensure_dir(path)?;
+        let lock = path.join(LOCK_FILE);
+        let me = format!("pid {}", std::process::id());
+        let take = |lock: &Path| {
+            OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(lock)
+                .and_then(|mut f| f.write_all(me.as_bytes()))
+        };
+        if let Err(e) = take(&lock) {
+            if e.kind() != std::io::ErrorKind::AlreadyExists {
+                return Err(IoError::Write {
+                    path: lock,
+                    source: e,
+                });
+            }
+            let holder = std::fs::read_to_string(&lock).unwrap_or_default();
+            let alive = holder
+                .strip_prefix("pid ")
+                .and_then(|p| p.trim().parse::<u32>().ok())
+                .is_none_or(|pid| {
+                    !Path::new("/proc").is_dir() || Path::new(&format!("/proc/{pid}")).exists()
+                });
+            if alive {
+                return Err(IoError::Locked {
+                    path: path.to_path_buf(),
+                    holder,
+                    lock,
+                });
+            }
+            let _ = std::fs::remove_file(&lock);
+            take(&lock).map_err(|source| IoError::Write {
+                path: lock.clone(),
+                source,
+            })?;
+        }
+        let dir = Self {
+            path: path.to_path_buf(),
+            lock,
+        };
+        let found: Vec<&str> = RUN_FILES
+            .iter()
+            .copied()
+            .filter(|f| path.join(f).exists())
+            .collect();
+        if !found.is_empty() {
+            if !force {
+                return Err(IoError::NotEmpty {
+                    path: path.to_path_buf(),
+                    found: found.join(", "),
+                });
+            }
+            for f in found {
+                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
+                    path: path.join(f),
+                    source,
+                })?;
+            }
+        }
+        Ok(dir)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.lock);
+    }
 }
 
 /// Header of `history.csv`. Units: um, degrees, J/m (energies per unit depth),
@@ -95,6 +258,11 @@ impl Table {
         Self(w)
     }
 
+    /// An empty table (no header): rows to append to a file that has one.
+    fn rows() -> Self {
+        Self(csv::Writer::from_writer(vec![]))
+    }
+
     fn row<I, T>(&mut self, fields: I)
     where
         I: IntoIterator<Item = T>,
@@ -109,43 +277,99 @@ impl Table {
         self.0.flush().expect("flushing to memory cannot fail");
         self.0.get_ref()
     }
+
+    /// Hand out the rows written so far and start empty.
+    fn take(&mut self) -> Vec<u8> {
+        let w = std::mem::replace(&mut self.0, csv::Writer::from_writer(vec![]));
+        w.into_inner().expect("flushing to memory cannot fail")
+    }
 }
 
-/// Collects the growing outputs (histories, snapshots) in memory and writes them
-/// atomically, at most every `flush_every` seconds of wall time and at the end.
+/// A growing CSV file: header written at creation, rows appended in whole
+/// batches.
+struct Appender {
+    path: PathBuf,
+    file: File,
+    pending: Table,
+}
+
+impl Appender {
+    fn create(path: PathBuf, header: &str) -> Result<Self, IoError> {
+        let wrap = |source| IoError::Write {
+            path: path.clone(),
+            source,
+        };
+        let mut file = File::create(&path).map_err(wrap)?;
+        file.write_all(Table::new(header).bytes()).map_err(wrap)?;
+        Ok(Self {
+            file,
+            path,
+            pending: Table::rows(),
+        })
+    }
+
+    /// Append the pending rows in one write; fsync if `sync`.
+    fn flush(&mut self, sync: bool) -> Result<(), IoError> {
+        let bytes = self.pending.take();
+        let wrap = |source| IoError::Write {
+            path: self.path.clone(),
+            source,
+        };
+        if !bytes.is_empty() {
+            self.file.write_all(&bytes).map_err(wrap)?;
+        }
+        if sync {
+            self.file.sync_data().map_err(wrap)?;
+        }
+        Ok(())
+    }
+}
+
+/// Writes the growing outputs (histories, snapshots): rows are appended at
+/// every [`Recorder::flush`] (the loop calls it at each output time) and
+/// synced to disk at most every `sync_every` seconds of wall time and at the
+/// end.
 pub struct Recorder {
-    dir: PathBuf,
-    history: Table,
-    shapes: Table,
-    has_bodies: bool,
-    last_flush: std::time::Instant,
-    /// Wall seconds between flushes.
-    pub flush_every: f64,
+    files: Option<[Appender; 2]>,
+    last_sync: std::time::Instant,
+    /// Wall seconds between syncs to disk.
+    pub sync_every: f64,
 }
 
 impl Recorder {
-    /// A recorder writing into `dir` (which must exist).
-    pub fn new(dir: &Path, has_bodies: bool) -> Self {
-        Self {
-            dir: dir.to_path_buf(),
-            history: Table::new(HISTORY_HEADER),
-            shapes: Table::new(SHAPES_HEADER),
-            has_bodies,
-            last_flush: std::time::Instant::now(),
-            flush_every: 5.0,
-        }
+    /// A recorder writing `history.csv` and `shapes.csv` into `dir` (which
+    /// must exist) when `has_bodies`; the files are created with their headers.
+    pub fn new(dir: &Path, has_bodies: bool) -> Result<Self, IoError> {
+        let files = if has_bodies {
+            Some([
+                Appender::create(dir.join("history.csv"), HISTORY_HEADER)?,
+                Appender::create(dir.join("shapes.csv"), SHAPES_HEADER)?,
+            ])
+        } else {
+            None
+        };
+        Ok(Self {
+            files,
+            last_sync: std::time::Instant::now(),
+            sync_every: 5.0,
+        })
     }
 
     /// Add a history row.
     pub fn history(&mut self, row: &HistoryRow) {
-        self.history.row(row.fields());
+        if let Some([h, _]) = &mut self.files {
+            h.pending.row(row.fields());
+        }
     }
 
     /// Add a snapshot of a body's outline (nodes in m).
     pub fn shape(&mut self, time_ms: f64, body: &str, nodes: &[[f64; 2]]) {
+        let Some([_, s]) = &mut self.files else {
+            return;
+        };
         let t = format!("{time_ms:.6}");
         for (k, p) in nodes.iter().enumerate() {
-            self.shapes.row([
+            s.pending.row([
                 t.clone(),
                 body.to_string(),
                 k.to_string(),
@@ -155,16 +379,17 @@ impl Recorder {
         }
     }
 
-    /// Write the files if `flush_every` has passed (or `force`).
+    /// Append what was recorded; sync to disk if `sync_every` has passed (or `force`).
     pub fn flush(&mut self, force: bool) -> Result<(), IoError> {
-        if !force && self.last_flush.elapsed().as_secs_f64() < self.flush_every {
-            return Ok(());
+        let sync = force || self.last_sync.elapsed().as_secs_f64() >= self.sync_every;
+        if let Some(files) = &mut self.files {
+            for f in files {
+                f.flush(sync)?;
+            }
         }
-        if self.has_bodies {
-            atomic_write(&self.dir.join("history.csv"), self.history.bytes())?;
-            atomic_write(&self.dir.join("shapes.csv"), self.shapes.bytes())?;
+        if sync {
+            self.last_sync = std::time::Instant::now();
         }
-        self.last_flush = std::time::Instant::now();
         Ok(())
     }
 }
@@ -198,7 +423,66 @@ mod tests {
         atomic_write(&p, b"one").unwrap();
         atomic_write(&p, b"two").unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "two");
-        assert!(!d.path().join("a.txt.tmp").exists());
+        let names: Vec<_> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 1, "{names:?}");
+        // A folder that does not exist: an error, nothing left behind.
+        assert!(atomic_write(&d.path().join("no/such/b.txt"), b"x").is_err());
+    }
+
+    /// One run at a time per folder; another run's outputs are refused
+    /// unless forced (which removes only run files); the lock goes with the run.
+    #[test]
+    fn output_folder_is_claimed_once_and_old_outputs_are_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("run");
+        let first = OutputDir::claim(&p, false).unwrap();
+        assert!(matches!(
+            OutputDir::claim(&p, false),
+            Err(IoError::Locked { .. })
+        ));
+        std::fs::write(p.join("summary.json"), "{}").unwrap();
+        std::fs::write(p.join("notes.txt"), "mine").unwrap();
+        drop(first);
+        assert!(!p.join(LOCK_FILE).exists());
+        assert!(matches!(
+            OutputDir::claim(&p, false),
+            Err(IoError::NotEmpty { .. })
+        ));
+        let again = OutputDir::claim(&p, true).unwrap();
+        assert!(!p.join("summary.json").exists() && p.join("notes.txt").exists());
+        drop(again);
+        // A stale lock of a process that does not exist is taken over.
+        std::fs::write(p.join(LOCK_FILE), "pid 4294967294").unwrap();
+        assert!(OutputDir::claim(&p, false).is_ok());
+    }
+
+    /// The growing files are parseable after every flush: whole rows only.
+    #[test]
+    fn recorder_appends_whole_rows() {
+        let d = tempfile::tempdir().unwrap();
+        let mut r = Recorder::new(d.path(), true).unwrap();
+        let row = HistoryRow {
+            body: "cell0".into(),
+            ..Default::default()
+        };
+        r.history(&row);
+        r.flush(false).unwrap();
+        let text = std::fs::read_to_string(d.path().join("history.csv")).unwrap();
+        assert_eq!(text.lines().count(), 2);
+        r.history(&row);
+        r.shape(0.5, "cell0", &[[1e-6, 2e-6]]);
+        r.flush(true).unwrap();
+        let text = std::fs::read_to_string(d.path().join("history.csv")).unwrap();
+        assert_eq!(text.lines().count(), 3);
+        assert!(text.ends_with('\n'));
+        let shapes = std::fs::read_to_string(d.path().join("shapes.csv")).unwrap();
+        assert_eq!(
+            shapes,
+            format!("{SHAPES_HEADER}\n0.500000,cell0,0,1.000000,2.000000\n")
+        );
     }
 
     #[test]

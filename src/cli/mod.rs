@@ -5,16 +5,38 @@
 use crate::config::{Config, ConfigError, MembraneCoupling, ms_to_s, s_to_ms};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::Grid;
-use crate::io::{Recorder, atomic_write, ensure_dir, write_json, write_profile};
+use crate::io::{atomic_write, ensure_dir, write_json};
 use crate::presets;
-use crate::simulation::{RunStatus, SimError, Simulation};
+use crate::simulation::Simulation;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use std::io::IsTerminal;
+use std::io::Write as _;
 use std::path::PathBuf;
-use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
 use std::time::Instant;
+
+/// Print to stdout without panicking when the reader has gone
+/// (`rbcflow presets | head -1`): a broken pipe ends the output quietly.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// [`outln!`] without the newline.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// A line on stderr that cannot panic: a closed log pipe must not stop a run.
+macro_rules! log {
+    ($($arg:tt)*) => {{
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+mod run;
 
 /// rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.
 #[derive(Parser, Debug)]
@@ -45,6 +67,9 @@ enum Command {
         /// Print the resolved config and the checks, run nothing.
         #[arg(long)]
         check: bool,
+        /// Clear another run's outputs from the output folder first.
+        #[arg(long)]
+        force: bool,
     },
     /// List the built-in cases.
     Presets {
@@ -115,6 +140,7 @@ pub enum CliError {
 
 /// Entry point used by the binary; returns the process exit code.
 pub fn main_with_args(args: Vec<String>) -> i32 {
+    let command_line = args.clone();
     let cli = match Cli::try_parse_from(args) {
         Ok(c) => c,
         Err(e) => {
@@ -123,24 +149,24 @@ pub fn main_with_args(args: Vec<String>) -> i32 {
             return code;
         }
     };
-    match dispatch(cli) {
+    match dispatch(cli, command_line) {
         Ok(code) => code,
         Err(e) => {
             if let Some(CliError::Input(msg)) = e.downcast_ref::<CliError>() {
-                eprintln!("error: {msg}");
+                log!("error: {msg}");
                 2
             } else if let Some(ce) = e.downcast_ref::<ConfigError>() {
-                eprintln!("error: {ce}");
+                log!("error: {ce}");
                 2
             } else {
-                eprintln!("error: {e:#}");
+                log!("error: {e:#}");
                 1
             }
         }
     }
 }
 
-fn dispatch(cli: Cli) -> Result<i32> {
+fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
     match cli.command {
         Command::Run {
             config,
@@ -149,16 +175,26 @@ fn dispatch(cli: Cli) -> Result<i32> {
             sets,
             threads,
             check,
-        } => run(config, preset, out, sets, threads, check),
+            force,
+        } => run::run(run::RunRequest {
+            config,
+            preset,
+            out,
+            sets,
+            threads,
+            check,
+            force,
+            command_line,
+        }),
         Command::Presets { name } => {
             match name {
                 Some(n) => {
                     let c = presets::get(&n).ok_or_else(|| unknown_preset(&n))?;
-                    print!("{}", c.to_toml());
+                    out!("{}", c.to_toml());
                 }
                 None => {
                     for (name, what, _) in presets::all() {
-                        println!("{name:32} {what}");
+                        outln!("{name:32} {what}");
                     }
                 }
             }
@@ -276,7 +312,7 @@ fn rest_shape_cmd(
         write_json(&dir.join("summary.json"), &report)?;
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&report).expect("json"));
+        outln!("{}", serde_json::to_string_pretty(&report).expect("json"));
     } else {
         for key in [
             "long_axis_um",
@@ -286,7 +322,7 @@ fn rest_shape_cmd(
             "biconcave",
             "wall_seconds",
         ] {
-            println!("{key:16} {}", report[key]);
+            outln!("{key:16} {}", report[key]);
         }
     }
     Ok(0)
@@ -323,138 +359,6 @@ fn load_config(config: Option<PathBuf>, preset: Option<String>, sets: &[String])
         (None, None) => presets::default_config().to_toml(),
     };
     Ok(Config::from_toml_with_overrides(&text, sets)?)
-}
-
-fn run(
-    config: Option<PathBuf>,
-    preset: Option<String>,
-    out: Option<PathBuf>,
-    sets: Vec<String>,
-    threads: Option<usize>,
-    check: bool,
-) -> Result<i32> {
-    let cfg = load_config(config, preset, &sets)?;
-    let pool = thread_pool(threads)?;
-    pool.install(|| run_in_pool(cfg, out, check))
-}
-
-fn run_in_pool(cfg: Config, out: Option<PathBuf>, check: bool) -> Result<i32> {
-    let mut sim = match Simulation::new(cfg) {
-        Ok(s) => s,
-        Err(SimError::Config(e)) => return Err(e.into()),
-        Err(e) => return Err(e.into()),
-    };
-    let d = &sim.derived;
-    eprintln!(
-        "case {}: {} x {} grid, h = {:.4} um, Re = {:.4}, u_max = {:.4} m/s, dt = {:.4e} ms",
-        sim.config.case.name,
-        d.nx,
-        d.ny,
-        d.h * 1e6,
-        d.reynolds,
-        d.u_max,
-        s_to_ms(sim.dt())
-    );
-    for l in &sim.dt_limits {
-        eprintln!("  dt limit {}: {:.4e} ms", l.label(), l.ms);
-    }
-    for line in sim.describe_bodies() {
-        eprintln!("  {line}");
-    }
-    if sim.config.time.skip_stability_check
-        && let Some(l) = sim
-            .dt_limits
-            .iter()
-            .find(|l| sim.dt() > l.seconds && l.binding())
-    {
-        eprintln!(
-            "  warning: dt = {:.4e} ms is beyond the {} limit {:.4e} ms (time.skip_stability_check)",
-            s_to_ms(sim.dt()),
-            l.what,
-            l.ms
-        );
-    }
-    if check {
-        print!("{}", sim.config.to_toml());
-        return Ok(0);
-    }
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&sim.config.case.name));
-    ensure_dir(&dir)?;
-    atomic_write(&dir.join("config.toml"), sim.config.to_toml().as_bytes())?;
-    let mut rec = Recorder::new(&dir, sim.has_bodies());
-
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        // A second handler cannot be installed (tests call this twice): ignore that.
-        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
-    }
-    let end = sim.config.time.end_ms;
-    let tty = std::io::stderr().is_terminal();
-    let bar = if tty {
-        let b = indicatif::ProgressBar::new(1000);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:40} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]",
-            )
-            .expect("valid template"),
-        );
-        Some(b)
-    } else {
-        None
-    };
-    let start = Instant::now();
-    let mut last_log = 0.0;
-    let mut progress = |t: f64, steps: u64| {
-        let ms = s_to_ms(t);
-        let frac = (ms / end).min(1.0);
-        if let Some(b) = &bar {
-            b.set_position((frac * 1000.0) as u64);
-            b.set_message(format!("t = {ms:.3} ms"));
-        } else if frac - last_log >= 0.1 || frac >= 1.0 {
-            last_log = frac;
-            eprintln!(
-                "  t = {ms:.4} / {end} ms ({:.0}%), {steps} steps, {:.1} s",
-                frac * 100.0,
-                start.elapsed().as_secs_f64()
-            );
-        }
-    };
-    let (status, message) = sim.run(&mut rec, &stop, &mut progress)?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    let wall = start.elapsed().as_secs_f64();
-    write_profile(&dir, sim.grid.h, &sim.profile())?;
-    let summary = sim.summary(status, message.clone(), wall);
-    write_json(&dir.join("summary.json"), &summary)?;
-    eprintln!(
-        "{}: {} at t = {:.4} ms after {} steps in {:.1} s ({:.2} s per simulated ms); u_max = {}; output in {}",
-        summary.case,
-        match status {
-            RunStatus::Completed => "completed",
-            RunStatus::Diverged => "DIVERGED",
-            RunStatus::Interrupted => "interrupted",
-        },
-        summary.time_ms,
-        summary.steps,
-        wall,
-        summary.wall_seconds_per_ms,
-        if summary.max_velocity_m_s.is_finite() {
-            format!("{:.5} m/s", summary.max_velocity_m_s)
-        } else {
-            "not finite".into()
-        },
-        dir.display()
-    );
-    if let Some(m) = message {
-        eprintln!("  {m}");
-    }
-    Ok(match status {
-        RunStatus::Completed => 0,
-        RunStatus::Diverged => 3,
-        RunStatus::Interrupted => 130,
-    })
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -561,14 +465,14 @@ fn bench(
             if threads.len() > 1 {
                 v["speedup_vs_first"] = serde_json::json!(speedup);
             }
-            println!("{v}");
+            outln!("{v}");
         } else {
             let vs = if threads.len() > 1 && c > 0 {
                 format!("; {speedup:.2}x the step with {} thread(s)", threads[0])
             } else {
                 String::new()
             };
-            println!(
+            outln!(
                 "fluid step {nx} x {ny}, {t} thread(s): {ms_step:.4} ms/step (median of {reps} x {steps}); \
                  FFT floor (4 batched real FFTs) {ms_floor:.4} ms; ratio {ratio:.2}{vs}"
             );
@@ -604,7 +508,7 @@ fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32> {
     }
     let ratio = rows[0].2 / rows[1].2;
     if json {
-        println!(
+        outln!(
             "{}",
             serde_json::json!({
                 "case": "rbc-center-s0.481-kb100", "simulated_ms": ms, "threads": threads,
@@ -615,9 +519,9 @@ fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32> {
         );
     } else {
         for (c, dt, p) in &rows {
-            println!("{c:14} dt = {dt:.4e} s: {p:.3} wall s per simulated ms");
+            outln!("{c:14} dt = {dt:.4e} s: {p:.3} wall s per simulated ms");
         }
-        println!("semi-implicit speed-up: {ratio:.2}x");
+        outln!("semi-implicit speed-up: {ratio:.2}x");
     }
     Ok(0)
 }

@@ -1,0 +1,217 @@
+//! Durable runs (issue 12, the parts done): a folder holds one run's outputs,
+//! signals end a run with its outputs kept and parseable, a closed pipe ends
+//! output quietly, names from the config stay inside the output root, and
+//! `summary.json` says which code produced it.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+}
+
+/// A cell in a small channel, long enough to be interrupted.
+const LONG_CELL: &str = r#"
+[case]
+name = "durable"
+[channel]
+length_um = 25.0
+height_um = 10.0
+cells_per_um = 3.2
+[fluid]
+max_velocity_m_s = 0.075
+[time]
+end_ms = 100.0
+output_every_ms = 0.01
+[[cell]]
+center_um = [5.0, 5.0]
+angle_deg = 45.0
+bending_multiple = 100.0
+"#;
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every line of a CSV file has the header's number of fields; returns the rows.
+fn parseable_rows(path: &Path) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let n = lines.next().expect("header").split(',').count();
+    let mut rows = 0;
+    for l in lines {
+        assert_eq!(l.split(',').count(), n, "{}: bad row {l:?}", path.display());
+        rows += 1;
+    }
+    assert!(text.ends_with('\n'), "{} ends mid-row", path.display());
+    rows
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Start a long run, wait for a few history rows, send `signal`, wait.
+fn interrupted_run(signal: &str) -> (tempfile::TempDir, Option<i32>) {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write(d.path(), "c.toml", LONG_CELL);
+    let out = d.path().join("out");
+    let mut child = bin()
+        .args([
+            "run",
+            &cfg,
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    loop {
+        let rows = std::fs::read_to_string(out.join("history.csv"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if rows >= 4 {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "no history rows");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let code = child.wait().unwrap().code();
+    (d, code)
+}
+
+#[test]
+fn sigterm_ends_the_run_with_143_and_its_outputs() {
+    let (d, code) = interrupted_run("-TERM");
+    assert_eq!(code, Some(143));
+    let out = d.path().join("out");
+    let s = summary(&out);
+    assert_eq!(s["status"], "interrupted");
+    assert!(s["message"].as_str().unwrap().contains("SIGTERM"));
+    assert!(parseable_rows(&out.join("history.csv")) >= 3);
+    parseable_rows(&out.join("shapes.csv"));
+    assert!(
+        !out.join(".rbcflow.lock").exists(),
+        "the lock goes with the run"
+    );
+}
+
+#[test]
+fn sigint_ends_the_run_with_130() {
+    let (d, code) = interrupted_run("-INT");
+    assert_eq!(code, Some(130));
+    assert_eq!(summary(&d.path().join("out"))["status"], "interrupted");
+}
+
+/// SIGKILL gives the run no chance: the files are still parseable (whole rows)
+/// and `summary.json` still says `running`.
+#[test]
+fn sigkill_leaves_parseable_files_and_status_running() {
+    let (d, code) = interrupted_run("-KILL");
+    assert_eq!(code, None);
+    let out = d.path().join("out");
+    assert_eq!(summary(&out)["status"], "running");
+    assert!(parseable_rows(&out.join("history.csv")) >= 3);
+    parseable_rows(&out.join("shapes.csv"));
+}
+
+/// A second run into a folder with another run's outputs is refused before
+/// any work (exit 2), unless `--force`, which clears them.
+#[test]
+fn a_folder_with_another_runs_outputs_is_refused_unless_forced() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let o = out.to_str().unwrap();
+    let args = ["run", "--set", "time.end_ms=0.01", "--out", o];
+    let first = run(&args);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let before = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let second = run(&args);
+    assert_eq!(second.status.code(), Some(2), "{}", stderr(&second));
+    assert!(stderr(&second).contains("--force"), "{}", stderr(&second));
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        before
+    );
+    let forced = run(&[&args[..], &["--force"]].concat());
+    assert!(forced.status.success(), "{}", stderr(&forced));
+}
+
+/// `case.name` names the default folder: it may not leave the output root.
+#[test]
+fn case_names_stay_inside_the_output_root() {
+    for bad in ["../escape", "/abs", "", ".", "a/b"] {
+        let o = run(&["run", "--check", "--set", &format!("case.name=\"{bad}\"")]);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("case.name"), "{}", stderr(&o));
+    }
+}
+
+/// A reader that goes away ends the output quietly (no panic, no
+/// backtrace): the pipe's read end is closed before the program writes.
+#[test]
+fn a_closed_pipe_ends_output_quietly() {
+    for args in [
+        &["presets"][..],
+        &["presets", "rbc-center-s0.481-kb100"][..],
+    ] {
+        let mut child = bin()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert_ne!(o.status.code(), Some(101), "panicked");
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    }
+}
+
+/// `summary.json` says which code produced the run.
+#[test]
+fn summary_has_the_provenance() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let o = run(&[
+        "run",
+        "--set",
+        "time.end_ms=0.01",
+        "--threads",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p = &summary(&out)["provenance"];
+    assert_eq!(p["version"], env!("CARGO_PKG_VERSION"));
+    assert!(!p["git_commit"].as_str().unwrap().is_empty());
+    assert!(
+        p["command_line"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|a| a == "--threads")
+    );
+    assert!(p["started_utc"].as_str().unwrap().ends_with('Z'));
+    assert_eq!(p["threads"], 1);
+}
