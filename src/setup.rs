@@ -29,7 +29,7 @@ pub const PARTICLE_MAX_K: f64 = 20.0;
 /// step may take (an accuracy limit).
 pub const VISCOUS_FRACTION: f64 = 1.0 / 200.0;
 
-/// Largest automatic step (s), whatever the limits.
+/// Largest automatic step (s), whatever the limits (a flow at rest has none).
 pub const DT_CEILING: f64 = 1e-4;
 
 /// What a time-step limit guards.
@@ -132,7 +132,10 @@ pub fn dt_limits(
     let probe = config.time.dt_ms.map_or(start, ms_to_s);
     let semi = config.time.membrane_coupling == MembraneCoupling::SemiImplicit;
     for c in cells {
-        let lim = explicit_stable_dt(grid, rho, mu, c, probe);
+        // A non-finite estimate (forces overflowing at extreme inputs) binds as 0.
+        let lim = Some(explicit_stable_dt(grid, rho, mu, c, probe))
+            .filter(|l| l.is_finite() && *l > 0.0)
+            .unwrap_or(0.0);
         let what = format!("explicit IB coupling ({})", c.name);
         let kind = if semi {
             LimitKind::Info
@@ -177,8 +180,16 @@ pub fn choose_dt(config: &mut Config, limits: &[DtLimit]) -> Result<f64, ConfigE
             }
             Ok(dt)
         }
+        None if limit.is_nan() || limit <= 0.0 => Err(config_error(
+            "time.dt_ms",
+            "no time step is stable here (a stability estimate is zero or failed); \
+             check the cell's constants and the flow",
+        )),
         None => {
-            let dt = safety * limit;
+            // No binding limit (a flow at rest): DT_CEILING, within the run.
+            let dt = (safety * limit)
+                .min(DT_CEILING)
+                .min(ms_to_s(config.time.end_ms));
             // Land exactly on the output times.
             let out = ms_to_s(config.time.output_every_ms);
             let n = (out / dt).ceil().max(1.0);
@@ -210,6 +221,62 @@ fn check_case_name(name: &str) -> Result<(), ConfigError> {
             ),
         ))
     }
+}
+
+/// Most grid cells along either direction.
+pub const MAX_CELLS_ALONG: usize = 1 << 16;
+
+/// Most memory (bytes) a run may plan for, estimated before anything is allocated.
+pub const MAX_BYTES: f64 = 16.0 * GIB;
+
+/// Largest flow or wall speed (m/s): microfluidic flows are mm/s to cm/s.
+pub const MAX_VELOCITY_M_S: f64 = 10.0;
+
+/// Most time steps a run may take.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Most membrane nodes of a cell: the dense `2N x 2N` work of the resting
+/// shape and of the semi-implicit step grows as `N^3` (N = 512: about 20 s of
+/// setup on this machine).
+pub const MAX_NODES: usize = 512;
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// Bytes the fluid solver and state take for an `nx x ny` grid: 20 doubles
+/// per cell (u, v, their AB2 history, the pressure and four spectral arrays
+/// of complex rows, the y-solvers' factors, row buffers). Measured: a
+/// body-free 2560 x 256 run peaks at 74.7 MB resident, 114 bytes (14
+/// doubles) per cell with the binary; 20 leaves room.
+pub fn fluid_bytes(nx: usize, ny: usize) -> f64 {
+    20.0 * 8.0 * nx as f64 * ny as f64
+}
+
+/// Bytes of the Green's-function table of the step mobility: `2 ny + 1`
+/// responses, each `(2 ny + 1) (2 w + 9)` doubles.
+pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
+    let rows = (2 * ny + 1) as f64;
+    8.0 * rows * rows * (2 * half_width + 9) as f64
+}
+
+/// A rough wall-time estimate (s) of a run on one thread of this project's
+/// development machine (2-core Xeon): 12 ns per grid cell per fluid step
+/// (twice that with a semi-implicit cell: two fluid solves), plus the dense
+/// work of each semi-implicit cell, `~ 1 ns x (2N)^3` per step, plus 1 ms per
+/// particle step. For planning, not a promise.
+pub fn estimate_wall_seconds(m: &Model, steps: f64) -> f64 {
+    let cells = (m.grid.nx * m.grid.ny) as f64;
+    let semi = m.linear.is_some();
+    let fluid = 12e-9 * cells * if semi { 2.0 } else { 1.0 };
+    let dense: f64 = if semi {
+        m.cells
+            .iter()
+            .map(|c| 1e-9 * (2.0 * c.nodes.len() as f64).powi(3))
+            .sum()
+    } else {
+        0.0
+    };
+    let particles = 1e-3 * m.particles.len() as f64;
+    steps * (fluid + dense + particles)
 }
 
 /// Everything a run is made of, built once from a config.
@@ -258,6 +325,18 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         .collect::<Result<Vec<_>, _>>()?;
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
     let dt = choose_dt(&mut config, &limits)?;
+    let steps = ms_to_s(config.time.end_ms) / dt;
+    if steps > MAX_STEPS {
+        return Err(config_error(
+            "time.end_ms",
+            format!(
+                "= {} ms at dt = {:.4e} ms is {steps:.3e} steps; at most {MAX_STEPS:e} \
+                 (a shorter run, or a larger time.output_every_ms / time.dt_ms)",
+                config.time.end_ms,
+                s_to_ms(dt)
+            ),
+        ));
+    }
     let params = FluidParams {
         density: config.fluid.density_kg_m3,
         viscosity: config.fluid.viscosity_pa_s,
@@ -271,14 +350,31 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
     let state = FluidState::at_rest(&grid);
     let kind = config.time.membrane_coupling;
     let cell_couplings: Vec<CellCoupling> = cells.iter().map(|_| CellCoupling::new(kind)).collect();
-    let linear = (kind == MembraneCoupling::SemiImplicit && !cells.is_empty()).then(|| {
+    let semi = kind == MembraneCoupling::SemiImplicit && !cells.is_empty();
+    let half_width = {
         let widest = cells
             .iter()
             .map(|c| geometry::perimeter(&c.nodes))
             .fold(0.0, f64::max);
-        let w = GreenMobility::half_width_for(&grid, widest);
+        GreenMobility::half_width_for(&grid, widest)
+    };
+    let table = green_bytes(grid.ny, half_width);
+    if semi && fluid_bytes(grid.nx, grid.ny) + table > MAX_BYTES {
+        return Err(config_error(
+            "channel.height_um",
+            format!(
+                "the semi-implicit coupling's Green's-function table for a {}-row channel takes \
+                 about {:.1} GiB; at most {:.0} GiB in all (a lower channel, a coarser grid, or \
+                 time.membrane_coupling = \"explicit\")",
+                grid.ny,
+                table / GIB,
+                MAX_BYTES / GIB
+            ),
+        ));
+    }
+    let linear = semi.then(|| {
         let mut linear = StepMobility::of(&solver);
-        let green = GreenMobility::new(&grid, &mut linear, w);
+        let green = GreenMobility::new(&grid, &mut linear, half_width);
         (linear, green)
     });
     let particle_couplings = particles
@@ -347,11 +443,25 @@ pub fn derive(config: &Config) -> Result<Derived, ConfigError> {
             format!("gives a {nx} x {ny} grid; at least 8 cells each way are needed"),
         ));
     }
+    let bytes = fluid_bytes(nx, ny);
+    if nx > MAX_CELLS_ALONG || ny > MAX_CELLS_ALONG || bytes > MAX_BYTES {
+        return Err(config_error(
+            "channel.cells_per_um",
+            format!(
+                "gives a {nx} x {ny} grid, about {:.1} GiB for the fluid alone; allowed: at most \
+                 {MAX_CELLS_ALONG} cells each way and {:.0} GiB (a smaller channel or a coarser grid)",
+                bytes / GIB,
+                MAX_BYTES / GIB
+            ),
+        ));
+    }
     let h = 1e-6 / c.cells_per_um;
     let height = c.height_um * 1e-6;
     let f = &config.fluid;
-    positive("fluid.density_kg_m3", f.density_kg_m3)?;
-    positive("fluid.viscosity_pa_s", f.viscosity_pa_s)?;
+    // Water is 1000 kg/m^3 and 1e-3 Pa s; the ranges leave decades each way
+    // and keep rho/dt and mu/h^2 finite.
+    in_range("fluid.density_kg_m3", f.density_kg_m3, 1e-3, 1e5)?;
+    in_range("fluid.viscosity_pa_s", f.viscosity_pa_s, 1e-7, 1e3)?;
     finite("fluid.top_wall_velocity_m_s", f.top_wall_velocity_m_s)?;
     finite("fluid.bottom_wall_velocity_m_s", f.bottom_wall_velocity_m_s)?;
     let drives = [
@@ -398,6 +508,25 @@ pub fn derive(config: &Config) -> Result<Derived, ConfigError> {
         .abs()
         .max(f.top_wall_velocity_m_s.abs())
         .max(f.bottom_wall_velocity_m_s.abs());
+    if velocity_scale.is_nan() || velocity_scale > MAX_VELOCITY_M_S {
+        let key = set.first().copied().unwrap_or("fluid");
+        let key = if u_max.abs() <= MAX_VELOCITY_M_S {
+            if f.top_wall_velocity_m_s.abs() > MAX_VELOCITY_M_S {
+                "fluid.top_wall_velocity_m_s"
+            } else {
+                "fluid.bottom_wall_velocity_m_s"
+            }
+        } else {
+            key
+        };
+        return Err(config_error(
+            key,
+            format!(
+                "gives a velocity scale of {velocity_scale:.4e} m/s; allowed at most \
+                 {MAX_VELOCITY_M_S} m/s (the paper's flow: 0.075 m/s)"
+            ),
+        ));
+    }
     let dt_advective = if velocity_scale > 0.0 {
         h / velocity_scale
     } else {
@@ -456,14 +585,17 @@ pub fn cell_params(i: usize, c: &CellConfig) -> Result<MembraneParams, ConfigErr
     let key = |k: &str| format!("cell.{i}.{k}");
     in_range(&key("swelling_ratio"), c.swelling_ratio, 0.05, 1.0)?;
     positive(&key("radius_um"), c.radius_um)?;
-    positive(&key("k_l"), c.k_l)?;
-    positive(&key("k_s"), c.k_s)?;
-    in_range(&key("k_b"), c.k_b, 0.0, f64::MAX)?;
+    in_range(&key("radius_um"), c.radius_um, 1e-3, 1e3)?;
+    // Energies per unit depth (J/m); the paper's are 5e-8, 5e-10 and 1e-5:
+    // the ranges leave 6+ decades each way and keep the forces finite.
+    in_range(&key("k_l"), c.k_l, 1e-15, 1.0)?;
+    in_range(&key("k_s"), c.k_s, 1e-15, 1.0)?;
+    in_range(&key("k_b"), c.k_b, 0.0, 1.0)?;
     in_range(&key("bending_multiple"), c.bending_multiple, 0.0, 1e6)?;
-    if !(8..=4096).contains(&c.nodes) {
+    if !(8..=MAX_NODES).contains(&c.nodes) {
         return Err(config_error(
             key("nodes"),
-            format!("= {}: allowed range [8, 4096]", c.nodes),
+            format!("= {}: allowed range [8, {MAX_NODES}]", c.nodes),
         ));
     }
     MembraneParams::new(

@@ -349,7 +349,7 @@ impl Simulation {
             ));
         }
         let vmax = self.state.u.max_abs().max(self.state.v.max_abs());
-        let scale = self.derived.velocity_scale.max(1e-12);
+        let scale = self.velocity_scale();
         if vmax > 100.0 * scale {
             return Some(format!(
                 "velocity {vmax:.3e} m/s exceeds 100 x the flow scale {scale:.3e} m/s at t = {:.6} ms",
@@ -357,6 +357,20 @@ impl Simulation {
             ));
         }
         None
+    }
+
+    /// The velocity scale a healthy run stays within 100 x of (m/s): the
+    /// flow's (drive and walls), or, where larger, the membranes' elastic
+    /// scale `(k_l + k_b + k_s) / mu` (force per length over viscosity), so
+    /// that a cell relaxing in fluid at rest is not taken for a blow-up.
+    pub fn velocity_scale(&self) -> f64 {
+        let mu = self.config.fluid.viscosity_pa_s;
+        let elastic = self
+            .cells
+            .iter()
+            .map(|c| (c.params.k_l + c.params.k_b + c.params.k_s) / mu)
+            .fold(0.0, f64::max);
+        self.derived.velocity_scale.max(elastic).max(1e-12)
     }
 
     /// The x-averaged streamwise profile (m/s per cell row).
@@ -429,7 +443,7 @@ impl Simulation {
     pub fn summary(&self, status: RunStatus, message: Option<String>, wall: f64) -> Summary {
         let prof = self.profile();
         let umax = prof.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-        let scale = self.derived.velocity_scale.max(1e-12);
+        let scale = self.velocity_scale();
         Summary {
             provenance: None,
             case: self.config.case.name.clone(),

@@ -49,8 +49,8 @@ bottom_wall_velocity_m_s = {neg:e}
 advection = {advection}
 [time]
 dt_ms = {dt_ms:e}
-end_ms = 1.0e6
-output_every_ms = 1.0e6
+end_ms = 1.0e3
+output_every_ms = 1.0e3
 [[particle]]
 {particle}
 "#,
@@ -287,8 +287,8 @@ viscosity_pa_s = {MU}
 max_velocity_m_s = 0.01
 [time]
 dt_ms = {dt_ms:e}
-end_ms = 1.0e6
-output_every_ms = 1.0e6
+end_ms = 1.0e3
+output_every_ms = 1.0e3
 [[particle]]
 {particle}
 "#,

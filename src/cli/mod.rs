@@ -337,8 +337,15 @@ fn unknown_preset(n: &str) -> anyhow::Error {
 }
 
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    if threads == Some(0) {
-        return Err(CliError::Input("`--threads` must be at least 1".into()).into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let most = (8 * cores).min(1024);
+    if let Some(t) = threads
+        && !(1..=most).contains(&t)
+    {
+        return Err(CliError::Input(format!(
+            "`--threads` = {t}: allowed range [1, {most}] (8 x the {cores} cores here, at most 1024)"
+        ))
+        .into());
     }
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(t) = threads {

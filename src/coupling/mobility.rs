@@ -88,9 +88,15 @@ impl StepMobility {
         let (mut fu, mut fv) = (std::mem::take(&mut self.fu), std::mem::take(&mut self.fv));
         fu.fill_zero();
         fv.fill_zero();
-        spread(&grid, kind, nodes, f, &mut fu, &mut fv).expect("nodes were checked");
-        let st = self.respond(&fu, &fv);
-        interpolate(&grid, kind, &st.u, &st.v, nodes, out).expect("nodes were checked");
+        // Non-finite forces or nodes (an estimate at extreme inputs): NaN out.
+        if spread(&grid, kind, nodes, f, &mut fu, &mut fv).is_err() {
+            out.iter_mut().for_each(|o| *o = [f64::NAN; 2]);
+        } else {
+            let st = self.respond(&fu, &fv);
+            if interpolate(&grid, kind, &st.u, &st.v, nodes, out).is_err() {
+                out.iter_mut().for_each(|o| *o = [f64::NAN; 2]);
+            }
+        }
         self.fu = fu;
         self.fv = fv;
     }
@@ -142,11 +148,15 @@ pub fn max_rate(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell, iterations
 
 /// Stable dt (s) of the explicit coupling for `cell`: the fixed point of
 /// `dt = 2 / |lambda_max(M(dt) K)|`, iterated from `dt_start`. The returned
-/// value has `dt |lambda_max(M(dt) K)| <= 2` to within 2%; apply a safety factor.
+/// value has `dt |lambda_max(M(dt) K)| <= 2` to within 2%; apply a safety
+/// factor. 0 when the estimate fails (non-finite forces at extreme inputs).
 pub fn explicit_stable_dt(grid: &Grid, rho: f64, mu: f64, cell: &Cell, dt_start: f64) -> f64 {
     let mut dt = dt_start;
     for _ in 0..6 {
         let next = 2.0 / max_rate(grid, rho, mu, dt, cell, 40);
+        if !(next.is_finite() && next > 0.0) {
+            return 0.0; // the estimate failed: no step is known to be stable
+        }
         if (next - dt).abs() < 0.02 * dt {
             return next.min(dt);
         }

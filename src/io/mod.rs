@@ -214,7 +214,8 @@ impl Drop for OutputDir {
 /// Header of `history.csv`. Units: um, degrees, J/m (energies per unit depth),
 /// m/s, rad/s, N/m (force per unit depth), N (torque per unit depth).
 pub const HISTORY_HEADER: &str = "time_ms,body,x_um,y_um,angle_deg,area_um2,perimeter_um,\
-stretch_energy,bending_energy,area_energy,vx_m_s,vy_m_s,angular_velocity_rad_s,force_x,force_y,torque";
+stretch_energy_j_m,bending_energy_j_m,area_energy_j_m,vx_m_s,vy_m_s,angular_velocity_rad_s,\
+force_x_n_m,force_y_n_m,torque_n";
 
 /// Header of `shapes.csv`.
 pub const SHAPES_HEADER: &str = "time_ms,body,node,x_um,y_um";
