@@ -200,6 +200,55 @@ pub fn choose_dt(config: &mut Config, limits: &[DtLimit]) -> Result<f64, ConfigE
     }
 }
 
+/// Bodies may not overlap: no outline point of one inside another (x periodic).
+fn check_overlaps(grid: &Grid, cells: &[Cell], particles: &[Particle]) -> Result<(), ConfigError> {
+    let outlines: Vec<(String, Vec<[f64; 2]>)> = cells
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (format!("cell.{i}.center_um"), c.nodes.clone()))
+        .chain(particles.iter().enumerate().map(|(i, p)| {
+            let shift = p.x_unwrapped - p.center[0];
+            let pts = p
+                .outline_world(crate::diagnostics::OUTLINE_POINTS)
+                .into_iter()
+                .map(|q| [q[0] + shift, q[1]])
+                .collect();
+            (format!("particle.{i}.center_um"), pts)
+        }))
+        .collect();
+    let lx = grid.lx();
+    for (a, (ka, pa)) in outlines.iter().enumerate() {
+        for (kb, pb) in &outlines[a + 1..] {
+            let hit = [-lx, 0.0, lx].iter().any(|&sx| {
+                pa.iter().any(|q| inside(pb, [q[0] + sx, q[1]]))
+                    || pb.iter().any(|q| inside(pa, [q[0] - sx, q[1]]))
+            });
+            if hit {
+                return Err(config_error(
+                    kb.clone(),
+                    format!("the body overlaps the one of `{ka}`: move one of them"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether `p` is inside the closed polygon `poly` (crossing number).
+fn inside(poly: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut c = false;
+    for (k, a) in poly.iter().enumerate() {
+        let b = poly[(k + 1) % poly.len()];
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+            if p[0] < x {
+                c = !c;
+            }
+        }
+    }
+    c
+}
+
 /// `case.name` names the default output folder `out/<name>`: it must be one
 /// plain path component, so that no config writes outside the output root.
 fn check_case_name(name: &str) -> Result<(), ConfigError> {
@@ -261,22 +310,21 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 /// A rough wall-time estimate (s) of a run on one thread of this project's
 /// development machine (2-core Xeon): 12 ns per grid cell per fluid step
 /// (twice that with a semi-implicit cell: two fluid solves), plus the dense
-/// work of each semi-implicit cell, `~ 1 ns x (2N)^3` per step, plus 1 ms per
+/// work of each semi-implicit cell, `~ 1 ns x (2N)^3` per step, plus 0.3 ms per
 /// particle step. For planning, not a promise.
-pub fn estimate_wall_seconds(m: &Model, steps: f64) -> f64 {
-    let cells = (m.grid.nx * m.grid.ny) as f64;
-    let semi = m.linear.is_some();
-    let fluid = 12e-9 * cells * if semi { 2.0 } else { 1.0 };
-    let dense: f64 = if semi {
-        m.cells
-            .iter()
-            .map(|c| 1e-9 * (2.0 * c.nodes.len() as f64).powi(3))
-            .sum()
-    } else {
-        0.0
-    };
-    let particles = 1e-3 * m.particles.len() as f64;
-    steps * (fluid + dense + particles)
+pub fn estimate_wall_seconds(
+    grid_cells: usize,
+    semi_implicit_nodes: &[usize],
+    particles: usize,
+    steps: f64,
+) -> f64 {
+    let semi = !semi_implicit_nodes.is_empty();
+    let fluid = 12e-9 * grid_cells as f64 * if semi { 2.0 } else { 1.0 };
+    let dense: f64 = semi_implicit_nodes
+        .iter()
+        .map(|&n| 1e-9 * (2.0 * n as f64).powi(3))
+        .sum();
+    steps * (fluid + dense + 3e-4 * particles as f64)
 }
 
 /// Everything a run is made of, built once from a config.
@@ -323,6 +371,7 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         .enumerate()
         .map(|(i, p)| build_particle(i, p, &grid))
         .collect::<Result<Vec<_>, _>>()?;
+    check_overlaps(&grid, &cells, &particles)?;
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
     let dt = choose_dt(&mut config, &limits)?;
     let steps = ms_to_s(config.time.end_ms) / dt;

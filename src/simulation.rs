@@ -184,6 +184,24 @@ impl Simulation {
         self.solver.dt()
     }
 
+    /// Steps to `time.end_ms` and a rough wall-time estimate (s) for them
+    /// ([`crate::setup::estimate_wall_seconds`]).
+    pub fn estimate(&self) -> (f64, f64) {
+        let steps = (ms_to_s(self.config.time.end_ms) / self.dt()).ceil();
+        let semi: Vec<usize> = if self.linear.is_some() {
+            self.cells.iter().map(|c| c.nodes.len()).collect()
+        } else {
+            vec![]
+        };
+        let wall = crate::setup::estimate_wall_seconds(
+            self.grid.nx * self.grid.ny,
+            &semi,
+            self.particles.len(),
+            steps,
+        );
+        (steps, wall)
+    }
+
     /// The couplings of the cells, in the order of [`Simulation::cells`].
     pub fn cell_couplings(&self) -> &[CellCoupling] {
         &self.cell_couplings

@@ -96,6 +96,11 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
     for line in sim.describe_bodies() {
         log!("  {line}");
     }
+    let (steps, wall) = sim.estimate();
+    log!(
+        "  {steps:.0} steps; estimated wall time on one thread of a 2-core Xeon: about {}",
+        humantime::format_duration(std::time::Duration::from_secs_f64(wall.round().max(1.0)))
+    );
     if sim.config.time.skip_stability_check
         && let Some(l) = sim
             .dt_limits
