@@ -42,9 +42,6 @@ pub struct HistoryRow {
     pub torque: Option<f64>,
 }
 
-/// Outline points written for a smooth rigid shape (disk, ellipse).
-pub const OUTLINE_POINTS: usize = 72;
-
 /// The history row of a cell at `time_ms`.
 pub fn cell_row(time_ms: f64, cell: &Cell) -> HistoryRow {
     let m = cell.measures();
@@ -68,17 +65,10 @@ pub fn cell_row(time_ms: f64, cell: &Cell) -> HistoryRow {
     }
 }
 
-/// The outline of a particle in world coordinates (m), x unwrapped like its centre.
+/// The outline of a particle in world coordinates (m), x unwrapped like its
+/// centre ([`Particle::outline_unwrapped`]).
 pub fn particle_outline(p: &Particle) -> Vec<[f64; 2]> {
-    let n = match &p.shape {
-        crate::rigid::Shape::Polygon { points } => points.len(),
-        _ => OUTLINE_POINTS,
-    };
-    let shift = p.x_unwrapped - p.center[0];
-    p.outline_world(n)
-        .into_iter()
-        .map(|q| [q[0] + shift, q[1]])
-        .collect()
+    p.outline_unwrapped()
 }
 
 /// The history row of a particle at `time_ms`: unwrapped x and angle.

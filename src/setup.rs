@@ -206,15 +206,12 @@ fn check_overlaps(grid: &Grid, cells: &[Cell], particles: &[Particle]) -> Result
         .iter()
         .enumerate()
         .map(|(i, c)| (format!("cell.{i}.center_um"), c.nodes.clone()))
-        .chain(particles.iter().enumerate().map(|(i, p)| {
-            let shift = p.x_unwrapped - p.center[0];
-            let pts = p
-                .outline_world(crate::diagnostics::OUTLINE_POINTS)
-                .into_iter()
-                .map(|q| [q[0] + shift, q[1]])
-                .collect();
-            (format!("particle.{i}.center_um"), pts)
-        }))
+        .chain(
+            particles
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (format!("particle.{i}.center_um"), p.outline_unwrapped())),
+        )
         .collect();
     let lx = grid.lx();
     for (a, (ka, pa)) in outlines.iter().enumerate() {

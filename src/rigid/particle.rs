@@ -15,6 +15,9 @@ use super::{RigidError, Shape, finite, positive};
 pub use crate::config::Motion;
 use crate::grid::Grid;
 
+/// Outline points of a smooth rigid shape (disk, ellipse) in outputs and checks.
+pub const OUTLINE_POINTS: usize = 72;
+
 /// Short-range wall repulsion (Glowinski, Pan, Hesla, Joseph & Périaux 1999 style).
 ///
 /// With `d` the smallest distance from the particle's boundary to a wall
@@ -215,6 +218,21 @@ impl Particle {
             .outline(n)
             .into_iter()
             .map(|p| self.to_world(p))
+            .collect()
+    }
+
+    /// The outline in world coordinates (m) with x unwrapped like the centre
+    /// (`x_unwrapped`): a polygon's own vertices, a smooth shape's
+    /// [`OUTLINE_POINTS`] points.
+    pub fn outline_unwrapped(&self) -> Vec<[f64; 2]> {
+        let n = match &self.shape {
+            Shape::Polygon { points } => points.len(),
+            _ => OUTLINE_POINTS,
+        };
+        let shift = self.x_unwrapped - self.center[0];
+        self.outline_world(n)
+            .into_iter()
+            .map(|q| [q[0] + shift, q[1]])
             .collect()
     }
 
