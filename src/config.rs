@@ -91,9 +91,22 @@ pub fn um_to_m(um: f64) -> f64 {
 pub enum MembraneCoupling {
     /// Peskin's explicit coupling: dt limited by the membrane stiffness.
     Explicit,
-    /// Linearly implicit on the Lagrangian side: dt limited by advection only.
-    #[default]
+    /// Linearly implicit on the Lagrangian side: dt limited by advection only
+    /// (first order in dt: it damps the cell's oscillations).
     SemiImplicit,
+    /// Trapezoidal rule on the membrane force with midpoint transfers, solved
+    /// by Newton iterations on the exact residual: second order in dt, dt
+    /// limited by advection only.
+    #[default]
+    Trapezoidal,
+}
+
+impl MembraneCoupling {
+    /// True for the schemes that need the fluid's linear step and its
+    /// Green's-function table (the implicit ones).
+    pub fn is_implicit(self) -> bool {
+        self != MembraneCoupling::Explicit
+    }
 }
 
 /// Which regularised delta kernel to use (`ib.kernel`).
@@ -263,8 +276,6 @@ pub struct IbSection {
     #[serde(default)]
     pub kernel: KernelKind,
 }
-
-
 
 /// `[output]`: what is written besides the histories.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]

@@ -7,8 +7,8 @@
 //! it from there through the step context.
 
 use crate::config::{
-    CellConfig, Config, ConfigError, InitialShape, KernelKind, MembraneCoupling, ParticleConfig,
-    ShapeKind, config_error, finite, in_range, ms_to_s, paper, positive, s_to_ms, whole_cells,
+    CellConfig, Config, ConfigError, InitialShape, KernelKind, ParticleConfig, ShapeKind,
+    config_error, finite, in_range, ms_to_s, paper, positive, s_to_ms, whole_cells,
 };
 use crate::coupling::{
     CellCoupling, GreenMobility, ProjectionCoupling, StepMobility, explicit_stable_dt,
@@ -130,7 +130,7 @@ pub fn dt_limits(
     }
     let start = (config.time.safety * derived.dt_advective).min(DT_CEILING);
     let probe = config.time.dt_ms.map_or(start, ms_to_s);
-    let semi = config.time.membrane_coupling == MembraneCoupling::SemiImplicit;
+    let semi = config.time.membrane_coupling.is_implicit();
     for c in cells {
         let lim = explicit_stable_dt(grid, rho, mu, c, probe);
         let what = format!("explicit IB coupling ({})", c.name);
@@ -248,7 +248,7 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
     let state = FluidState::at_rest(&grid);
     let kind = config.time.membrane_coupling;
     let cell_couplings: Vec<CellCoupling> = cells.iter().map(|_| CellCoupling::new(kind)).collect();
-    let linear = (kind == MembraneCoupling::SemiImplicit && !cells.is_empty()).then(|| {
+    let linear = (kind.is_implicit() && !cells.is_empty()).then(|| {
         let widest = cells
             .iter()
             .map(|c| geometry::perimeter(&c.nodes))

@@ -57,6 +57,9 @@ pub struct BodySummary {
     pub final_center_um: [f64; 2],
     /// Final inclination (degrees).
     pub final_angle_deg: f64,
+    /// What the cell's implicit coupling did (trapezoidal: Newton iterations).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub coupling: Option<crate::coupling::CouplingSummary>,
 }
 
 /// The contents of `summary.json`.
@@ -166,6 +169,11 @@ impl Simulation {
     /// The couplings of the cells, in the order of [`Simulation::cells`].
     pub fn cell_couplings(&self) -> &[CellCoupling] {
         &self.cell_couplings
+    }
+
+    /// The couplings of the cells, to set their options before the first step.
+    pub fn cell_couplings_mut(&mut self) -> &mut [CellCoupling] {
+        &mut self.cell_couplings
     }
 
     /// Capillary number `mu G_r R0^3 / B` of a cell, `G_r = 4 u_max / H`, `B = k_b l0 / 4`.
@@ -436,13 +444,15 @@ impl Simulation {
             bodies: self
                 .cells
                 .iter()
-                .map(|c| {
+                .zip(&self.cell_couplings)
+                .map(|(c, k)| {
                     let m = c.measures();
                     BodySummary {
                         body: c.name.clone(),
                         capillary_number: Some(self.capillary_number(c)),
                         final_center_um: [m.centroid[0] * 1e6, m.centroid[1] * 1e6],
                         final_angle_deg: m.angle_deg,
+                        coupling: k.summary(),
                     }
                 })
                 .chain(self.particles.iter().enumerate().map(|(i, p)| BodySummary {
@@ -450,6 +460,7 @@ impl Simulation {
                     capillary_number: None,
                     final_center_um: [p.x_unwrapped * 1e6, p.center[1] * 1e6],
                     final_angle_deg: p.angle.to_degrees(),
+                    coupling: None,
                 }))
                 .collect(),
             wall_note: self

@@ -9,28 +9,44 @@
 //! Semi-implicit: the fluid step sees no membrane force; the force
 //! `F^n + K dX` of [`SemiImplicit`] is spread as the correction, whose linear
 //! response the loop adds; then the same read-back and move.
+//!
+//! Trapezoidal (the default): the fluid step sees no membrane force; the
+//! force `(F^n + F^{n+1})/2` of [`Trapezoidal`], solved by Newton iterations,
+//! is spread at the step's midpoint as the correction; the velocity is read
+//! back there and the nodes move from `X^n`.
 
 use super::semi_implicit::{RefreshRule, SemiImplicit};
+use super::trapezoidal::{CouplingSummary, NewtonStats, Trapezoidal};
 use super::{Coupling, CouplingError, ForceDensity, StepContext};
 use crate::config::MembraneCoupling;
 use crate::fluid::FluidState;
 use crate::ib::min_wall_distance;
 use crate::membrane::cell::Cell;
 
+/// The scheme of a cell, with its state.
+enum Scheme {
+    Explicit,
+    SemiImplicit(Box<SemiImplicit>),
+    Trapezoidal(Box<Trapezoidal>),
+}
+
 /// A cell's coupling: the scheme, and what it noticed.
 pub struct CellCoupling {
-    semi: Option<Box<SemiImplicit>>,
+    scheme: Scheme,
     wall_note: Option<String>,
 }
 
 impl CellCoupling {
-    /// The coupling of `kind` (the semi-implicit one with the default refresh rule).
+    /// The coupling of `kind` (the implicit ones with the default refresh rule).
     pub fn new(kind: MembraneCoupling) -> Self {
         Self {
-            semi: match kind {
-                MembraneCoupling::Explicit => None,
+            scheme: match kind {
+                MembraneCoupling::Explicit => Scheme::Explicit,
                 MembraneCoupling::SemiImplicit => {
-                    Some(Box::new(SemiImplicit::new(RefreshRule::default())))
+                    Scheme::SemiImplicit(Box::new(SemiImplicit::new(RefreshRule::default())))
+                }
+                MembraneCoupling::Trapezoidal => {
+                    Scheme::Trapezoidal(Box::new(Trapezoidal::new(RefreshRule::default())))
                 }
             },
             wall_note: None,
@@ -39,16 +55,46 @@ impl CellCoupling {
 
     /// Which scheme this is.
     pub fn kind(&self) -> MembraneCoupling {
-        if self.semi.is_some() {
-            MembraneCoupling::SemiImplicit
-        } else {
-            MembraneCoupling::Explicit
+        match self.scheme {
+            Scheme::Explicit => MembraneCoupling::Explicit,
+            Scheme::SemiImplicit(_) => MembraneCoupling::SemiImplicit,
+            Scheme::Trapezoidal(_) => MembraneCoupling::Trapezoidal,
         }
     }
 
     /// The semi-implicit step's state (its measured asymmetry, refreshes), if it is one.
     pub fn semi_implicit(&self) -> Option<&SemiImplicit> {
-        self.semi.as_deref()
+        match &self.scheme {
+            Scheme::SemiImplicit(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// The trapezoidal step's state, if it is one.
+    pub fn trapezoidal(&self) -> Option<&Trapezoidal> {
+        match &self.scheme {
+            Scheme::Trapezoidal(t) => Some(t),
+            _ => None,
+        }
+    }
+
+    /// The trapezoidal step's state, to set its options (before the first step).
+    pub fn trapezoidal_mut(&mut self) -> Option<&mut Trapezoidal> {
+        match &mut self.scheme {
+            Scheme::Trapezoidal(t) => Some(t),
+            _ => None,
+        }
+    }
+
+    /// What the Newton iterations of the trapezoidal step did, if it is one.
+    pub fn newton_stats(&self) -> Option<NewtonStats> {
+        self.trapezoidal().map(Trapezoidal::stats)
+    }
+
+    /// The `coupling` block of the cell in `summary.json` (the trapezoidal
+    /// step's Newton iterations), if there is one.
+    pub fn summary(&self) -> Option<CouplingSummary> {
+        self.newton_stats().map(|s| s.summary())
     }
 
     /// Set once, when the cell's kernel support first reached a wall.
@@ -65,7 +111,7 @@ impl Coupling<Cell> for CellCoupling {
         force: &mut ForceDensity,
     ) -> Result<bool, CouplingError> {
         cell.compute_forces()?;
-        if self.semi.is_some() {
+        if !matches!(self.scheme, Scheme::Explicit) {
             // The force enters through the correction.
             return Ok(false);
         }
@@ -80,15 +126,22 @@ impl Coupling<Cell> for CellCoupling {
         state: &FluidState,
         correction: &mut ForceDensity,
     ) -> Result<bool, CouplingError> {
-        let Some(si) = self.semi.as_mut() else {
-            return Ok(false);
+        let green = || {
+            cx.green
+                .expect("the setup builds the Green's table for implicit cells")
         };
-        let green = cx
-            .green
-            .expect("the setup builds the Green's table for semi-implicit cells");
-        cell.interpolate_velocity(cx.grid, &state.u, &state.v)?;
-        si.prepare(cell, green, cx.dt);
-        si.implicit_forces(cell, cx.dt);
+        match &mut self.scheme {
+            Scheme::Explicit => return Ok(false),
+            Scheme::SemiImplicit(si) => {
+                cell.interpolate_velocity(cx.grid, &state.u, &state.v)?;
+                si.prepare(cell, green(), cx.dt);
+                si.implicit_forces(cell, cx.dt);
+            }
+            Scheme::Trapezoidal(tr) => {
+                // Leaves the nodes at the transfer points, F^{n+1/2} in the forces.
+                tr.solve(cell, green(), cx.dt, &state.u, &state.v)?;
+            }
+        }
         cell.spread_forces(cx.grid, &mut correction.u, &mut correction.v)?;
         Ok(true)
     }
@@ -100,7 +153,10 @@ impl Coupling<Cell> for CellCoupling {
         state: &mut FluidState,
     ) -> Result<(), CouplingError> {
         cell.interpolate_velocity(cx.grid, &state.u, &state.v)?;
-        cell.advance(cx.dt);
+        match &mut self.scheme {
+            Scheme::Trapezoidal(tr) => tr.advance(cell, cx.dt, cx.grid, &state.u, &state.v)?,
+            _ => cell.advance(cx.dt),
+        }
         let g = cx.grid;
         if self.wall_note.is_none() && min_wall_distance(g, &cell.nodes) < 2.0 * g.h {
             self.wall_note = Some(format!(

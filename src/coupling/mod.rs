@@ -22,7 +22,8 @@
 //! | scheme | body | where |
 //! | --- | --- | --- |
 //! | explicit IB (Peskin) | cell | [`membrane::CellCoupling`] |
-//! | semi-implicit membrane step | cell | [`semi_implicit`], through [`membrane`] |
+//! | semi-implicit membrane step (first order) | cell | [`semi_implicit`], through [`membrane`] |
+//! | trapezoidal membrane step, Newton (second order, default) | cell | [`trapezoidal`], through [`membrane`] |
 //! | rigid projection (Patankar) | particle | [`projection`] |
 //!
 //! and their shared operators: the step mobility `M = J B S` and the explicit
@@ -37,12 +38,14 @@ pub mod membrane;
 pub mod mobility;
 pub mod projection;
 pub mod semi_implicit;
+pub mod trapezoidal;
 
 pub use green::GreenMobility;
 pub use membrane::CellCoupling;
 pub use mobility::{StepMobility, explicit_stable_dt};
 pub use projection::{ProjectionCoupling, RigidProjector, smoothed_indicator};
 pub use semi_implicit::{RefreshRule, SemiImplicit};
+pub use trapezoidal::{CouplingSummary, NewtonStats, TransferPoint, Trapezoidal};
 
 use crate::fluid::FluidState;
 use crate::grid::{Field, Grid};

@@ -158,18 +158,9 @@ impl SemiImplicit {
 
     /// Recompute `K`, symmetrise it and clip its positive eigenvalues.
     pub fn refresh_stiffness(&mut self, cell: &Cell) {
-        let n2 = 2 * cell.nodes.len();
-        let mut kbuf = vec![0.0; n2 * n2];
-        stiffness(&cell.params, &cell.nodes, &mut kbuf).expect("cell nodes were checked");
-        let k = DMatrix::from_row_slice(n2, n2, &kbuf);
-        let ks = (&k + k.transpose()) * 0.5;
-        let eig = SymmetricEigen::new(ks);
-        let top = eig.eigenvalues.amax();
-        let clipped = eig.eigenvalues.iter().cloned().fold(0.0_f64, f64::max);
-        self.max_clipped = self.max_clipped.max(clipped / top.max(f64::MIN_POSITIVE));
-        let lam = eig.eigenvalues.map(|l| l.min(0.0));
-        let q = &eig.eigenvectors;
-        self.stiffness = q * DMatrix::from_diagonal(&lam) * q.transpose();
+        let (k, clipped) = clipped_stiffness(cell);
+        self.max_clipped = self.max_clipped.max(clipped);
+        self.stiffness = k;
         let c = geometry::centroid(&cell.nodes);
         self.ref_rel = cell
             .nodes
@@ -210,4 +201,24 @@ impl SemiImplicit {
             *p = [self.fvec[2 * k], self.fvec[2 * k + 1]];
         }
     }
+}
+
+/// The membrane stiffness `K = dF/dX` of `cell` (N/m^2, row-major `2N x 2N`),
+/// symmetrised and with its positive eigenvalues clipped to zero, and the
+/// largest clipped eigenvalue relative to the largest |eigenvalue|.
+pub fn clipped_stiffness(cell: &Cell) -> (DMatrix<f64>, f64) {
+    let n2 = 2 * cell.nodes.len();
+    let mut kbuf = vec![0.0; n2 * n2];
+    stiffness(&cell.params, &cell.nodes, &mut kbuf).expect("cell nodes were checked");
+    let k = DMatrix::from_row_slice(n2, n2, &kbuf);
+    let ks = (&k + k.transpose()) * 0.5;
+    let eig = SymmetricEigen::new(ks);
+    let top = eig.eigenvalues.amax();
+    let clipped = eig.eigenvalues.iter().cloned().fold(0.0_f64, f64::max);
+    let lam = eig.eigenvalues.map(|l| l.min(0.0));
+    let q = &eig.eigenvectors;
+    (
+        q * DMatrix::from_diagonal(&lam) * q.transpose(),
+        clipped / top.max(f64::MIN_POSITIVE),
+    )
 }
