@@ -263,3 +263,115 @@ fn explicit_dt_beyond_the_limit_is_rejected_with_the_key() {
         "{err}"
     );
 }
+
+#[test]
+fn trapezoidal_cell_is_carried_downstream_keeping_its_area() {
+    let sim = check_carried_downstream(MembraneCoupling::Trapezoidal);
+    assert!(sim.dt() > 5e-7, "dt {}", sim.dt());
+    let s = sim.cell_couplings()[0].newton_stats().expect("trapezoidal");
+    assert_eq!(s.unconverged_steps, 0, "{s:?}");
+}
+
+/// Node positions of the small case every 0.02 ms up to 0.3 ms.
+fn node_history(coupling: MembraneCoupling, dt: f64) -> (Vec<Vec<[f64; 2]>>, Simulation) {
+    let mut cfg = small_case("");
+    cfg.time.membrane_coupling = coupling;
+    cfg.time.dt_ms = Some(dt * 1e3);
+    let mut sim = Simulation::new(cfg).expect("sim");
+    let mut out = vec![];
+    let every = 0.02e-3;
+    let mut next = every;
+    run_to(&mut sim, 0.3e-3, |s| {
+        if s.time + 1e-6 * s.dt() >= next {
+            out.push(s.cells[0].nodes.clone());
+            next += every;
+        }
+    });
+    (out, sim)
+}
+
+/// Largest node distance (m) between two histories.
+fn history_distance(a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .flat_map(|(p, q)| p.iter().zip(q))
+        .map(|(x, y)| ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2)).sqrt())
+        .fold(0.0, f64::max)
+}
+
+/// The trapezoidal coupling converges to the explicit one at second order in
+/// dt (the semi-implicit one at first), and its Newton iterations reach the
+/// tolerance every step. Measured (x86-64, this test's numbers): largest node
+/// distance to explicit at dt = 2e-6, 1e-6, 5e-7 s: trapezoidal 1.06e-7,
+/// 2.59e-8, 7.01e-9 m (orders 2.04, 1.89); semi-implicit 1.84e-7, 8.33e-8,
+/// 3.82e-8 m (orders 1.14, 1.13); the explicit reference's own error (dt
+/// 2.5e-8 against 7.3e-8 s) is 1.9e-9 m. Newton: 7.9 / 6.0 / 4.8 updates per
+/// step on average (at most 10), final residual <= 3.1e-16 m = 1e-9 h.
+#[test]
+fn trapezoidal_converges_to_explicit_at_second_order() {
+    let (reference, _) = node_history(MembraneCoupling::Explicit, 2.5e-8);
+    let mut err = vec![];
+    for coupling in [
+        MembraneCoupling::Trapezoidal,
+        MembraneCoupling::SemiImplicit,
+    ] {
+        let mut e = vec![];
+        for dt in [2e-6, 1e-6, 5e-7] {
+            let (h, sim) = node_history(coupling, dt);
+            if let Some(s) = sim.cell_couplings()[0].newton_stats() {
+                eprintln!(
+                    "dt {dt:e}: Newton {:.2} mean, {} max, residual {:e} m (tolerance {:e})",
+                    s.mean_iterations(),
+                    s.max_iterations,
+                    s.max_residual_m,
+                    s.tolerance_m
+                );
+                assert_eq!(s.unconverged_steps, 0, "{s:?}");
+                assert!(s.max_residual_m <= s.tolerance_m, "{s:?}");
+                // tolerance 1e-9 h
+                assert!(s.tolerance_m <= 1e-9 * sim.grid.h * (1.0 + 1e-12));
+            }
+            e.push(history_distance(&h, &reference));
+        }
+        eprintln!("{coupling:?}: node distance to explicit {e:?}");
+        err.push(e);
+    }
+    let order = |e: &[f64], i: usize| (e[i] / e[i + 1]).log2();
+    let (trap, semi) = (&err[0], &err[1]);
+    // Second order with margin (measured 2.04 and 1.89).
+    assert!(order(trap, 0) > 1.7, "trapezoidal order {}", order(trap, 0));
+    assert!(order(trap, 1) > 1.6, "trapezoidal order {}", order(trap, 1));
+    // The semi-implicit step is first order (measured 1.14, 1.13).
+    assert!(
+        order(semi, 1) < 1.4,
+        "semi-implicit order {}",
+        order(semi, 1)
+    );
+    // Much closer to explicit than the old scheme at the smaller steps
+    // (measured 0.31x at 1e-6 s and 0.18x at 5e-7 s).
+    assert!(trap[1] < 0.6 * semi[1], "{trap:?} vs {semi:?}");
+    assert!(trap[2] < 0.4 * semi[2], "{trap:?} vs {semi:?}");
+}
+
+/// The vectorised assembly gives the same matrix as the scalar one, bit for
+/// bit (the sums are taken in the same order), here with the cell straddling
+/// the periodic seam and its kernel rows meeting the bottom wall.
+#[test]
+fn fast_assembly_equals_the_scalar_one() {
+    let grid = Grid::new(64, 32, 10e-6 / 32.0, false);
+    let (rho, mu, dt) = (1000.0, 1.2e-3, 2e-6);
+    for center in [[1.0e-6, 4.3e-6], [9.0e-6, 2.3e-6]] {
+        let cell = paper_cell(center);
+        let n2 = 2 * cell.nodes.len();
+        let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
+        let mut mob = StepMobility::new(&grid, rho, mu, dt);
+        let green = GreenMobility::new(&grid, &mut mob, w);
+        let (mut a, mut b) = (vec![0.0; n2 * n2], vec![1.0; n2 * n2]);
+        let mut s = AssemblyScratch::default();
+        green.assemble(&cell.nodes, cell.kernel, &mut s, &mut a);
+        green.assemble_fast(&cell.nodes, cell.kernel, &mut s, &mut b);
+        let same = a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(same, "assemble_fast differs at {center:?}");
+    }
+}

@@ -33,6 +33,10 @@ pub struct GreenMobility {
     /// component `b` in row `r`; each block holds `[a][row][di + w]`.
     offsets: [Vec<Option<usize>>; 2],
     data: Vec<f64>,
+    /// The same blocks with rows and columns swapped (`[a][di + w][row]`):
+    /// the 4 destination rows of a stencil are contiguous there, for the
+    /// vectorised [`GreenMobility::assemble_fast`].
+    data_t: Vec<f64>,
 }
 
 /// Reused buffers of one caller's assemblies (no allocation per step).
@@ -42,6 +46,10 @@ pub struct AssemblyScratch {
     stencils: Vec<Stencil>,
     /// Their destination rows in the table (or none).
     drows: Vec<[Option<usize>; 4]>,
+    /// For the vectorised assembly: offset of the component block and first
+    /// row of the 4 destination rows when they are all in the table (in
+    /// order), else none.
+    dfast: Vec<Option<(usize, usize, usize)>>,
 }
 
 /// Extra tabulated columns on each side, so that the 4 kernel columns of a
@@ -86,12 +94,26 @@ impl GreenMobility {
                 }
             }
         }
+        let width = 2 * w + 1 + 2 * PAD;
+        let mut data_t = vec![0.0; data.len()];
+        for start in (0..data.len()).step_by(block) {
+            let mut a_off = start;
+            for &nr in &rows {
+                for row in 0..nr {
+                    for col in 0..width {
+                        data_t[a_off + col * nr + row] = data[a_off + row * width + col];
+                    }
+                }
+                a_off += nr * width;
+            }
+        }
         Self {
             grid: grid.clone(),
             w,
             rows,
             offsets,
             data,
+            data_t,
         }
     }
 
@@ -209,6 +231,167 @@ impl GreenMobility {
             for c in r + 1..n2 {
                 m.swap(r * n2 + c, c * n2 + r);
             }
+        }
+    }
+
+    /// [`GreenMobility::assemble`] vectorised: the 7 correlated x weights
+    /// are applied to the 4 destination rows at once (contiguous in the
+    /// transposed table), 4 lanes wide with AVX2 where the CPU has it. Same
+    /// entries to rounding (the sums are grouped differently: about 1e-16
+    /// relative, see the test in `tests/cell.rs`); rows that meet a wall
+    /// take the scalar path of `assemble`.
+    pub fn assemble_fast(
+        &self,
+        nodes: &[[f64; 2]],
+        kind: KernelKind,
+        scratch: &mut AssemblyScratch,
+        m: &mut [f64],
+    ) {
+        let n = nodes.len();
+        let n2 = 2 * n;
+        assert_eq!(m.len(), n2 * n2);
+        let g = &self.grid;
+        let rows = self.rows;
+        let width = 2 * self.w + 1 + 2 * PAD;
+        scratch.stencils.clear();
+        for p in nodes {
+            for c in 0..2 {
+                scratch.stencils.push(stencil(g, kind, *p, comp(c)));
+            }
+        }
+        scratch.drows.clear();
+        scratch.dfast.clear();
+        for (k, d) in scratch.stencils.iter().enumerate() {
+            let a = k % 2;
+            let mut r = [None; 4];
+            for (dy, slot) in r.iter_mut().enumerate() {
+                *slot = row_of(g, d.j0 + dy as i64, comp(a))
+                    .map(|rd| (if a == 0 { 0 } else { rows[0] }) + rd);
+            }
+            scratch.drows.push(r);
+            let first = row_of(g, d.j0, comp(a));
+            let fast = first
+                .filter(|&r0| (1..4).all(|q| row_of(g, d.j0 + q as i64, comp(a)) == Some(r0 + q)));
+            scratch
+                .dfast
+                .push(fast.map(|r0| (if a == 0 { 0 } else { rows[0] * width }, rows[a], r0)));
+        }
+        let kernel = ColumnKernel {
+            green: self,
+            sts: &scratch.stencils,
+            drows: &scratch.drows,
+            dfast: &scratch.dfast,
+        };
+        m.par_chunks_mut(n2)
+            .enumerate()
+            .for_each(|(col, out)| kernel.column(col, out));
+        for r in 0..n2 {
+            for c in r + 1..n2 {
+                m.swap(r * n2 + c, c * n2 + r);
+            }
+        }
+    }
+}
+
+/// One column of `M` (a row of `M^T`) for [`GreenMobility::assemble_fast`].
+struct ColumnKernel<'a> {
+    green: &'a GreenMobility,
+    sts: &'a [Stencil],
+    drows: &'a [[Option<usize>; 4]],
+    dfast: &'a [Option<(usize, usize, usize)>],
+}
+
+impl ColumnKernel<'_> {
+    fn column(&self, col: usize, out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx2")]
+            fn avx2(k: &ColumnKernel<'_>, col: usize, out: &mut [f64]) {
+                k.column_impl(col, out)
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { avx2(self, col, out) };
+            }
+        }
+        self.column_impl(col, out)
+    }
+
+    #[inline(always)]
+    fn column_impl(&self, col: usize, out: &mut [f64]) {
+        let gm = self.green;
+        let g = &gm.grid;
+        let inv_h2 = 1.0 / (g.h * g.h);
+        let nx = g.nx as i64;
+        let half = nx / 2;
+        let w = gm.w as i64;
+        let width = 2 * gm.w + 1 + 2 * PAD;
+        let (data, data_t) = (&gm.data[..], &gm.data_t[..]);
+        let (j, b) = (col / 2, col % 2);
+        out.iter_mut().for_each(|x| *x = 0.0);
+        let s = self.sts[2 * j + b];
+        let mut src = [(0usize, 0.0f64); 4];
+        let mut n_src = 0;
+        for (sy, wys) in s.wy.iter().enumerate() {
+            let Some(rs) = row_of(g, s.j0 + sy as i64, comp(b)) else {
+                continue;
+            };
+            let Some(base) = gm.offsets[b][rs] else {
+                continue;
+            };
+            src[n_src] = (base, wys * inv_h2);
+            n_src += 1;
+        }
+        let src = &src[..n_src];
+        for (k, ((d, dr), df)) in self.sts.iter().zip(self.drows).zip(self.dfast).enumerate() {
+            let mut o = d.i0 - s.i0;
+            if o > half {
+                o -= nx;
+            } else if o < -half {
+                o += nx;
+            }
+            if o.abs() > w + PAD as i64 - 3 {
+                continue;
+            }
+            let mut c = [0.0; 7];
+            for (sx, wxs) in s.wx.iter().enumerate() {
+                for (dx, wxd) in d.wx.iter().enumerate() {
+                    c[dx + 3 - sx] += wxd * wxs;
+                }
+            }
+            let c0 = (o + w - 3) as usize + PAD;
+            let mut acc = 0.0;
+            match *df {
+                Some((a_off, nr, r0)) => {
+                    for &(base, ws) in src {
+                        let t0 = base + a_off + c0 * nr + r0;
+                        let mut v = [0.0; 4];
+                        for (mm, cm) in c.iter().enumerate() {
+                            let t = &data_t[t0 + mm * nr..t0 + mm * nr + 4];
+                            for q in 0..4 {
+                                v[q] += cm * t[q];
+                            }
+                        }
+                        let row_acc =
+                            d.wy[0] * v[0] + d.wy[1] * v[1] + d.wy[2] * v[2] + d.wy[3] * v[3];
+                        acc += ws * row_acc;
+                    }
+                }
+                None => {
+                    for &(base, ws) in src {
+                        let mut row_acc = 0.0;
+                        for (wyd, r) in d.wy.iter().zip(dr) {
+                            if let Some(r) = r {
+                                let t = &data[base + r * width + c0..base + r * width + c0 + 7];
+                                let dot: f64 = c.iter().zip(t).map(|(x, y)| x * y).sum();
+                                row_acc += wyd * dot;
+                            }
+                        }
+                        acc += ws * row_acc;
+                    }
+                }
+            }
+            out[k] = acc;
         }
     }
 }

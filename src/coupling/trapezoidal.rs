@@ -270,7 +270,7 @@ impl Trapezoidal {
             self.mobility = DMatrix::zeros(n2, n2);
             self.amat = DMatrix::zeros(n2, n2);
         }
-        green.assemble(&cell.nodes, cell.kernel, &mut self.scratch, &mut self.mbuf);
+        green.assemble_fast(&cell.nodes, cell.kernel, &mut self.scratch, &mut self.mbuf);
         for i in 0..n2 {
             for j in 0..n2 {
                 self.mobility[(i, j)] = self.mbuf[i * n2 + j];
