@@ -93,11 +93,12 @@ pub enum MembraneCoupling {
     Explicit,
     /// Linearly implicit on the Lagrangian side: dt limited by advection only
     /// (first order in dt: it damps the cell's oscillations).
+    #[default]
     SemiImplicit,
     /// Trapezoidal rule on the membrane force with midpoint transfers, solved
     /// by Newton iterations on the exact residual: second order in dt, dt
-    /// limited by advection only.
-    #[default]
+    /// limited by advection only. Not yet the default: at the advective dt
+    /// it still damps the centreline cell's oscillation (docs/issue11.md).
     Trapezoidal,
 }
 

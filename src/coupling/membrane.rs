@@ -10,7 +10,7 @@
 //! `F^n + K dX` of [`SemiImplicit`] is spread as the correction, whose linear
 //! response the loop adds; then the same read-back and move.
 //!
-//! Trapezoidal (the default): the fluid step sees no membrane force; the
+//! Trapezoidal: the fluid step sees no membrane force; the
 //! force `(F^n + F^{n+1})/2` of [`Trapezoidal`], solved by Newton iterations,
 //! is spread at the step's midpoint as the correction; the velocity is read
 //! back there and the nodes move from `X^n`.

@@ -12,37 +12,59 @@
 //!    [`TransferPoint::Start`] (first order in the kinematics, kept for the
 //!    comparison);
 //! 3. `M = M(Y)`, the step mobility (m/s per N/m) assembled exactly from the
-//!    Green's-function table ([`super::green::GreenMobility`]) once per step,
-//!    and `U_f = J(Y) u_free`;
-//! 4. solve the `2N` nonlinear equations
+//!    Green's-function table ([`super::green::GreenMobility::assemble_fast`])
+//!    once per step, `U_f = J(Y) u_free` and `U_0 = J(Y) u^n` (m/s; read at
+//!    the end of the last step, see 6);
+//! 4. solve the `2N` nonlinear equations (trapezoidal in the force and in the
+//!    velocity: `(U_0 + J(Y) u^{n+1})/2` with `J(Y) u^{n+1} = U_f + M F^{n+1/2}`)
 //!
 //!    ```text
-//!    R(X) = X - X^n - dt U_f - dt/2 M (F^n + F(X)) = 0      (m)
+//!    R(X) = X - X^n - dt (U_0 + U_f)/2 - dt/4 M (F^n + F(X)) = 0      (m)
 //!    ```
 //!
-//!    by Newton-like iterations `A dX = -R(X)`, `X += dX`, with
-//!    `A = I - dt/2 M K_-`: `K_-` the membrane stiffness (N/m^2) symmetrised
-//!    and with its positive eigenvalues clipped (as in [`super::semi_implicit`],
-//!    refreshed by the same [`RefreshRule`]). `K_-` and the clipping only
-//!    change how fast the iterations converge, not the answer, which is set by
-//!    the exact forces in `R`; the iterations stop when
-//!    `max |R| <= tolerance h` (see [`Trapezoidal::tolerance_cells`]);
+//!    by Newton-like iterations `A dX = -R(X)`, `X += dX`, from
+//!    `X = X^n + dt U^{n-1/2}`, with `A = I - dt/4 M K_-`: `K_-` the membrane
+//!    stiffness (N/m^2) symmetrised and with its positive eigenvalues clipped
+//!    (as in [`super::semi_implicit`], refreshed by the same [`RefreshRule`]).
+//!    `K_-` and the clipping only change how fast the iterations converge,
+//!    not the answer, which is set by the exact forces in `R`; the iterations
+//!    stop when `max |R| <= tolerance_cells h` (1e-9 h by default). On the
+//!    first step (no `U_0`) the velocity is `J(Y) u^{n+1}` alone
+//!    (`R = X - X^n - dt U_f - dt/2 M (F^n + F(X))`, a local `O(dt^2)` error once);
 //! 5. spread `F^{n+1/2} = (F^n + F(X))/2` at `Y` as the correction, whose
 //!    linear response the loop adds to the free step (exact: the fluid step
-//!    is linear in the force, and its Crank–Nicolson viscous term takes the
+//!    is linear in the force; its Crank–Nicolson viscous term takes the
 //!    force at `n + 1/2`);
-//! 6. read the new velocity back at `Y`, `U = J(Y) u^{n+1} = U_f + M F^{n+1/2}`,
-//!    and move `X^{n+1} = X^n + dt U` (equal to the Newton solution to the
-//!    tolerance).
+//! 6. read `J(Y) u^{n+1}` back at `Y` and move
+//!    `X^{n+1} = X^n + dt (U_0 + J(Y) u^{n+1})/2` (equal to the Newton
+//!    solution to the tolerance); then read `U_0' = J(Y') u^{n+1}` at the next
+//!    step's transfer points `Y' = X^{n+1} + dt/2 U^{n+1/2}`.
 //!
+//! Why the averaged velocity: with Crank–Nicolson, `u^{n+1}` alone is the
+//! step's end value, and for the stiff viscous modes of the grid scale
+//! (`mu dt / (rho h^2)` about 100 at the advective dt) it rings about the
+//! quasi-steady response; `(u^n + u^{n+1})/2` is the second-order value at
+//! `n + 1/2`. With `J(Y) u^{n+1}` alone the step is first order.
+
 //! Per step: two fluid solves (the step and the response), one assembly of
 //! `M`, one LU factorisation of `A`, and per iteration one force evaluation,
 //! one product with `M` and one triangular solve (no fluid solve, no assembly).
 //!
-//! The trapezoidal rule is A-stable: the linearised step multiplies a mode
-//! `M K v = lambda v` by `(1 + dt lambda/2)/(1 - dt lambda/2)`, of modulus
-//! at most 1 for real `lambda <= 0` at any dt, and equal to 1 to `O(dt^3)`
-//! for the slow modes.
+//! `theta` (default 1/2) generalises the force to `(1 - theta) F^n + theta F(X)`
+//! and `average_velocity = false` moves with `J(Y) u^{n+1}` alone (first
+//! order); both are kept for the measurements of docs/issue11.md.
+//!
+//! Accuracy (docs/issue11.md): second order towards the explicit coupling on
+//! the CI case (`tests/cell.rs`); on the paper grid the remaining error at the
+//! advective dt comes from the cell crossing 0.6 grid cells per step — it is
+//! the same with `theta = 1` and with the transfers at `X^n`, and it vanishes
+//! in a frame moving with the cell.
+//!
+//! Stability: the step is the trapezoidal rule on the whole linearised
+//! fluid–membrane system (Crank–Nicolson fluid, force and velocity at
+//! `n + 1/2`, spreading adjoint to interpolation at the same `Y`), which is
+//! A-stable; it does not damp stiff modes (it rings them, slowly decaying),
+//! and adds no damping of its own to the slow ones beyond `O(dt^3)` per step.
 
 use super::green::{AssemblyScratch, GreenMobility};
 use super::semi_implicit::{RefreshRule, clipped_stiffness};
@@ -355,7 +377,7 @@ impl Trapezoidal {
         s.max_iterations = s.max_iterations.max(updates);
         s.max_residual_m = s.max_residual_m.max(resid);
         s.tolerance_m = tol;
-        if !(resid <= tol) {
+        if resid > tol || resid.is_nan() {
             s.unconverged_steps += 1;
         }
         for (k, f1) in self.fx.iter().enumerate() {
