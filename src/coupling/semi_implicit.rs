@@ -30,7 +30,7 @@ use super::green::{AssemblyScratch, GreenMobility};
 use crate::linalg::DenseLu;
 use crate::membrane::cell::Cell;
 use crate::membrane::geometry;
-use crate::membrane::model::stiffness;
+use crate::membrane::model::{MembraneParams, stiffness};
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 /// When the reference configuration of `K` is renewed.
@@ -158,7 +158,7 @@ impl SemiImplicit {
 
     /// Recompute `K`, symmetrise it and clip its positive eigenvalues.
     pub fn refresh_stiffness(&mut self, cell: &Cell) {
-        let (k, clipped) = clipped_stiffness(cell);
+        let (k, clipped) = clipped_stiffness(&cell.params, &cell.nodes);
         self.max_clipped = self.max_clipped.max(clipped);
         self.stiffness = k;
         let c = geometry::centroid(&cell.nodes);
@@ -203,13 +203,14 @@ impl SemiImplicit {
     }
 }
 
-/// The membrane stiffness `K = dF/dX` of `cell` (N/m^2, row-major `2N x 2N`),
-/// symmetrised and with its positive eigenvalues clipped to zero, and the
-/// largest clipped eigenvalue relative to the largest |eigenvalue|.
-pub fn clipped_stiffness(cell: &Cell) -> (DMatrix<f64>, f64) {
-    let n2 = 2 * cell.nodes.len();
+/// The membrane stiffness `K = dF/dX` (N/m^2, `2N x 2N`) of a membrane with
+/// constants `params` at `nodes` (m), symmetrised and with its positive
+/// eigenvalues clipped to zero, and the largest clipped eigenvalue relative
+/// to the largest |eigenvalue|.
+pub fn clipped_stiffness(params: &MembraneParams, nodes: &[[f64; 2]]) -> (DMatrix<f64>, f64) {
+    let n2 = 2 * nodes.len();
     let mut kbuf = vec![0.0; n2 * n2];
-    stiffness(&cell.params, &cell.nodes, &mut kbuf).expect("cell nodes were checked");
+    stiffness(params, nodes, &mut kbuf).expect("cell nodes were checked");
     let k = DMatrix::from_row_slice(n2, n2, &kbuf);
     let ks = (&k + k.transpose()) * 0.5;
     let eig = SymmetricEigen::new(ks);

@@ -71,7 +71,7 @@ use super::semi_implicit::{RefreshRule, clipped_stiffness};
 use crate::linalg::DenseLu;
 use crate::membrane::cell::{Cell, CellError};
 use crate::membrane::geometry;
-use crate::membrane::model::forces;
+use crate::membrane::model::{MembraneParams, forces, stiffness};
 use nalgebra::DMatrix;
 
 /// Where the force is spread and the velocity read during a step.
@@ -100,6 +100,8 @@ pub struct NewtonStats {
     pub unconverged_steps: u64,
     /// Refreshes of the clipped stiffness.
     pub stiffness_refreshes: u64,
+    /// Of those, renewals at a Newton iterate because the iterations were slow.
+    pub renewals: u64,
 }
 
 impl NewtonStats {
@@ -119,6 +121,7 @@ impl NewtonStats {
             tolerance_m: self.tolerance_m,
             unconverged_steps: self.unconverged_steps,
             stiffness_refreshes: self.stiffness_refreshes,
+            stiffness_renewals_in_newton: self.renewals,
         }
     }
 }
@@ -142,6 +145,8 @@ pub struct CouplingSummary {
     pub unconverged_steps: u64,
     /// Refreshes of the clipped stiffness.
     pub stiffness_refreshes: u64,
+    /// Of those, renewals at a Newton iterate because the iterations were slow.
+    pub stiffness_renewals_in_newton: u64,
 }
 
 /// Per-cell state of the trapezoidal coupling.
@@ -158,6 +163,9 @@ pub struct Trapezoidal {
     pub theta: f64,
     /// Move with `(J(Y) u^n + J(Y) u^{n+1})/2` (true) or `J(Y) u^{n+1}` alone.
     pub average_velocity: bool,
+    /// Jacobian with the exact stiffness `K(X)` at the predictor (true), or
+    /// with the clipped, symmetrised `K_-` of the refresh rule (false).
+    pub exact_jacobian: bool,
     stats: NewtonStats,
     stiffness: DMatrix<f64>,
     ref_rel: Vec<[f64; 2]>,
@@ -180,6 +188,7 @@ pub struct Trapezoidal {
     fx: Vec<[f64; 2]>,
     flat: Vec<f64>,
     res: Vec<f64>,
+    kbuf: Vec<f64>,
 }
 
 impl Trapezoidal {
@@ -192,6 +201,8 @@ impl Trapezoidal {
             max_iterations: 50,
             theta: 0.5,
             average_velocity: true,
+            exact_jacobian: true,
+            kbuf: vec![],
             stats: NewtonStats::default(),
             stiffness: DMatrix::zeros(0, 0),
             ref_rel: vec![],
@@ -232,17 +243,38 @@ impl Trapezoidal {
         m > self.rule.max_shape_change_cells * h
     }
 
-    fn refresh(&mut self, cell: &Cell) {
-        self.stiffness = clipped_stiffness(cell).0;
-        let c = geometry::centroid(&cell.nodes);
-        self.ref_rel = cell
-            .nodes
-            .iter()
-            .map(|x| [x[0] - c[0], x[1] - c[1]])
-            .collect();
+    fn refresh(&mut self, params: &MembraneParams, nodes: &[[f64; 2]]) {
+        self.stiffness = clipped_stiffness(params, nodes).0;
+        let c = geometry::centroid(nodes);
+        self.ref_rel = nodes.iter().map(|x| [x[0] - c[0], x[1] - c[1]]).collect();
         self.ref_cy = c[1];
         self.age = 0;
         self.stats.stiffness_refreshes += 1;
+    }
+
+    /// The exact stiffness `K(X)` (unsymmetrised, unclipped) at the current
+    /// iterate, for the Jacobian.
+    fn exact_stiffness(&mut self, params: &MembraneParams) {
+        let n2 = 2 * self.x.len();
+        self.kbuf.resize(n2 * n2, 0.0);
+        stiffness(params, &self.x, &mut self.kbuf).expect("cell nodes were checked");
+        if self.stiffness.shape() != (n2, n2) {
+            self.stiffness = DMatrix::zeros(n2, n2);
+        }
+        for i in 0..n2 {
+            for j in 0..n2 {
+                self.stiffness[(i, j)] = self.kbuf[i * n2 + j];
+            }
+        }
+    }
+
+    /// Factor `A = I - c M K`.
+    fn factor(&mut self, c: f64) {
+        self.amat.gemm(-c, &self.mobility, &self.stiffness, 0.0);
+        for i in 0..self.amat.nrows() {
+            self.amat[(i, i)] += 1.0;
+        }
+        self.lu.factor(&self.amat);
     }
 
     /// `y = M x` (flat vectors of length 2N).
@@ -274,8 +306,8 @@ impl Trapezoidal {
         let h = g.h;
         let n = cell.nodes.len();
         let n2 = 2 * n;
-        if self.stale(cell, h) {
-            self.refresh(cell);
+        if !self.exact_jacobian && self.stale(cell, h) {
+            self.refresh(&cell.params, &cell.nodes);
         }
         self.age += 1;
         self.start.clone_from(&cell.nodes);
@@ -304,12 +336,6 @@ impl Trapezoidal {
         let avg = self.average_velocity && self.start_velocity.is_some();
         let cf = if avg { 0.5 * dt } else { dt };
         let c = cf * self.theta;
-        // A = I - c M K_-.
-        self.amat.gemm(-c, &self.mobility, &self.stiffness, 0.0);
-        for i in 0..n2 {
-            self.amat[(i, i)] += 1.0;
-        }
-        self.lu.factor(&self.amat);
         // base = X^n + dt (J(Y) u^n + U_f)/2 + c M F^n (or X^n + dt U_f + c M F^n).
         self.f0.resize(n2, 0.0);
         self.base.resize(n2, 0.0);
@@ -339,9 +365,15 @@ impl Trapezoidal {
                 x[1] += dt * w[1];
             }
         }
+        if self.exact_jacobian {
+            self.exact_stiffness(&cell.params);
+        }
+        self.factor(c);
         self.fx.resize(n, [0.0; 2]);
         let tol = self.tolerance_cells * h;
         let mut updates = 0;
+        let mut last = f64::INFINITY;
+        let mut renewed = false;
         let resid = loop {
             forces(&cell.params, &self.x, &mut self.fx).map_err(CellError::from)?;
             for (k, f) in self.fx.iter().enumerate() {
@@ -361,6 +393,21 @@ impl Trapezoidal {
             if r <= tol || updates >= self.max_iterations || !r.is_finite() {
                 break r;
             }
+            // Slow convergence (a stale or poorly clipped K_-): renew K_- at
+            // the current iterate once per step, and refactor.
+            if !renewed && updates >= 8 && r > 0.1 * last {
+                if self.exact_jacobian {
+                    self.exact_stiffness(&cell.params);
+                } else {
+                    let x = std::mem::take(&mut self.x);
+                    self.refresh(&cell.params, &x);
+                    self.x = x;
+                }
+                self.factor(c);
+                self.stats.renewals += 1;
+                renewed = true;
+            }
+            last = r;
             assert!(
                 self.lu.solve(&mut self.res),
                 "I - dt/2 M K_- is non-singular"
