@@ -10,6 +10,8 @@ first body when there are several) and, over a time window (default 1-12 ms):
 2. drops extrema that do not alternate max/min (a plateau or noise at the
    output resolution: of two successive maxima the larger is kept, of two
    minima the smaller);
+   then drops wiggles: a pair of successive extrema closer than 10 % of the
+   median swing (a ripple on the slope, not a turn of the oscillation);
 3. half-amplitudes A_k = |theta_{k+1} - theta_k| / 2 of successive extrema
    (a slow drift of the mean cancels to first order);
 4. factor = geometric mean of the successive ratios A_{k+1}/A_k
@@ -70,9 +72,29 @@ def extrema(t, a, t0, t1):
     return out
 
 
+def drop_wiggles(ex, frac=0.1):
+    while len(ex) > 2:
+        sw = sorted(abs(ex[k + 1][2] - ex[k][2]) for k in range(len(ex) - 1))
+        med = sw[len(sw) // 2]
+        k = min(range(len(ex) - 1), key=lambda k: abs(ex[k + 1][2] - ex[k][2]))
+        if abs(ex[k + 1][2] - ex[k][2]) >= frac * med:
+            break
+        del ex[k : k + 2]
+        # re-merge non-alternating neighbours
+        out = []
+        for e in ex:
+            if out and out[-1][0] == e[0]:
+                if (e[0] == 1 and e[2] > out[-1][2]) or (e[0] == -1 and e[2] < out[-1][2]):
+                    out[-1] = e
+                continue
+            out.append(e)
+        ex = out
+    return ex
+
+
 def factor(path, t0, t1):
     t, a = read(path)
-    ex = extrema(t, a, t0, t1)
+    ex = drop_wiggles(extrema(t, a, t0, t1))
     amps = [abs(ex[k + 1][2] - ex[k][2]) / 2 for k in range(len(ex) - 1)]
     if len(amps) < 2:
         return {"file": path, "factor": None, "extrema": len(ex)}

@@ -306,8 +306,9 @@ fn history_distance(a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]) -> f64 {
 /// distance to explicit at dt = 2e-6, 1e-6, 5e-7 s: trapezoidal 1.06e-7,
 /// 2.59e-8, 7.01e-9 m (orders 2.04, 1.89); semi-implicit 1.84e-7, 8.33e-8,
 /// 3.82e-8 m (orders 1.14, 1.13); the explicit reference's own error (dt
-/// 2.5e-8 against 7.3e-8 s) is 1.9e-9 m. Newton: 7.9 / 6.0 / 4.8 updates per
-/// step on average (at most 10), final residual <= 3.1e-16 m = 1e-9 h.
+/// 2.5e-8 against 7.3e-8 s) is 1.9e-9 m. Newton (exact-stiffness Jacobian):
+/// 4.3 / 2.9 / 2.0 updates per step on average (at most 5), final residual
+/// <= 3.1e-16 m = 1e-9 h (with the clipped K_-: 7.9 / 6.0 / 4.8, at most 10).
 #[test]
 fn trapezoidal_converges_to_explicit_at_second_order() {
     let (reference, _) = node_history(MembraneCoupling::Explicit, 2.5e-8);

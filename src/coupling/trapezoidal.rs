@@ -22,13 +22,18 @@
 //!    R(X) = X - X^n - dt (U_0 + U_f)/2 - dt/4 M (F^n + F(X)) = 0      (m)
 //!    ```
 //!
-//!    by Newton-like iterations `A dX = -R(X)`, `X += dX`, from
-//!    `X = X^n + dt U^{n-1/2}`, with `A = I - dt/4 M K_-`: `K_-` the membrane
-//!    stiffness (N/m^2) symmetrised and with its positive eigenvalues clipped
-//!    (as in [`super::semi_implicit`], refreshed by the same [`RefreshRule`]).
-//!    `K_-` and the clipping only change how fast the iterations converge,
-//!    not the answer, which is set by the exact forces in `R`; the iterations
-//!    stop when `max |R| <= tolerance_cells h` (1e-9 h by default). On the
+//!    by Newton-like (chord) iterations `A dX = -R(X)`, `X += dX`, from the
+//!    predictor `X = X^n + dt U^{n-1/2}`, with `A = I - dt/4 M K`: `K` the
+//!    membrane stiffness `dF/dX` (N/m^2) at the predictor, exact
+//!    ([`crate::membrane::model::stiffness`]; renewed at the iterate if the
+//!    iterations are slow), or, with `exact_jacobian = false`, the stiffness
+//!    symmetrised and with its positive eigenvalues clipped, `K_-` (as in
+//!    [`super::semi_implicit`], refreshed by the same [`RefreshRule`]). `K`
+//!    and the clipping only change how fast the iterations converge, not the
+//!    answer, which is set by the exact forces in `R` (the clipped `K_-`
+//!    converged slowly for the soft cells: 14-22 updates, some steps
+//!    stalled); the iterations stop when `max |R| <= tolerance_cells h`
+//!    (1e-9 h by default). On the
 //!    first step (no `U_0`) the velocity is `J(Y) u^{n+1}` alone
 //!    (`R = X - X^n - dt U_f - dt/2 M (F^n + F(X))`, a local `O(dt^2)` error once);
 //! 5. spread `F^{n+1/2} = (F^n + F(X))/2` at `Y` as the correction, whose
@@ -47,7 +52,8 @@
 //! `n + 1/2`. With `J(Y) u^{n+1}` alone the step is first order.
 
 //! Per step: two fluid solves (the step and the response), one assembly of
-//! `M`, one LU factorisation of `A`, and per iteration one force evaluation,
+//! `M`, one stiffness, one product `M K` and one LU factorisation of `A`, and
+//! per iteration one force evaluation,
 //! one product with `M` and one triangular solve (no fluid solve, no assembly).
 //!
 //! `theta` (default 1/2) generalises the force to `(1 - theta) F^n + theta F(X)`
