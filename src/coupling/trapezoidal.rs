@@ -399,8 +399,8 @@ impl Trapezoidal {
             if r <= tol || updates >= self.max_iterations || !r.is_finite() {
                 break r;
             }
-            // Slow convergence (a stale or poorly clipped K_-): renew K_- at
-            // the current iterate once per step, and refactor.
+            // Slow convergence (a stale K, or a poorly clipped K_-): renew it
+            // at the current iterate once per step, and refactor.
             if !renewed && updates >= 8 && r > 0.1 * last {
                 if self.exact_jacobian {
                     self.exact_stiffness(&cell.params);
@@ -414,10 +414,7 @@ impl Trapezoidal {
                 renewed = true;
             }
             last = r;
-            assert!(
-                self.lu.solve(&mut self.res),
-                "I - dt/2 M K_- is non-singular"
-            );
+            assert!(self.lu.solve(&mut self.res), "I - c M K is non-singular");
             for (k, x) in self.x.iter_mut().enumerate() {
                 x[0] += self.res[2 * k];
                 x[1] += self.res[2 * k + 1];
