@@ -93,9 +93,23 @@ pub fn um_to_m(um: f64) -> f64 {
 pub enum MembraneCoupling {
     /// Peskin's explicit coupling: dt limited by the membrane stiffness.
     Explicit,
-    /// Linearly implicit on the Lagrangian side: dt limited by advection only.
+    /// Linearly implicit on the Lagrangian side: dt limited by advection only
+    /// (first order in dt: it damps the cell's oscillations).
     #[default]
     SemiImplicit,
+    /// Trapezoidal rule on the membrane force with midpoint transfers, solved
+    /// by Newton iterations on the exact residual: second order in dt, dt
+    /// limited by advection only. Not yet the default: at the advective dt
+    /// it still damps the centreline cell's oscillation (docs/issue11.md).
+    Trapezoidal,
+}
+
+impl MembraneCoupling {
+    /// True for the schemes that need the fluid's linear step and its
+    /// Green's-function table (the implicit ones).
+    pub fn is_implicit(self) -> bool {
+        self != MembraneCoupling::Explicit
+    }
 }
 
 /// Which regularised delta kernel to use (`ib.kernel`).
@@ -578,7 +592,7 @@ center_um = [5.0, 5.0]
         let k = e("time.membrane_coupling=implicit");
         assert_eq!(k.key, "time.membrane_coupling");
         assert!(
-            k.message.contains("`explicit` or `semi-implicit`"),
+            k.message.contains("`explicit`") && k.message.contains("`trapezoidal`"),
             "{}",
             k.message
         );

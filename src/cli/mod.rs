@@ -2,15 +2,13 @@
 //! 2 bad input (nothing was run), 3 the run diverged (outputs kept),
 //! 130 interrupted (outputs kept), 1 any other failure.
 
-use crate::config::{Config, ConfigError, MembraneCoupling, ms_to_s, s_to_ms};
+use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::Grid;
 use crate::io::{atomic_write, ensure_dir, write_json};
 use crate::presets;
-use crate::simulation::Simulation;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use std::io::Write as _;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -18,25 +16,27 @@ use std::time::Instant;
 /// (`rbcflow presets | head -1`): a broken pipe ends the output quietly.
 macro_rules! outln {
     ($($arg:tt)*) => {{
-        let _ = writeln!(std::io::stdout(), $($arg)*);
+        let _ = std::io::Write::write_fmt(&mut std::io::stdout(), format_args!("{}\n", format_args!($($arg)*)));
     }};
 }
 
 /// [`outln!`] without the newline.
 macro_rules! out {
     ($($arg:tt)*) => {{
-        let _ = write!(std::io::stdout(), $($arg)*);
+        let _ = std::io::Write::write_fmt(&mut std::io::stdout(), format_args!($($arg)*));
     }};
 }
 
 /// A line on stderr that cannot panic: a closed log pipe must not stop a run.
 macro_rules! log {
     ($($arg:tt)*) => {{
-        let _ = writeln!(std::io::stderr(), $($arg)*);
+        let _ = std::io::Write::write_fmt(&mut std::io::stderr(), format_args!("{}\n", format_args!($($arg)*)));
     }};
 }
 
+mod couplings;
 mod run;
+use couplings::bench_couplings;
 
 /// rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.
 #[derive(Parser, Debug)]
@@ -123,8 +123,9 @@ enum Command {
         /// Print one JSON object (per thread count).
         #[arg(long)]
         json: bool,
-        /// Instead: time `rbc-center-s0.481-kb100` with both membrane couplings
-        /// over this many simulated ms each (same process, same threads).
+        /// Instead: time `rbc-center-s0.481-kb100` with each membrane coupling
+        /// (explicit, semi-implicit, trapezoidal) over this many simulated ms
+        /// each, against a bare fluid step (same process, same threads).
         #[arg(long)]
         couplings_ms: Option<f64>,
     },
@@ -484,51 +485,6 @@ fn bench(
                  FFT floor (4 batched real FFTs) {ms_floor:.4} ms; ratio {ratio:.2}{vs}"
             );
         }
-    }
-    Ok(0)
-}
-
-/// Wall seconds per simulated ms of the headline cell with both couplings.
-fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32> {
-    if !(ms > 0.0 && ms.is_finite()) {
-        return Err(CliError::Input("--couplings-ms must be positive".into()).into());
-    }
-    let pool = thread_pool(Some(threads))?;
-    let mut rows = vec![];
-    for (coupling, kind) in [
-        ("explicit", MembraneCoupling::Explicit),
-        ("semi-implicit", MembraneCoupling::SemiImplicit),
-    ] {
-        let mut cfg = presets::get("rbc-center-s0.481-kb100").expect("preset exists");
-        cfg.time.membrane_coupling = kind;
-        cfg.time.end_ms = ms;
-        cfg.time.output_every_ms = ms;
-        let (dt, per_ms) = pool.install(|| -> Result<(f64, f64)> {
-            let mut sim = Simulation::new(cfg)?;
-            let t0 = Instant::now();
-            while sim.time < ms_to_s(ms) - 0.5 * sim.dt() {
-                sim.step().map_err(anyhow::Error::msg)?;
-            }
-            Ok((sim.dt(), t0.elapsed().as_secs_f64() / s_to_ms(sim.time)))
-        })?;
-        rows.push((coupling, dt, per_ms));
-    }
-    let ratio = rows[0].2 / rows[1].2;
-    if json {
-        outln!(
-            "{}",
-            serde_json::json!({
-                "case": "rbc-center-s0.481-kb100", "simulated_ms": ms, "threads": threads,
-                "explicit_dt_s": rows[0].1, "explicit_wall_s_per_ms": rows[0].2,
-                "semi_implicit_dt_s": rows[1].1, "semi_implicit_wall_s_per_ms": rows[1].2,
-                "speedup": ratio,
-            })
-        );
-    } else {
-        for (c, dt, p) in &rows {
-            outln!("{c:14} dt = {dt:.4e} s: {p:.3} wall s per simulated ms");
-        }
-        outln!("semi-implicit speed-up: {ratio:.2}x");
     }
     Ok(0)
 }

@@ -10,7 +10,7 @@ use crate::config::{Config, s_to_ms};
 use crate::io::{IoError, OutputDir, Recorder, atomic_write, write_json, write_profile};
 use crate::simulation::{Provenance, RunStatus, SimError, Simulation, Summary};
 use anyhow::Result;
-use std::io::{IsTerminal, Write as _};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
