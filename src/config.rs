@@ -149,8 +149,12 @@ pub enum ParticleCoupling {
     /// The momentum-conserving rigid projection after each fluid step
     /// (Patankar); the implicit viscous step smears the body over about
     /// `sqrt(K)` cells, `K = mu dt / (rho h^2)`.
-    #[default]
     Projection,
+    /// The rigid constraint: marker forces and rigid motion solved with the
+    /// exact step mobility (Kallemov et al. 2016), so the end-of-step
+    /// velocity is rigid at the markers and divergence-free.
+    #[default]
+    Constraint,
 }
 
 /// `[case]`: a name for the run (used for the default output folder).
@@ -264,8 +268,6 @@ pub struct IbSection {
     pub kernel: KernelKind,
 }
 
-
-
 /// `[output]`: what is written besides the histories.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
@@ -356,7 +358,8 @@ pub struct ParticleConfig {
     /// "free" or "horizontal" (x-translation and rotation only).
     #[serde(default)]
     pub motion: Motion,
-    /// "projection": the rigid projection after each fluid step.
+    /// "constraint" (default): the rigid constraint solved with the step
+    /// mobility; "projection": the rigid projection after each fluid step.
     #[serde(default)]
     pub coupling: ParticleCoupling,
 }

@@ -8,10 +8,12 @@
 
 use crate::config::{
     CellConfig, Config, ConfigError, InitialShape, KernelKind, MembraneCoupling, ParticleConfig,
-    ShapeKind, config_error, finite, in_range, ms_to_s, paper, positive, s_to_ms, whole_cells,
+    ParticleCoupling, ShapeKind, config_error, finite, in_range, ms_to_s, paper, positive, s_to_ms,
+    whole_cells,
 };
 use crate::coupling::{
-    CellCoupling, GreenMobility, ProjectionCoupling, StepMobility, explicit_stable_dt,
+    CellCoupling, ConstraintCoupling, GreenMobility, ParticleScheme, ProjectionCoupling,
+    StepMobility, explicit_stable_dt,
 };
 use crate::fluid::{FluidParams, FluidSolver, FluidState, body_force_for_u_max, poiseuille_u_max};
 use crate::grid::Grid;
@@ -22,7 +24,8 @@ use crate::rigid::{Particle, Shape};
 use serde::Serialize;
 
 /// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
-/// particle coupled by the rigid projection (an accuracy limit).
+/// particle coupled by the rigid projection (an accuracy limit; the rigid
+/// constraint has none: its step is limited by advection only).
 pub const PARTICLE_MAX_K: f64 = 20.0;
 
 /// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
@@ -114,7 +117,11 @@ pub fn dt_limits(
             false,
         ));
     }
-    if !particles.is_empty() {
+    let projected = config
+        .particles
+        .iter()
+        .any(|p| p.coupling == ParticleCoupling::Projection);
+    if !particles.is_empty() && projected {
         // The implicit viscous step smears a projected particle over about
         // sqrt(K) cells, K = mu dt / (rho h^2). Measured on
         // particle-center-elliptic: at K = 82 the oscillation about the
@@ -210,7 +217,7 @@ pub struct Model {
     /// Rigid particles.
     pub particles: Vec<Particle>,
     /// Their couplings, one per particle.
-    pub particle_couplings: Vec<ProjectionCoupling>,
+    pub particle_couplings: Vec<ParticleScheme>,
     /// The linear step from rest and its Green's-function table, where an
     /// implicit coupling needs them.
     pub linear: Option<(StepMobility, GreenMobility)>,
@@ -248,20 +255,33 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
     let state = FluidState::at_rest(&grid);
     let kind = config.time.membrane_coupling;
     let cell_couplings: Vec<CellCoupling> = cells.iter().map(|_| CellCoupling::new(kind)).collect();
-    let linear = (kind == MembraneCoupling::SemiImplicit && !cells.is_empty()).then(|| {
-        let widest = cells
-            .iter()
-            .map(|c| geometry::perimeter(&c.nodes))
-            .fold(0.0, f64::max);
-        let w = GreenMobility::half_width_for(&grid, widest);
+    let particle_couplings: Vec<ParticleScheme> = config
+        .particles
+        .iter()
+        .map(|p| match p.coupling {
+            ParticleCoupling::Projection => ParticleScheme::Projection(ProjectionCoupling::new()),
+            ParticleCoupling::Constraint => {
+                ParticleScheme::Constraint(ConstraintCoupling::new(kernel))
+            }
+        })
+        .collect();
+    // The Green's table must cover every implicit body: the semi-implicit
+    // cells (by perimeter) and the constrained particles (by diameter).
+    let semi_cells = kind == MembraneCoupling::SemiImplicit && !cells.is_empty();
+    let cell_width = cells
+        .iter()
+        .filter(|_| semi_cells)
+        .map(|c| GreenMobility::half_width_for(&grid, geometry::perimeter(&c.nodes)));
+    let particle_width = particles
+        .iter()
+        .zip(&particle_couplings)
+        .filter(|(_, k)| k.needs_mobility())
+        .map(|(p, _)| ConstraintCoupling::table_half_width(&grid, &p.shape));
+    let linear = cell_width.chain(particle_width).max().map(|w| {
         let mut linear = StepMobility::of(&solver);
         let green = GreenMobility::new(&grid, &mut linear, w);
         (linear, green)
     });
-    let particle_couplings = particles
-        .iter()
-        .map(|_| ProjectionCoupling::new())
-        .collect();
     Ok(Model {
         config,
         derived,

@@ -8,8 +8,7 @@
 
 use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
 use crate::coupling::{
-    CellCoupling, Coupling, ForceDensity, GreenMobility, ProjectionCoupling, StepContext,
-    StepMobility,
+    CellCoupling, Coupling, ForceDensity, GreenMobility, ParticleScheme, StepContext, StepMobility,
 };
 use crate::diagnostics::{cell_row, particle_outline, particle_row};
 use crate::fluid::{FluidSolver, FluidState, divergence_max, mean_profile};
@@ -102,6 +101,13 @@ pub struct Summary {
     /// Set when a cell's kernel support reached a wall.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall_note: Option<String>,
+    /// Smallest gap between a particle's outline and a wall over the run (um).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_wall_gap_um: Option<f64>,
+    /// Set when that gap fell below 2h (the wall repulsion may then have
+    /// decided where the particle went).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_wall_warning: Option<String>,
 }
 
 /// A resolved, ready-to-run simulation.
@@ -125,13 +131,15 @@ pub struct Simulation {
     /// Rigid particles.
     pub particles: Vec<Particle>,
     cell_couplings: Vec<CellCoupling>,
-    particle_couplings: Vec<ProjectionCoupling>,
+    particle_couplings: Vec<ParticleScheme>,
     /// The linear step from rest (implicit couplings only).
     linear: Option<StepMobility>,
     /// Its Green's functions, for the step mobility.
     green: Option<GreenMobility>,
     /// Force density of the step, then of the correction (N/m^3).
     force: ForceDensity,
+    /// Smallest particle-wall gap seen so far (m).
+    min_wall_gap: f64,
 }
 
 impl Simulation {
@@ -155,12 +163,24 @@ impl Simulation {
             particle_couplings: m.particle_couplings,
             linear,
             green,
+            min_wall_gap: f64::INFINITY,
         })
     }
 
     /// The time step (s), the one the fluid solver is factored for.
     pub fn dt(&self) -> f64 {
         self.solver.dt()
+    }
+
+    /// The couplings of the particles, in the order of [`Simulation::particles`].
+    pub fn particle_couplings(&self) -> &[ParticleScheme] {
+        &self.particle_couplings
+    }
+
+    /// Smallest gap (m) between a particle's outline and a wall seen so far
+    /// (infinite without particles or walls).
+    pub fn min_wall_gap(&self) -> f64 {
+        self.min_wall_gap
     }
 
     /// The couplings of the cells, in the order of [`Simulation::cells`].
@@ -286,6 +306,9 @@ impl Simulation {
         {
             k.finish(p, &cx, &mut self.state)
                 .map_err(|e| particle_err(i, e))?;
+            if let Some(g) = p.wall_gaps(&self.grid) {
+                self.min_wall_gap = self.min_wall_gap.min(g[0]).min(g[1]);
+            }
         }
         self.time += dt;
         Ok(())
@@ -456,6 +479,18 @@ impl Simulation {
                 .cell_couplings
                 .iter()
                 .find_map(|k| k.wall_note().map(str::to_string)),
+            min_wall_gap_um: self
+                .min_wall_gap
+                .is_finite()
+                .then_some(self.min_wall_gap * 1e6),
+            particle_wall_warning: (self.min_wall_gap < 2.0 * self.grid.h).then(|| {
+                format!(
+                    "a particle came {:.4} um from a wall, under 2h = {:.4} um: the wall \
+                     repulsion acted, so the particle's path there is not the fluid's alone",
+                    self.min_wall_gap * 1e6,
+                    2e6 * self.grid.h
+                )
+            }),
         }
     }
 }

@@ -24,6 +24,9 @@
 //! | explicit IB (Peskin) | cell | [`membrane::CellCoupling`] |
 //! | semi-implicit membrane step | cell | [`semi_implicit`], through [`membrane`] |
 //! | rigid projection (Patankar) | particle | [`projection`] |
+//! | rigid constraint (Kallemov et al.) | particle | [`constraint`] |
+//!
+//! A particle's scheme is chosen per particle ([`ParticleScheme`]).
 //!
 //! and their shared operators: the step mobility `M = J B S` and the explicit
 //! stability estimate ([`mobility`]), the Green's-function table that
@@ -32,16 +35,20 @@
 //! `membrane/` and `rigid/` hold the mechanics only and know nothing of the
 //! fluid; this layer joins them to `fluid/` through `ib/`.
 
+pub mod constraint;
 pub mod green;
 pub mod membrane;
 pub mod mobility;
 pub mod projection;
+pub mod rigid_scheme;
 pub mod semi_implicit;
 
+pub use constraint::{ConstraintCoupling, MarkerLayout};
 pub use green::GreenMobility;
 pub use membrane::CellCoupling;
 pub use mobility::{StepMobility, explicit_stable_dt};
 pub use projection::{ProjectionCoupling, RigidProjector, smoothed_indicator};
+pub use rigid_scheme::ParticleScheme;
 pub use semi_implicit::{RefreshRule, SemiImplicit};
 
 use crate::fluid::FluidState;
