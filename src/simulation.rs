@@ -177,6 +177,12 @@ impl Simulation {
         &self.particle_couplings
     }
 
+    /// The couplings of the particles, mutably (to change a scheme's
+    /// parameters before the run, e.g. a marker layout in a calibration).
+    pub fn particle_couplings_mut(&mut self) -> &mut [ParticleScheme] {
+        &mut self.particle_couplings
+    }
+
     /// Smallest gap (m) between a particle's outline and a wall seen so far
     /// (infinite without particles or walls).
     pub fn min_wall_gap(&self) -> f64 {

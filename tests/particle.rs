@@ -1,41 +1,45 @@
-//! Rigid particles (fictitious domain / rigid projection) against known
-//! answers (MODEL.md sections 5 and 7): a disk in simple shear turns at
-//! `-G/2`, an ellipse tumbles with Jeffery's period, the horizontal mode keeps
-//! the height, a free particle in Poiseuille flow stays sane.
+//! Rigid particles coupled by the rigid constraint (the default, `coupling =
+//! "constraint"`, `coupling::constraint`) against known answers (MODEL.md
+//! sections 5 and 7): an ellipse tumbles with Jeffery's period, a disk in
+//! shear turns at `-G/2` less the walls' confinement correction, a
+//! constrained step leaves the field divergence-free and the multiplier
+//! force- and torque-free, the horizontal mode keeps the height exactly.
+//! (The rigid projection's tests are in `particle_projection.rs`.)
 //!
-//! All runs are at low Reynolds number `Re = rho G a^2 / mu` and use the
-//! scale-freeness of Stokes flow: lengths in um, a small grid, a step a small
-//! fraction of the shear time `1/G`.
+//! Stokes-like runs (`Re = rho G a^2 / mu` of order 1e-3) at the default
+//! time step (the advective limit), which the constraint allows: the
+//! viscous number `K = mu dt / (rho h^2)` is in the hundreds here.
 
 use rbcflow::config::Config;
+use rbcflow::coupling::MarkerLayout;
+use rbcflow::fluid::divergence_max;
 use rbcflow::simulation::Simulation;
 use std::f64::consts::PI;
-use std::time::Instant;
 
 const RHO: f64 = 1000.0;
 const MU: f64 = 1e-3;
 
-/// Simple shear (Couette, top wall +U, bottom -U, no pressure gradient) in an
-/// `l_um x h_um` channel with `cells_per_um`, one particle (`particle` is the
-/// body of a `[[particle]]` table), shear rate `g` (1/s), step `dt` (s). The
-/// fluid starts on the exact linear profile `u = G (y - H/2)` when
-/// `linear_start`, else at rest.
-#[allow(clippy::too_many_arguments)] // a test fixture: each argument is one physical knob
-fn couette(
+/// Couette flow (walls at `+-u_wall`) in an `l_um x h_um` channel at
+/// `cells_per_um`, one `[[particle]]` body `particle`, the default dt unless
+/// `dt_ms` is given; the fluid starts on the linear profile.
+fn couette(l_um: f64, h_um: f64, cells_per_um: f64, u_wall: f64, particle: &str) -> Simulation {
+    couette_dt(l_um, h_um, cells_per_um, u_wall, particle, None)
+}
+
+/// [`couette`] with the step `dt_ms` (ms) given, or the default.
+fn couette_dt(
     l_um: f64,
     h_um: f64,
     cells_per_um: f64,
-    g: f64,
-    dt: f64,
+    u_wall: f64,
     particle: &str,
-    linear_start: bool,
-    advection: bool,
+    dt_ms: Option<f64>,
 ) -> Simulation {
-    let u_wall = 0.5 * g * h_um * 1e-6;
+    let dt_line = dt_ms.map_or(String::new(), |d| format!("dt_ms = {d:e}"));
     let text = format!(
         r#"
 [case]
-name = "particle-test"
+name = "constraint-test"
 [channel]
 length_um = {l_um}
 height_um = {h_um}
@@ -46,26 +50,22 @@ viscosity_pa_s = {MU}
 pressure_gradient_pa_m = 0.0
 top_wall_velocity_m_s = {u_wall:e}
 bottom_wall_velocity_m_s = {neg:e}
-advection = {advection}
+advection = false
 [time]
-dt_ms = {dt_ms:e}
+{dt_line}
 end_ms = 1.0e6
 output_every_ms = 1.0e6
 [[particle]]
 {particle}
 "#,
-        neg = -u_wall,
-        dt_ms = dt * 1e3
+        neg = -u_wall
     );
     let cfg = Config::from_toml_with_overrides(&text, &[]).expect("valid config");
     let mut sim = Simulation::new(cfg).unwrap_or_else(|e| panic!("simulation builds: {e}"));
     let (h, height) = (sim.grid.h, sim.grid.ly());
-    if !linear_start {
-        return sim;
-    }
+    let g = 2.0 * u_wall / height;
     for j in 0..sim.grid.ny {
-        let y = (j as f64 + 0.5) * h;
-        let u = g * (y - 0.5 * height);
+        let u = g * ((j as f64 + 0.5) * h - 0.5 * height);
         for i in 0..sim.grid.nx {
             *sim.state.u.at_mut(i, j) = u;
         }
@@ -73,235 +73,237 @@ output_every_ms = 1.0e6
     sim
 }
 
-/// Disk of radius `a_um` at the centre of a square `h_um` channel in shear
-/// `g`; run `t_end` (s); return `omega / (-G/2)` averaged over the last 10%.
-fn disk_rotation(
-    h_um: f64,
-    a_um: f64,
-    cells_per_um: f64,
-    g: f64,
-    dt: f64,
-    t_end: f64,
-    linear_start: bool,
-) -> f64 {
-    let p = format!(
-        "shape = \"disk\"\nradius_um = {a_um}\ncenter_um = [{c}, {c}]\nangle_deg = 0.0\nmotion = \"free\"",
-        c = 0.5 * h_um
-    );
-    let mut sim = couette(h_um, h_um, cells_per_um, g, dt, &p, linear_start, true);
-    let n = (t_end / dt).ceil() as usize;
-    let (mut sum, mut cnt) = (0.0, 0);
-    for k in 0..n {
-        sim.step().expect("step");
-        if k >= n - n / 10 {
-            sum += sim.particles[0].omega;
-            cnt += 1;
-        }
-    }
-    sum / cnt as f64 / (-0.5 * g)
+fn set_layout(sim: &mut Simulation, layout: MarkerLayout) {
+    sim.particle_couplings_mut()[0]
+        .constraint_mut()
+        .expect("a constraint particle")
+        .set_layout(layout);
 }
 
-/// Time of the first crossing of `theta` down through `level` by linear interpolation.
+/// Time of the first crossing of `theta` down through `level` (linear interpolation).
 fn crossing(ts: &[f64], th: &[f64], level: f64) -> Option<f64> {
     (1..th.len())
         .find(|&k| th[k - 1] > level && th[k] <= level)
         .map(|k| ts[k - 1] + (ts[k] - ts[k - 1]) * (th[k - 1] - level) / (th[k - 1] - th[k]))
 }
 
-/// Ellipse `a x b` (um) at the centre of an `l_um x h_um` channel in shear
-/// `g`; returns the measured period over Jeffery's: the time from
-/// `theta = -pi/2` to `-pi` (a quarter period, by the symmetry of Jeffery's
-/// orbit) times four.
-#[allow(clippy::too_many_arguments)]
-fn jeffery_ratio(l_um: f64, h_um: f64, a: f64, b: f64, cells_per_um: f64, g: f64, dt: f64) -> f64 {
+/// The 2:1 ellipse (semi-axes 1.5 / 0.75 um) at the centre of a 40 x 20 um
+/// channel, walls at +-0.01 m/s (G = 1000 1/s), at `cells_per_um`, default
+/// dt; returns the measured period over Jeffery's `2 pi (a^2 + b^2) / (a b G)`:
+/// four times the time from `theta = -pi/2` to `-pi`.
+fn jeffery_ratio(cells_per_um: f64, layout: Option<MarkerLayout>) -> f64 {
+    jeffery_ratio_in(1.0, cells_per_um, layout)
+}
+
+/// [`jeffery_ratio`] in a channel `scale` times larger (same shear rate).
+fn jeffery_ratio_in(scale: f64, cells_per_um: f64, layout: Option<MarkerLayout>) -> f64 {
+    let (a, b) = (1.5, 0.75);
+    let (u_wall, l, hh) = (0.01 * scale, 40.0 * scale, 20.0 * scale);
     let p = format!(
-        "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{cx}, {cy}]\nangle_deg = 0.0\nmotion = \"free\"",
-        cx = 0.5 * l_um,
-        cy = 0.5 * h_um
+        "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{}, {}]\nmotion = \"free\"",
+        0.5 * l,
+        0.5 * hh
     );
-    let mut sim = couette(l_um, h_um, cells_per_um, g, dt, &p, true, false);
+    let mut sim = couette(l, hh, cells_per_um, u_wall, &p);
+    if let Some(lay) = layout {
+        set_layout(&mut sim, lay);
+    }
+    let g = 2.0 * u_wall / (hh * 1e-6);
     let t_j = 2.0 * PI * (a * a + b * b) / (a * b * g);
     let (mut ts, mut th) = (vec![0.0], vec![sim.particles[0].angle]);
-    while sim.time < 1.0 * t_j && sim.particles[0].angle > -PI - 0.05 {
+    while sim.time < t_j && sim.particles[0].angle > -PI - 0.05 {
         sim.step().expect("step");
         ts.push(sim.time);
         th.push(sim.particles[0].angle);
     }
     let t1 = crossing(&ts, &th, -0.5 * PI).expect("reached -pi/2");
     let t2 = crossing(&ts, &th, -PI).expect("reached -pi");
-    4.0 * (t2 - t1) / t_j
+    let r = 4.0 * (t2 - t1) / t_j;
+    eprintln!(
+        "Jeffery, channel x{scale}, {cells_per_um} cells/um, dt = {:.4e} s, layout {:?}: T/T_J = {r:.5}",
+        sim.dt(),
+        layout.unwrap_or_default()
+    );
+    r
 }
 
-/// Step `dt` (s) at the viscous number `K = mu dt / (rho h^2)` for `cells_per_um`.
-///
-/// The rigid projection follows an implicit (Crank–Nicolson) viscous step
-/// over the whole box, which relaxes the velocity inside the particle over
-/// about `sqrt(K)` cells before the projection restores it: the body is
-/// smeared by `O(sqrt(mu dt / rho))`, which made an ellipse tumble 7% fast at
-/// `K = 8` (and it grows with `K`). The accuracy tests keep `K` small.
-fn dt_for(cells_per_um: f64, k: f64) -> f64 {
-    let h = 1e-6 / cells_per_um;
-    k * RHO * h * h / MU
+/// Measured at the default layout (spacing 1.5 h, no offset; see
+/// `docs/issue10.md`): T/T_J = 1.0189 here (6.4 cells/um, dt = 1.25e-5 s,
+/// K = 512; 1.0566 at 3.2 cells/um, 1.0141 at 12.8); in a channel twice as
+/// large (same G) 1.0011, so most of the 1.9 % is the walls' confinement.
+/// The bound is the issue's 2 %.
+#[test]
+fn ellipse_tumbles_with_jeffery_period() {
+    let e = (jeffery_ratio(6.4, None) - 1.0).abs();
+    assert!(e < 0.02, "error {e}");
 }
 
-/// Disk (radius 1 um, H/d = 8) in Couette flow, Re = 0.01, K = DISK_K.
-fn disk_case(cells_per_um: f64) -> f64 {
-    disk_case_in(16.0, cells_per_um)
+/// The same in a channel twice as large (80 x 40 um, walls at +-0.02 m/s,
+/// the same G): the confinement is about 4x smaller.
+#[test]
+#[ignore]
+fn ellipse_tumbles_with_jeffery_period_wide_channel() {
+    let e = (jeffery_ratio_in(2.0, 6.4, None) - 1.0).abs();
+    assert!(e < 0.005, "error {e}");
 }
 
-/// Viscous number of the disk runs: the projection smears the body over
-/// about `sqrt(K)` cells, so it is kept small.
-const DISK_K: f64 = 0.5;
+/// The calibration of the marker layout (run by hand; see `docs/issue10.md`).
+#[test]
+#[ignore]
+fn calibrate_marker_offset() {
+    for (scale, cpu) in [(1.0, 3.2), (1.0, 6.4), (1.0, 12.8), (2.0, 6.4)] {
+        jeffery_ratio_in(scale, cpu, None);
+    }
+    for o in [-0.25, 0.25] {
+        let lay = MarkerLayout {
+            spacing_h: 1.5,
+            offset_h: o,
+        };
+        jeffery_ratio_in(1.0, 6.4, Some(lay));
+        disk_rotation_at(16.0, 5.0, Some(lay), None);
+        disk_rotation_at(32.0, 5.0, Some(lay), None);
+    }
+}
 
-/// A disk of radius 1 um at the centre of an `h_um x h_um` Couette box,
-/// Re = rho G a^2 / mu = 0.01, K = DISK_K; returns omega / (-G/2).
-fn disk_case_in(h_um: f64, cells_per_um: f64) -> f64 {
+/// A disk of radius 1 um (5 cells at 5 cells/um) at the centre of an
+/// `h_um x h_um` Couette box, Re = rho G a^2 / mu = 0.01, default dt, run
+/// 1.5 viscous times `rho H^2 / mu`; returns `omega / (-G/2)` averaged over
+/// the last 10 % of the steps.
+fn disk_rotation(h_um: f64) -> f64 {
+    disk_rotation_at(h_um, 5.0, None, None)
+}
+
+/// [`disk_rotation`] at `cpu` cells/um, the marker layout `layout`, the step `dt_ms`.
+fn disk_rotation_at(h_um: f64, cpu: f64, layout: Option<MarkerLayout>, dt_ms: Option<f64>) -> f64 {
     let (a_um, re) = (1.0, 0.01);
     let g = re * MU / (RHO * (a_um * 1e-6f64).powi(2));
+    let u_wall = 0.5 * g * h_um * 1e-6;
+    let p = format!(
+        "shape = \"disk\"\nradius_um = {a_um}\ncenter_um = [{c}, {c}]\nmotion = \"free\"",
+        c = 0.5 * h_um
+    );
+    let mut sim = couette_dt(h_um, h_um, cpu, u_wall, &p, dt_ms);
+    if let Some(lay) = layout {
+        set_layout(&mut sim, lay);
+    }
     let tau = RHO * (h_um * 1e-6f64).powi(2) / MU;
-    let t = Instant::now();
-    let r = disk_rotation(
-        h_um,
-        a_um,
-        cells_per_um,
-        g,
-        dt_for(cells_per_um, DISK_K),
-        1.5 * tau,
-        true,
-    );
+    let n = (1.5 * tau / sim.dt()).ceil() as usize;
+    let (mut sum, mut cnt) = (0.0, 0);
+    for k in 0..n {
+        sim.step().expect("step");
+        if std::env::var("DISK_TRACE").is_ok() && k % (n / 20).max(1) == 0 {
+            let q = &sim.particles[0];
+            eprintln!(
+                "  t/tau {:.3} omega/(-G/2) {:.5} angle {:.4} centre {:?}",
+                sim.time / tau,
+                q.omega / (-0.5 * g),
+                q.angle,
+                q.center
+            );
+        }
+        if k >= n - n / 10 {
+            sum += sim.particles[0].omega;
+            cnt += 1;
+        }
+    }
+    let r = sum / cnt as f64 / (-0.5 * g);
+    let om = |q: &Simulation| q.particles[0].omega / (-0.5 * g);
+    let o1 = om(&sim);
+    sim.step().expect("step");
     eprintln!(
-        "disk a = {} h, H/d = {}, Re = {re}: omega/(-G/2) = {r:.5} ({:.2} s)",
-        a_um * cells_per_um,
+        "disk H/d = {}, {cpu} cells/um, dt {:.3e}, {:?}: omega/(-G/2) = {r:.5} (last two {o1:.5} {:.5})",
         h_um / (2.0 * a_um),
-        t.elapsed().as_secs_f64()
+        sim.dt(),
+        layout.unwrap_or_default(),
+        om(&sim)
     );
     r
 }
 
-/// With the rigid projection at K = 0.5, measured (H/d = 8): 0.99773 at
-/// a = 1.5 h, 0.99608 at a = 3 h; the walls' confinement correction alone is
-/// about 0.65 % here (next test). (The removed carried-multiplier coupling
-/// gave 0.9902 and 0.9935, shrinking towards the confined value with h; the
-/// projection's smearing hides that trend, so no order is claimed here.)
+/// The walls slow the disk by a confinement correction `c (d/H)^2`; fitted
+/// to H/d = 8 and 16 and extrapolated to an unbounded fluid, the rate is
+/// -G/2. Measured at the default layout: lags 1.124 % (H/d = 8) and 0.475 %
+/// (H/d = 16), c = 0.554, unconfined 0.9974 (0.26 % slow); the bound is the
+/// issue's 2 %. (At marker spacing 2 h the rate wobbles by +-2.5 % as the
+/// 16 markers turn over the grid, and the unconfined value is 0.986.)
 #[test]
-fn disk_in_shear_turns_at_half_the_shear_rate() {
-    let (r1, r2) = (disk_case(1.5), disk_case(3.0));
-    let (e1, e2) = ((r1 - 1.0).abs(), (r2 - 1.0).abs());
-    assert!(e1 < 0.01 && e2 < 0.01, "errors {e1} {e2}");
-}
-
-/// The remaining lag is the walls' confinement correction, not a numerical
-/// error: it scales as (d/H)^2 (measured 2.9 %, 0.65 %, 0.19 % at H/d = 4, 8,
-/// 16 with a = 3h), and the unconfined extrapolation is -G/2 within 0.1 %.
-#[test]
-fn disk_lag_is_the_confinement_correction() {
-    let d: Vec<f64> = [8.0, 16.0, 32.0]
+fn disk_turns_at_half_the_shear_rate_after_confinement() {
+    let d: Vec<f64> = [16.0, 32.0]
         .iter()
-        .map(|&h| 1.0 - disk_case_in(h, 3.0))
+        .map(|&h| 1.0 - disk_rotation(h))
         .collect();
-    assert!(d[0] > d[1] && d[1] > d[2] && d[2] > 0.0, "lags {d:?}");
-    for w in d.windows(2) {
-        let q = w[0] / w[1];
-        assert!(
-            (2.5..6.0).contains(&q),
-            "lag ratio {q} (4 for (d/H)^2), lags {d:?}"
-        );
-    }
-    // 1 - c (d/H)^2 fitted to H/d = 8 and 16, extrapolated to H -> infinity.
-    let c = (d[1] - d[2]) / (1.0 / 64.0 - 1.0 / 256.0);
-    let unconfined = 1.0 - d[2] + c / 256.0;
-    assert!((unconfined - 1.0).abs() < 1e-3, "unconfined {unconfined}");
+    assert!(d[0] > d[1] && d[1] > 0.0, "lags {d:?}");
+    let c = (d[0] - d[1]) / (1.0 / 64.0 - 1.0 / 256.0);
+    let unconfined = 1.0 - d[1] + c / 256.0;
+    eprintln!("lags {d:?}, c = {c:.4}, unconfined {unconfined:.5}");
+    assert!((unconfined - 1.0).abs() < 0.02, "unconfined {unconfined}");
 }
 
-#[test]
-#[ignore]
-fn disk_in_shear_fine_grid() {
-    let e = (disk_case(12.0) - 1.0).abs();
-    assert!(e < 0.01, "error {e}");
-}
-
-/// Ellipse 2 x 1 um (aspect ratio 2) at the centre of a 24 x 24 um box
-/// (H / 2a = 6), Re = rho G a^2 / mu = 0.1 with the advection term off
-/// (Stokes, as Jeffery; with it on the period is ~1.5% longer at Re = 0.1), K = 0.5.
-fn ellipse_case(cells_per_um: f64) -> f64 {
-    ellipse_case_at(cells_per_um, 0.5, 0.1)
-}
-
-/// [`ellipse_case`] at the viscous number `k`.
-fn ellipse_case_at(cells_per_um: f64, k: f64, re: f64) -> f64 {
-    let (a, b, l) = (2.0, 1.0, 24.0);
-    let g = re * MU / (RHO * (a * 1e-6f64).powi(2));
-    let t = Instant::now();
-    let r = jeffery_ratio(l, l, a, b, cells_per_um, g, dt_for(cells_per_um, k));
-    eprintln!(
-        "ellipse b = {} h, K = {k}, Re = {re}: T/T_Jeffery = {r:.5} ({:.2} s)",
-        b * cells_per_um,
-        t.elapsed().as_secs_f64()
-    );
-    r
-}
-
-#[test]
-#[ignore]
-fn explore_jeffery_vs_k() {
-    for (k, re) in [
-        (0.5, 0.1),
-        (2.0, 0.1),
-        (8.0, 0.1),
-        (8.0, 0.02),
-        (32.0, 0.02),
-    ] {
-        ellipse_case_at(4.0, k, re);
-    }
-}
-
-#[test]
-fn ellipse_in_shear_tumbles_with_jeffery_period() {
-    let e1 = (ellipse_case(3.0) - 1.0).abs();
-    let e2 = (ellipse_case(4.0) - 1.0).abs();
-    assert!(e1 < 0.05 && e2 < 0.05, "errors {e1} {e2}");
-    assert!(e2 < e1, "errors {e1} -> {e2}");
-}
-
-#[test]
-#[ignore]
-fn ellipse_in_shear_fine_grid() {
-    let e = (ellipse_case(6.0) - 1.0).abs();
-    assert!(e < 0.03, "error {e}");
-}
-
-/// Poiseuille flow (u_max = 0.01 m/s) from rest in a 30 x 10 um channel,
-/// `cells_per_um`, one particle, K = 2.
-fn poiseuille(particle: &str, cells_per_um: f64) -> Simulation {
+/// Poiseuille flow (u_max = 0.01 m/s, fluid at rest at first) in a 30 x 10
+/// um channel at 3.2 cells/um, one particle, default dt.
+fn poiseuille(particle: &str) -> Simulation {
     let text = format!(
         r#"
 [case]
-name = "particle-poiseuille"
+name = "constraint-poiseuille"
 [channel]
 length_um = 30.0
 height_um = 10.0
-cells_per_um = {cells_per_um}
+cells_per_um = 3.2
 [fluid]
 density_kg_m3 = {RHO}
 viscosity_pa_s = {MU}
 max_velocity_m_s = 0.01
 [time]
-dt_ms = {dt_ms:e}
 end_ms = 1.0e6
 output_every_ms = 1.0e6
 [[particle]]
 {particle}
-"#,
-        dt_ms = dt_for(cells_per_um, 2.0) * 1e3
+"#
     );
     let cfg = Config::from_toml_with_overrides(&text, &[]).expect("valid config");
     Simulation::new(cfg).expect("simulation builds")
 }
 
+/// After every constrained step: the field is divergence-free to rounding,
+/// rigid at the markers, and (free) the multiplier has no net force or
+/// torque. Measured: relative divergence ~1e-15, sum |lambda| ratio ~1e-15,
+/// rigidity residual ~1e-13 u_max (see `docs/issue10.md`).
+#[test]
+fn constrained_step_is_divergence_free_rigid_and_force_free() {
+    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 4.5]\nangle_deg = 20.0\nmotion = \"free\"";
+    let mut sim = poiseuille(p);
+    let u_max = 0.01;
+    let (mut div, mut fr, mut rig) = (0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..60 {
+        sim.step().expect("step");
+        let h = sim.grid.h;
+        div = div.max(divergence_max(&sim.grid, &sim.state.u, &sim.state.v) * h / u_max);
+        let k = sim.particle_couplings()[0]
+            .constraint()
+            .expect("constraint");
+        let r = k.last().expect("solved");
+        let scale: f64 = k.lambda().iter().map(|l| l[0].abs() + l[1].abs()).sum();
+        let arm = sim.particles[0].shape.bounding_radius();
+        fr = fr
+            .max((r.lambda_force[0] - r.wall_force[0]).abs() / scale)
+            .max((r.lambda_force[1] - r.wall_force[1]).abs() / scale)
+            .max(r.lambda_torque.abs() / (scale * arm));
+        rig = rig.max(k.rigidity_residual(&sim.grid, &sim.state) / u_max);
+        assert!(sim.health().is_none(), "{:?}", sim.health());
+    }
+    eprintln!("divergence {div:e}, net lambda {fr:e}, rigidity {rig:e}");
+    assert!(div < 1e-10, "relative divergence {div:e}");
+    assert!(fr < 1e-12, "net force/torque of lambda {fr:e}");
+    assert!(rig < 1e-9, "rigidity residual {rig:e}");
+    let q = &sim.particles[0];
+    assert!(q.velocity[0] > 0.0 && q.velocity[0] < u_max);
+}
+
 #[test]
 fn horizontal_mode_keeps_the_height_exactly() {
     let p = "shape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [8.0, 3.5]\nangle_deg = 45.0\nmotion = \"horizontal\"";
-    let mut sim = poiseuille(p, 4.0);
+    let mut sim = poiseuille(p);
     let (y0, x0, th0) = (
         sim.particles[0].center[1],
         sim.particles[0].x_unwrapped,
@@ -314,11 +316,17 @@ fn horizontal_mode_keeps_the_height_exactly() {
         assert_eq!(
             q.center[1].to_bits(),
             y0.to_bits(),
-            "height changed to {}",
+            "height {}",
             q.center[1]
         );
         assert_eq!(q.velocity[1], 0.0);
-        assert!(sim.health().is_none(), "{:?}", sim.health());
+        let r = sim.particle_couplings()[0]
+            .constraint()
+            .and_then(|k| k.last())
+            .expect("solved");
+        // The x force and the torque of lambda vanish; its y force holds the height.
+        let scale = r.lambda_force[1].abs();
+        assert!(r.lambda_force[0].abs() < 1e-10 * scale, "{r:?}");
     }
     let q = &sim.particles[0];
     assert!(
@@ -326,87 +334,22 @@ fn horizontal_mode_keeps_the_height_exactly() {
         "x moved by {}",
         q.x_unwrapped - x0
     );
-    assert!(
-        (q.angle - th0).abs() > 1e-3,
-        "angle moved by {}",
-        q.angle - th0
-    );
     // Below the centreline the shear is positive: the particle turns clockwise.
-    assert!(q.angle < th0);
-    // The holding force is what keeps the height: it is not zero here.
+    assert!(q.angle < th0 - 1e-3, "angle moved by {}", q.angle - th0);
     assert!(q.holding_force[1].abs() > 0.0);
 }
 
-#[test]
-fn free_particle_in_poiseuille_stays_sane() {
-    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 4.0]\nangle_deg = 20.0\nmotion = \"free\"";
-    let mut sim = poiseuille(p, 3.2);
-    let u_max = 0.01;
-    let x0 = sim.particles[0].x_unwrapped;
-    let n = (2.0e-4 / sim.dt()) as usize;
-    let rho = RHO;
-    for _ in 0..n {
-        sim.step().expect("step");
-        let q = &sim.particles[0];
-        assert!(sim.health().is_none(), "{:?}", sim.health());
-        for v in [
-            q.center[0],
-            q.center[1],
-            q.angle,
-            q.velocity[0],
-            q.velocity[1],
-            q.omega,
-            q.force[0],
-            q.force[1],
-            q.torque,
-        ] {
-            assert!(v.is_finite());
-        }
-        let gaps = q.wall_gaps(&sim.grid).expect("walls");
-        assert!(gaps[0] > 0.0 && gaps[1] > 0.0, "gaps {gaps:?}");
-        assert!(q.velocity[0] < u_max, "V_x = {}", q.velocity[0]);
-        // Free and neutrally buoyant: the projection moves no momentum.
-        let scale = q.mass(rho) * u_max / sim.dt();
-        assert!(
-            q.holding_force[0].abs() < 1e-9 * scale && q.holding_force[1].abs() < 1e-9 * scale,
-            "holding {:?} vs {scale:e}",
-            q.holding_force
-        );
-    }
-    let q = &sim.particles[0];
-    let dx = q.x_unwrapped - x0;
-    assert!(
-        dx > 0.0 && dx < u_max * sim.time,
-        "dx = {dx}, u_max t = {}",
-        u_max * sim.time
-    );
-    assert!(q.velocity[0] > 0.0);
-}
-
-/// Cost and stability at the paper's setting (`particle-center-elliptic`,
-/// at the automatic step), 2 ms.
+/// Marker spacing: the disk's rate over the last 10 % of the run, and its
+/// wobble as the markers turn over the grid (run by hand with
+/// `DISK_TRACE=1`; measured in `docs/issue10.md`).
 #[test]
 #[ignore]
-fn paper_particle_cost() {
-    {
-        let mut cfg = rbcflow::presets::get("particle-center-elliptic").expect("preset");
-        cfg.time.end_ms = 2.0;
-        let mut sim = Simulation::new(cfg).expect("builds");
-        let k = MU * 1.2 * sim.dt() / (RHO * sim.grid.h * sim.grid.h);
-        let t = Instant::now();
-        while sim.time < 2e-3 - 1e-12 {
-            sim.step().expect("step");
-        }
-        let w = t.elapsed().as_secs_f64();
-        let q = &sim.particles[0];
-        eprintln!(
-            "projection: K = {k:.1}, {} steps, {:.3} wall s per simulated ms, V = {:?} omega = {:e}, angle {:.5}, health {:?}",
-            sim.state.steps,
-            w / (sim.time * 1e3),
-            q.velocity,
-            q.omega,
-            q.angle,
-            sim.health()
-        );
+fn explore_disk_layout() {
+    for sp in [1.0, 1.25, 1.5, 1.75, 2.0] {
+        let lay = MarkerLayout {
+            spacing_h: sp,
+            offset_h: 0.0,
+        };
+        disk_rotation_at(16.0, 5.0, Some(lay), None);
     }
 }

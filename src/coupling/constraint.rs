@@ -64,8 +64,8 @@ pub struct MarkerLayout {
 impl MarkerLayout {
     /// The default: spacing `SPACING_H`, offset `OFFSET_H`.
     pub const DEFAULT: MarkerLayout = MarkerLayout {
-        spacing_h: 2.0,
-        offset_h: 0.5,
+        spacing_h: 1.5,
+        offset_h: 0.0,
     };
 }
 
@@ -172,6 +172,12 @@ impl ConstraintCoupling {
             lambda: vec![],
             last: None,
         }
+    }
+
+    /// Change the marker layout (the markers are rebuilt at the next step).
+    pub fn set_layout(&mut self, layout: MarkerLayout) {
+        self.layout = layout;
+        self.body.clear();
     }
 
     /// The marker layout.
@@ -407,6 +413,51 @@ mod tests {
             let (a, b) = (m[i], m[(i + 1) % n]);
             let d = (a[0] - b[0]).hypot(a[1] - b[1]);
             assert!(d <= 1.0001 * h && d > 0.9 * h, "spacing {d}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod conditioning {
+    use super::*;
+    use crate::coupling::StepMobility;
+
+    /// Condition number of M for a disk of radius 5h (5 cells/um) at marker
+    /// spacings 1 - 2 h, at the default dt of the disk test (run by hand).
+    #[test]
+    #[ignore]
+    fn explore_conditioning() {
+        let h = 0.2e-6;
+        let grid = Grid::new(80, 80, h, false);
+        let mut mob = StepMobility::new(&grid, 1000.0, 1e-3, 2e-6);
+        let green = GreenMobility::new(&grid, &mut mob, 20);
+        let shape = Shape::disk(1e-6).unwrap();
+        for sp in [1.0, 1.25, 1.5, 1.75, 2.0, 2.5] {
+            let lay = MarkerLayout {
+                spacing_h: sp,
+                offset_h: 0.0,
+            };
+            let body = body_markers(&shape, h, lay);
+            let nodes: Vec<[f64; 2]> = body
+                .iter()
+                .map(|p| [p[0] + 8.03e-6, p[1] + 7.91e-6])
+                .collect();
+            let n2 = 2 * nodes.len();
+            let mut m = vec![0.0; n2 * n2];
+            green.assemble(
+                &nodes,
+                KernelKind::Cosine4,
+                &mut AssemblyScratch::default(),
+                &mut m,
+            );
+            let mm = DMatrix::from_row_slice(n2, n2, &m);
+            let asym = (&mm - mm.transpose()).abs().max() / mm.abs().max();
+            let sv = mm.singular_values();
+            let cond = sv.max() / sv.min();
+            eprintln!(
+                "spacing {sp} h: {} markers, cond(M) = {cond:.3e}, asymmetry {asym:.1e}",
+                nodes.len()
+            );
         }
     }
 }

@@ -32,6 +32,16 @@ impl ParticleScheme {
     }
 }
 
+impl ParticleScheme {
+    /// The constraint coupling, mutably, if this is one.
+    pub fn constraint_mut(&mut self) -> Option<&mut ConstraintCoupling> {
+        match self {
+            Self::Constraint(c) => Some(c),
+            Self::Projection(_) => None,
+        }
+    }
+}
+
 impl Coupling<Particle> for ParticleScheme {
     fn spread(
         &mut self,
