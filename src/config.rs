@@ -149,11 +149,13 @@ pub enum ParticleCoupling {
     /// The momentum-conserving rigid projection after each fluid step
     /// (Patankar); the implicit viscous step smears the body over about
     /// `sqrt(K)` cells, `K = mu dt / (rho h^2)`.
+    #[default]
     Projection,
     /// The rigid constraint: marker forces and rigid motion solved with the
     /// exact step mobility (Kallemov et al. 2016), so the end-of-step
-    /// velocity is rigid at the markers and divergence-free.
-    #[default]
+    /// velocity is rigid at the markers and divergence-free. Not yet the
+    /// default: it is first order in dt on the centreline oscillation
+    /// (`docs/issue10.md`).
     Constraint,
 }
 
@@ -358,8 +360,8 @@ pub struct ParticleConfig {
     /// "free" or "horizontal" (x-translation and rotation only).
     #[serde(default)]
     pub motion: Motion,
-    /// "constraint" (default): the rigid constraint solved with the step
-    /// mobility; "projection": the rigid projection after each fluid step.
+    /// "projection" (default): the rigid projection after each fluid step;
+    /// "constraint": the rigid constraint solved with the step mobility.
     #[serde(default)]
     pub coupling: ParticleCoupling,
 }

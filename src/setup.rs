@@ -24,8 +24,10 @@ use crate::rigid::{Particle, Shape};
 use serde::Serialize;
 
 /// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
-/// particle coupled by the rigid projection (an accuracy limit; the rigid
-/// constraint has none: its step is limited by advection only).
+/// particle (an accuracy limit). For the rigid projection the smearing sets
+/// it; the rigid constraint keeps it for now because its centreline
+/// oscillation converges at first order in dt (damped out within 30 ms at
+/// the advective step, K = 82; `docs/issue10.md`).
 pub const PARTICLE_MAX_K: f64 = 20.0;
 
 /// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
@@ -117,11 +119,7 @@ pub fn dt_limits(
             false,
         ));
     }
-    let projected = config
-        .particles
-        .iter()
-        .any(|p| p.coupling == ParticleCoupling::Projection);
-    if !particles.is_empty() && projected {
+    if !particles.is_empty() {
         // The implicit viscous step smears a projected particle over about
         // sqrt(K) cells, K = mu dt / (rho h^2). Measured on
         // particle-center-elliptic: at K = 82 the oscillation about the

@@ -1,4 +1,4 @@
-//! Rigid particles coupled by the rigid constraint (the default, `coupling =
+//! Rigid particles coupled by the rigid constraint (`coupling =
 //! "constraint"`, `coupling::constraint`) against known answers (MODEL.md
 //! sections 5 and 7): an ellipse tumbles with Jeffery's period, a disk in
 //! shear turns at `-G/2` less the walls' confinement correction, a
@@ -6,9 +6,10 @@
 //! force- and torque-free, the horizontal mode keeps the height exactly.
 //! (The rigid projection's tests are in `particle_projection.rs`.)
 //!
-//! Stokes-like runs (`Re = rho G a^2 / mu` of order 1e-3) at the default
-//! time step (the advective limit), which the constraint allows: the
-//! viscous number `K = mu dt / (rho h^2)` is in the hundreds here.
+//! Stokes-like runs (`Re = rho G a^2 / mu` of order 1e-3 - 1e-2) at the
+//! advective step `0.8 h / u_wall` (given explicitly: the automatic step of
+//! a particle run keeps `K = mu dt / (rho h^2) <= 20`); `K` is in the
+//! hundreds here.
 
 use rbcflow::config::Config;
 use rbcflow::coupling::MarkerLayout;
@@ -26,7 +27,12 @@ fn couette(l_um: f64, h_um: f64, cells_per_um: f64, u_wall: f64, particle: &str)
     couette_dt(l_um, h_um, cells_per_um, u_wall, particle, None)
 }
 
-/// [`couette`] with the step `dt_ms` (ms) given, or the default.
+/// The advective step `0.8 h / u` (ms) at `cells_per_um` and velocity `u` (m/s).
+fn advective_dt_ms(cells_per_um: f64, u: f64) -> f64 {
+    0.8 * 1e-6 / cells_per_um / u * 1e3
+}
+
+/// [`couette`] with the step `dt_ms` (ms) given, or the advective step.
 fn couette_dt(
     l_um: f64,
     h_um: f64,
@@ -35,7 +41,8 @@ fn couette_dt(
     particle: &str,
     dt_ms: Option<f64>,
 ) -> Simulation {
-    let dt_line = dt_ms.map_or(String::new(), |d| format!("dt_ms = {d:e}"));
+    let dt = dt_ms.unwrap_or_else(|| advective_dt_ms(cells_per_um, u_wall));
+    let dt_line = format!("dt_ms = {dt:e}");
     let text = format!(
         r#"
 [case]
@@ -100,7 +107,7 @@ fn jeffery_ratio_in(scale: f64, cells_per_um: f64, layout: Option<MarkerLayout>)
     let (a, b) = (1.5, 0.75);
     let (u_wall, l, hh) = (0.01 * scale, 40.0 * scale, 20.0 * scale);
     let p = format!(
-        "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{}, {}]\nmotion = \"free\"",
+        "shape = \"ellipse\"\nsemi_axes_um = [{a}, {b}]\ncenter_um = [{}, {}]\nmotion = \"free\"\ncoupling = \"constraint\"",
         0.5 * l,
         0.5 * hh
     );
@@ -179,7 +186,7 @@ fn disk_rotation_at(h_um: f64, cpu: f64, layout: Option<MarkerLayout>, dt_ms: Op
     let g = re * MU / (RHO * (a_um * 1e-6f64).powi(2));
     let u_wall = 0.5 * g * h_um * 1e-6;
     let p = format!(
-        "shape = \"disk\"\nradius_um = {a_um}\ncenter_um = [{c}, {c}]\nmotion = \"free\"",
+        "shape = \"disk\"\nradius_um = {a_um}\ncenter_um = [{c}, {c}]\nmotion = \"free\"\ncoupling = \"constraint\"",
         c = 0.5 * h_um
     );
     let mut sim = couette_dt(h_um, h_um, cpu, u_wall, &p, dt_ms);
@@ -240,7 +247,7 @@ fn disk_turns_at_half_the_shear_rate_after_confinement() {
 }
 
 /// Poiseuille flow (u_max = 0.01 m/s, fluid at rest at first) in a 30 x 10
-/// um channel at 3.2 cells/um, one particle, default dt.
+/// um channel at 3.2 cells/um, one particle, the advective step.
 fn poiseuille(particle: &str) -> Simulation {
     let text = format!(
         r#"
@@ -255,11 +262,13 @@ density_kg_m3 = {RHO}
 viscosity_pa_s = {MU}
 max_velocity_m_s = 0.01
 [time]
+dt_ms = {dt:e}
 end_ms = 1.0e6
 output_every_ms = 1.0e6
 [[particle]]
 {particle}
-"#
+"#,
+        dt = advective_dt_ms(3.2, 0.01)
     );
     let cfg = Config::from_toml_with_overrides(&text, &[]).expect("valid config");
     Simulation::new(cfg).expect("simulation builds")
@@ -271,7 +280,7 @@ output_every_ms = 1.0e6
 /// rigidity residual ~1e-13 u_max (see `docs/issue10.md`).
 #[test]
 fn constrained_step_is_divergence_free_rigid_and_force_free() {
-    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 4.5]\nangle_deg = 20.0\nmotion = \"free\"";
+    let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 4.5]\nangle_deg = 20.0\nmotion = \"free\"\ncoupling = \"constraint\"";
     let mut sim = poiseuille(p);
     let u_max = 0.01;
     let (mut div, mut fr, mut rig) = (0.0f64, 0.0f64, 0.0f64);
@@ -302,7 +311,7 @@ fn constrained_step_is_divergence_free_rigid_and_force_free() {
 
 #[test]
 fn horizontal_mode_keeps_the_height_exactly() {
-    let p = "shape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [8.0, 3.5]\nangle_deg = 45.0\nmotion = \"horizontal\"";
+    let p = "shape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [8.0, 3.5]\nangle_deg = 45.0\nmotion = \"horizontal\"\ncoupling = \"constraint\"";
     let mut sim = poiseuille(p);
     let (y0, x0, th0) = (
         sim.particles[0].center[1],

@@ -460,4 +460,48 @@ mod conditioning {
             );
         }
     }
+
+    /// Cost of one assembly and one LU for the elliptic cell's markers at
+    /// 6.4 cells/um (spacing 1.5 h), run by hand.
+    #[test]
+    #[ignore]
+    fn explore_cost() {
+        use std::time::Instant;
+        let h = 1e-6 / 6.4;
+        let grid = Grid::new(640, 64, h, false);
+        let mut mob = StepMobility::new(&grid, 1000.0, 1.2e-3, 1.6667e-6);
+        let green = GreenMobility::new(&grid, &mut mob, 50);
+        let shape = Shape::ellipse(3.41e-6, 1.2e-6).unwrap();
+        for sp in [1.5, 2.0] {
+            let lay = MarkerLayout {
+                spacing_h: sp,
+                offset_h: 0.0,
+            };
+            let body = body_markers(&shape, h, lay);
+            let nodes: Vec<[f64; 2]> = body
+                .iter()
+                .map(|p| [p[0] + 20.03e-6, p[1] + 5.01e-6])
+                .collect();
+            let n2 = 2 * nodes.len();
+            let mut m = vec![0.0; n2 * n2];
+            let mut sc = AssemblyScratch::default();
+            let t = Instant::now();
+            for _ in 0..20 {
+                green.assemble(&nodes, KernelKind::Cosine4, &mut sc, &mut m);
+            }
+            let ta = t.elapsed().as_secs_f64() / 20.0;
+            let t = Instant::now();
+            for _ in 0..20 {
+                let mm = DMatrix::from_row_slice(n2, n2, &m);
+                std::hint::black_box(mm.lu());
+            }
+            let tl = t.elapsed().as_secs_f64() / 20.0;
+            eprintln!(
+                "spacing {sp} h, {} markers: assembly {:.3} ms, LU {:.3} ms",
+                nodes.len(),
+                ta * 1e3,
+                tl * 1e3
+            );
+        }
+    }
 }

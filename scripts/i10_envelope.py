@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Growth of the envelope of a particle's height oscillation (issue 10).
+
+Method: from history.csv (time_ms, y_um) of one body, split the record at
+the crossings of the centreline y_c (H/2, default 5 um); the peak of each
+half-cycle is max |y - y_c| between two crossings (the last, unfinished
+half-cycle is left out; so are half-cycles under 1e-3 um, which are
+rounding wiggles of a settled particle). Fit a straight line A(t) = A0 + s t to the amplitudes over
+[t0, t1] (least squares). The envelope growth over the window is
+s (t1 - t0) (um). Also printed: the first and last peak amplitudes.
+
+With three runs at dt, dt/2, dt/4 (--order), the observed order is
+p = log2((g1 - g2) / (g2 - g3)) and the Richardson limit g3 + (g3 - g2) / (2^p - 1).
+
+Usage: scripts/i10_envelope.py [--t0 0 --t1 60 --yc 5 --body particle0] DIR [DIR ...] [--order]
+"""
+import argparse
+import csv
+import math
+import os
+
+
+def load(d, body):
+    path = os.path.join(d, "history.csv") if os.path.isdir(d) else d
+    t, y, a = [], [], []
+    with open(path) as f:
+        for r in csv.DictReader(f):
+            if r.get("body", body) != body:
+                continue
+            t.append(float(r["time_ms"]))
+            y.append(float(r["y_um"]))
+            a.append(float(r["angle_deg"]))
+    return t, y, a
+
+
+def peaks(t, y, yc, t0, t1):
+    out = []
+    best = None
+    for k in range(1, len(y)):
+        if not (t0 <= t[k] <= t1):
+            continue
+        if (y[k - 1] - yc) * (y[k] - yc) < 0:
+            if best is not None and best[1] > 1e-3:
+                out.append(best)
+            best = None
+            continue
+        a = abs(y[k] - yc)
+        if best is None or a > best[1]:
+            best = (t[k], a)
+    return out
+
+
+def growth(t, y, yc, t0, t1):
+    p = peaks(t, y, yc, t0, t1)
+    if len(p) < 2:
+        return None, p
+    n = len(p)
+    mt = sum(q[0] for q in p) / n
+    ma = sum(q[1] for q in p) / n
+    sxx = sum((q[0] - mt) ** 2 for q in p)
+    sxy = sum((q[0] - mt) * (q[1] - ma) for q in p)
+    s = sxy / sxx
+    return s * (t1 - t0), p
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("dirs", nargs="+")
+    ap.add_argument("--t0", type=float, default=0.0)
+    ap.add_argument("--t1", type=float, default=60.0)
+    ap.add_argument("--yc", type=float, default=5.0)
+    ap.add_argument("--body", default="particle0")
+    ap.add_argument("--order", action="store_true")
+    a = ap.parse_args()
+    gs = []
+    print("| run | reached (ms) | peaks | first / last peak amplitude (um) | envelope growth over the window (um) | height range (um) | angle range (deg) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for d in a.dirs:
+        t, y, ang = load(d, a.body)
+        t1 = min(a.t1, t[-1])
+        g, p = growth(t, y, a.yc, a.t0, t1)
+        gs.append(g)
+        sel = [k for k in range(len(t)) if a.t0 <= t[k] <= t1]
+        yr = (min(y[k] for k in sel), max(y[k] for k in sel))
+        ar = (min(ang[k] for k in sel), max(ang[k] for k in sel))
+        fl = f"{p[0][1]:.4f} / {p[-1][1]:.4f}" if p else "-"
+        gtxt = f"{g:+.4f}" if g is not None else "-"
+        print(f"| {os.path.basename(os.path.normpath(d))} | {t[-1]:.1f} | {len(p)} | {fl} | {gtxt} | {yr[0]:.4f}-{yr[1]:.4f} | {ar[0]:.1f}-{ar[1]:.1f} |")
+    if a.order and len(gs) == 3 and None not in gs:
+        g1, g2, g3 = gs
+        if (g2 - g3) != 0 and (g1 - g2) / (g2 - g3) > 0:
+            p = math.log2((g1 - g2) / (g2 - g3))
+            lim = g3 + (g3 - g2) / (2 ** p - 1)
+            print(f"\nobserved order p = {p:.2f}, Richardson limit {lim:+.4f} um")
+        else:
+            print(f"\nno monotone convergence: differences {g1 - g2:+.4f}, {g2 - g3:+.4f}")
+
+
+if __name__ == "__main__":
+    main()
