@@ -7,7 +7,9 @@ half-cycle is max |y - y_c| between two crossings (the last, unfinished
 half-cycle is left out; so are half-cycles under 1e-3 um, which are
 rounding wiggles of a settled particle). Fit a straight line A(t) = A0 + s t to the amplitudes over
 [t0, t1] (least squares). The envelope growth over the window is
-s (t1 - t0) (um). Also printed: the first and last peak amplitudes.
+s (t1 - t0) (um). Also printed: the first and last peak amplitudes, and
+the exponential rate sigma (1/ms) of a least-squares fit ln A = c + sigma t
+(negative: the oscillation decays; e-folding time -1/sigma).
 
 With three runs at dt, dt/2, dt/4 (--order), the observed order is
 p = log2((g1 - g2) / (g2 - g3)) and the Richardson limit g3 + (g3 - g2) / (2^p - 1).
@@ -63,6 +65,16 @@ def growth(t, y, yc, t0, t1):
     return s * (t1 - t0), p
 
 
+def rate(p):
+    if len(p) < 2:
+        return None
+    n = len(p)
+    mt = sum(q[0] for q in p) / n
+    ml = sum(math.log(q[1]) for q in p) / n
+    sxx = sum((q[0] - mt) ** 2 for q in p)
+    return sum((q[0] - mt) * (math.log(q[1]) - ml) for q in p) / sxx
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("dirs", nargs="+")
@@ -73,8 +85,8 @@ def main():
     ap.add_argument("--order", action="store_true")
     a = ap.parse_args()
     gs = []
-    print("| run | reached (ms) | peaks | first / last peak amplitude (um) | envelope growth over the window (um) | height range (um) | angle range (deg) |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    print("| run | reached (ms) | peaks | first / last peak amplitude (um) | envelope growth over the window (um) | rate sigma (1/ms) | height range (um) | angle range (deg) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for d in a.dirs:
         t, y, ang = load(d, a.body)
         t1 = min(a.t1, t[-1])
@@ -85,7 +97,9 @@ def main():
         ar = (min(ang[k] for k in sel), max(ang[k] for k in sel))
         fl = f"{p[0][1]:.4f} / {p[-1][1]:.4f}" if p else "-"
         gtxt = f"{g:+.4f}" if g is not None else "-"
-        print(f"| {os.path.basename(os.path.normpath(d))} | {t[-1]:.1f} | {len(p)} | {fl} | {gtxt} | {yr[0]:.4f}-{yr[1]:.4f} | {ar[0]:.1f}-{ar[1]:.1f} |")
+        r = rate(p)
+        rtxt = f"{r:+.4f}" if r is not None else "-"
+        print(f"| {os.path.basename(os.path.normpath(d))} | {t[-1]:.1f} | {len(p)} | {fl} | {gtxt} | {rtxt} | {yr[0]:.4f}-{yr[1]:.4f} | {ar[0]:.1f}-{ar[1]:.1f} |")
     if a.order and len(gs) == 3 and None not in gs:
         g1, g2, g3 = gs
         if (g2 - g3) != 0 and (g1 - g2) / (g2 - g3) > 0:

@@ -319,6 +319,7 @@ fn horizontal_mode_keeps_the_height_exactly() {
         sim.particles[0].angle,
     );
     let n = (1.0e-4 / sim.dt()) as usize; // one viscous time rho H^2 / mu
+    let mut worst = 0.0f64;
     for _ in 0..n {
         sim.step().expect("step");
         let q = &sim.particles[0];
@@ -335,8 +336,10 @@ fn horizontal_mode_keeps_the_height_exactly() {
             .expect("solved");
         // The x force and the torque of lambda vanish; its y force holds the height.
         let scale = r.lambda_force[1].abs();
-        assert!(r.lambda_force[0].abs() < 1e-10 * scale, "{r:?}");
+        worst = worst.max(r.lambda_force[0].abs() / scale);
+        assert!(r.lambda_force[0].abs() < 1e-12 * scale, "{r:?}");
     }
+    eprintln!("horizontal: |sum lambda_x| / |sum lambda_y| <= {worst:e}");
     let q = &sim.particles[0];
     assert!(
         q.x_unwrapped - x0 > 1e-7,
