@@ -14,7 +14,8 @@ done
 run() {
   local shape=$1 tag=$2 dt=$3
   local out="$ROOT/i10-$shape-$tag"
-  "$BIN" run --preset "particle-center-$shape" --set time.end_ms=60 --set time.dt_ms="$dt" \
+  "$BIN" run --preset "particle-center-$shape" --set particle.0.coupling=constraint \
+    --set time.end_ms=60 --set time.dt_ms="$dt" \
     --threads 1 --out "$out" > "$out.log" 2>&1
 }
 mkdir -p "$ROOT"
