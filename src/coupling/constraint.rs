@@ -36,6 +36,13 @@
 //! the start of the step, transmitted to the fluid through `lambda` (its
 //! net force is then `F_ext`), so the written field stays divergence-free;
 //! no kinematic safeguard is applied.
+//!
+//! Accuracy (measured, `docs/issue10.md`): Jeffery's period and a disk's
+//! `-G/2` within 2 % at the advective step; but the centreline oscillation
+//! of `particle-center-elliptic` converges at first order in dt (damped
+//! out within 30 ms at the advective step), independent of the marker time
+//! level and of the kernel: the constraint force found for, and acting at,
+//! the end of the step is backward-Euler-like. Hence not the default yet.
 
 use super::green::AssemblyScratch;
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};
@@ -62,7 +69,11 @@ pub struct MarkerLayout {
 }
 
 impl MarkerLayout {
-    /// The default: spacing `SPACING_H`, offset `OFFSET_H`.
+    /// The default, spacing 1.5 h and no offset: at 1 - 1.25 h a disk's
+    /// rotation depends strongly on its position on the grid, at 2 h the
+    /// shell leaks and wobbles by +-2.5 %; with no offset the 2:1 ellipse's
+    /// Jeffery period matches the grid-converged one at 6.4 cells/um to
+    /// 0.1 h of offset (measured, `docs/issue10.md`).
     pub const DEFAULT: MarkerLayout = MarkerLayout {
         spacing_h: 1.5,
         offset_h: 0.0,
