@@ -167,6 +167,12 @@ pub enum ParticleCoupling {
     /// `sqrt(K)` cells, `K = mu dt / (rho h^2)`.
     #[default]
     Projection,
+    /// The rigid constraint: marker forces and rigid motion solved with the
+    /// exact step mobility (Kallemov et al. 2016), so the end-of-step
+    /// velocity is rigid at the markers and divergence-free. Not yet the
+    /// default: it is first order in dt on the centreline oscillation
+    /// (`docs/issue10.md`).
+    Constraint,
 }
 
 /// `[case]`: a name for the run (used for the default output folder).
@@ -370,7 +376,8 @@ pub struct ParticleConfig {
     /// "free" or "horizontal" (x-translation and rotation only).
     #[serde(default)]
     pub motion: Motion,
-    /// "projection": the rigid projection after each fluid step.
+    /// "projection" (default): the rigid projection after each fluid step;
+    /// "constraint": the rigid constraint solved with the step mobility.
     #[serde(default)]
     pub coupling: ParticleCoupling,
 }

@@ -7,11 +7,12 @@
 //! it from there through the step context.
 
 use crate::config::{
-    CellConfig, Config, ConfigError, InitialShape, KernelKind, ParticleConfig, ShapeKind,
-    config_error, finite, in_range, ms_to_s, paper, positive, s_to_ms, whole_cells,
+    CellConfig, Config, ConfigError, InitialShape, KernelKind, ParticleConfig, ParticleCoupling,
+    ShapeKind, config_error, finite, in_range, ms_to_s, paper, positive, s_to_ms, whole_cells,
 };
 use crate::coupling::{
-    CellCoupling, GreenMobility, ProjectionCoupling, StepMobility, explicit_stable_dt,
+    CellCoupling, ConstraintCoupling, GreenMobility, ParticleScheme, ProjectionCoupling,
+    StepMobility, explicit_stable_dt,
 };
 use crate::fluid::{FluidParams, FluidSolver, FluidState, body_force_for_u_max, poiseuille_u_max};
 use crate::grid::Grid;
@@ -22,7 +23,10 @@ use crate::rigid::{Particle, Shape};
 use serde::Serialize;
 
 /// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
-/// particle coupled by the rigid projection (an accuracy limit).
+/// particle (an accuracy limit). For the rigid projection the smearing sets
+/// it; the rigid constraint keeps it for now because its centreline
+/// oscillation converges at first order in dt (damped out within 30 ms at
+/// the advective step, K = 82; `docs/issue10.md`).
 pub const PARTICLE_MAX_K: f64 = 20.0;
 
 /// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
@@ -345,7 +349,7 @@ pub struct Model {
     /// Rigid particles.
     pub particles: Vec<Particle>,
     /// Their couplings, one per particle.
-    pub particle_couplings: Vec<ProjectionCoupling>,
+    pub particle_couplings: Vec<ParticleScheme>,
     /// The linear step from rest and its Green's-function table, where an
     /// implicit coupling needs them.
     pub linear: Option<(StepMobility, GreenMobility)>,
@@ -396,37 +400,50 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
     let state = FluidState::at_rest(&grid);
     let kind = config.time.membrane_coupling;
     let cell_couplings: Vec<CellCoupling> = cells.iter().map(|_| CellCoupling::new(kind)).collect();
-    let semi = kind.is_implicit() && !cells.is_empty();
-    let half_width = {
-        let widest = cells
-            .iter()
-            .map(|c| geometry::perimeter(&c.nodes))
-            .fold(0.0, f64::max);
-        GreenMobility::half_width_for(&grid, widest)
-    };
-    let table = green_bytes(grid.ny, half_width);
-    if semi && fluid_bytes(grid.nx, grid.ny) + table > MAX_BYTES {
-        return Err(config_error(
-            "channel.height_um",
-            format!(
-                "the semi-implicit coupling's Green's-function table for a {}-row channel takes \
-                 about {:.1} GiB; at most {:.0} GiB in all (a lower channel, a coarser grid, or \
-                 time.membrane_coupling = \"explicit\")",
-                grid.ny,
-                table / GIB,
-                MAX_BYTES / GIB
-            ),
-        ));
+    let particle_couplings: Vec<ParticleScheme> = config
+        .particles
+        .iter()
+        .map(|p| match p.coupling {
+            ParticleCoupling::Projection => ParticleScheme::Projection(ProjectionCoupling::new()),
+            ParticleCoupling::Constraint => {
+                ParticleScheme::Constraint(ConstraintCoupling::new(kernel))
+            }
+        })
+        .collect();
+    // The Green's table must cover every implicit body: the semi-implicit and
+    // trapezoidal cells (by perimeter) and the constrained particles (by diameter).
+    let semi_cells = kind.is_implicit() && !cells.is_empty();
+    let cell_width = cells
+        .iter()
+        .filter(|_| semi_cells)
+        .map(|c| GreenMobility::half_width_for(&grid, geometry::perimeter(&c.nodes)));
+    let particle_width = particles
+        .iter()
+        .zip(&particle_couplings)
+        .filter(|(_, k)| k.needs_mobility())
+        .map(|(p, _)| ConstraintCoupling::table_half_width(&grid, &p.shape));
+    let half_width = cell_width.chain(particle_width).max();
+    if let Some(w) = half_width {
+        let table = green_bytes(grid.ny, w);
+        if fluid_bytes(grid.nx, grid.ny) + table > MAX_BYTES {
+            return Err(config_error(
+                "channel.height_um",
+                format!(
+                    "the implicit couplings' Green's-function table for a {}-row channel takes \
+                     about {:.1} GiB; at most {:.0} GiB in all (a lower channel, a coarser grid, \
+                     or explicit / projection couplings)",
+                    grid.ny,
+                    table / GIB,
+                    MAX_BYTES / GIB
+                ),
+            ));
+        }
     }
-    let linear = semi.then(|| {
+    let linear = half_width.map(|half_width| {
         let mut linear = StepMobility::of(&solver);
         let green = GreenMobility::new(&grid, &mut linear, half_width);
         (linear, green)
     });
-    let particle_couplings = particles
-        .iter()
-        .map(|_| ProjectionCoupling::new())
-        .collect();
     Ok(Model {
         config,
         derived,

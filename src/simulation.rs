@@ -8,8 +8,7 @@
 
 use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
 use crate::coupling::{
-    CellCoupling, Coupling, ForceDensity, GreenMobility, ProjectionCoupling, StepContext,
-    StepMobility,
+    CellCoupling, Coupling, ForceDensity, GreenMobility, ParticleScheme, StepContext, StepMobility,
 };
 use crate::diagnostics::{cell_row, particle_outline, particle_row};
 use crate::fluid::{FluidSolver, FluidState, divergence_max, mean_profile};
@@ -126,6 +125,13 @@ pub struct Summary {
     /// Set when a cell's kernel support reached a wall.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wall_note: Option<String>,
+    /// Smallest gap between a particle's outline and a wall over the run (um).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub min_wall_gap_um: Option<f64>,
+    /// Set when that gap fell below 2h (the wall repulsion may then have
+    /// decided where the particle went).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub particle_wall_warning: Option<String>,
 }
 
 /// A resolved, ready-to-run simulation.
@@ -149,13 +155,15 @@ pub struct Simulation {
     /// Rigid particles.
     pub particles: Vec<Particle>,
     cell_couplings: Vec<CellCoupling>,
-    particle_couplings: Vec<ProjectionCoupling>,
+    particle_couplings: Vec<ParticleScheme>,
     /// The linear step from rest (implicit couplings only).
     linear: Option<StepMobility>,
     /// Its Green's functions, for the step mobility.
     green: Option<GreenMobility>,
     /// Force density of the step, then of the correction (N/m^3).
     force: ForceDensity,
+    /// Smallest particle-wall gap seen so far (m).
+    min_wall_gap: f64,
 }
 
 impl Simulation {
@@ -179,6 +187,7 @@ impl Simulation {
             particle_couplings: m.particle_couplings,
             linear,
             green,
+            min_wall_gap: f64::INFINITY,
         })
     }
 
@@ -191,11 +200,13 @@ impl Simulation {
     /// ([`crate::setup::estimate_wall_seconds`]).
     pub fn estimate(&self) -> (f64, f64) {
         let steps = (ms_to_s(self.config.time.end_ms) / self.dt()).ceil();
-        let semi: Vec<usize> = if self.linear.is_some() {
-            self.cells.iter().map(|c| c.nodes.len()).collect()
-        } else {
-            vec![]
-        };
+        let semi: Vec<usize> = self
+            .cells
+            .iter()
+            .zip(&self.cell_couplings)
+            .filter(|(_, k)| k.kind().is_implicit())
+            .map(|(c, _)| c.nodes.len())
+            .collect();
         let wall = crate::setup::estimate_wall_seconds(
             self.grid.nx * self.grid.ny,
             &semi,
@@ -203,6 +214,23 @@ impl Simulation {
             steps,
         );
         (steps, wall)
+    }
+
+    /// The couplings of the particles, in the order of [`Simulation::particles`].
+    pub fn particle_couplings(&self) -> &[ParticleScheme] {
+        &self.particle_couplings
+    }
+
+    /// The couplings of the particles, mutably (to change a scheme's
+    /// parameters before the run, e.g. a marker layout in a calibration).
+    pub fn particle_couplings_mut(&mut self) -> &mut [ParticleScheme] {
+        &mut self.particle_couplings
+    }
+
+    /// Smallest gap (m) between a particle's outline and a wall seen so far
+    /// (infinite without particles or walls).
+    pub fn min_wall_gap(&self) -> f64 {
+        self.min_wall_gap
     }
 
     /// The couplings of the cells, in the order of [`Simulation::cells`].
@@ -333,6 +361,9 @@ impl Simulation {
         {
             k.finish(p, &cx, &mut self.state)
                 .map_err(|e| particle_err(i, e))?;
+            if let Some(g) = p.wall_gaps(&self.grid) {
+                self.min_wall_gap = self.min_wall_gap.min(g[0]).min(g[1]);
+            }
         }
         self.time += dt;
         Ok(())
@@ -521,6 +552,18 @@ impl Simulation {
                 .cell_couplings
                 .iter()
                 .find_map(|k| k.wall_note().map(str::to_string)),
+            min_wall_gap_um: self
+                .min_wall_gap
+                .is_finite()
+                .then_some(self.min_wall_gap * 1e6),
+            particle_wall_warning: (self.min_wall_gap < 2.0 * self.grid.h).then(|| {
+                format!(
+                    "a particle came {:.4} um from a wall, under 2h = {:.4} um: the wall \
+                     repulsion acted, so the particle's path there is not the fluid's alone",
+                    self.min_wall_gap * 1e6,
+                    2e6 * self.grid.h
+                )
+            }),
         }
     }
 }
