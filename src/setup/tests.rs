@@ -1,6 +1,7 @@
 //! Tests of the time-step policy and the derived numbers.
 
 use super::*;
+use crate::config::paper;
 
 fn small() -> Config {
     Config::from_toml_with_overrides(

@@ -1,0 +1,82 @@
+//! Bounds on the input, checked before anything is allocated, and the
+//! run-cost estimate.
+
+use crate::config::{ConfigError, config_error};
+
+/// `case.name` names the default output folder `out/<name>`: it must be one
+/// plain path component, so that no config writes outside the output root.
+pub(crate) fn check_case_name(name: &str) -> Result<(), ConfigError> {
+    let ok = !name.is_empty()
+        && name.len() <= 100
+        && name != "."
+        && name != ".."
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.' | '+'));
+    if ok {
+        Ok(())
+    } else {
+        Err(config_error(
+            "case.name",
+            format!(
+                "= {name:?}: must be 1 to 100 characters of letters, digits, '-', '_', '.', '+' \
+                 (it names the folder out/<name>), not \".\" or \"..\""
+            ),
+        ))
+    }
+}
+
+/// Most grid cells along either direction.
+pub const MAX_CELLS_ALONG: usize = 1 << 16;
+
+/// Most memory (bytes) a run may plan for, estimated before anything is allocated.
+pub const MAX_BYTES: f64 = 16.0 * GIB;
+
+/// Largest flow or wall speed (m/s): microfluidic flows are mm/s to cm/s.
+pub const MAX_VELOCITY_M_S: f64 = 10.0;
+
+/// Most time steps a run may take.
+pub const MAX_STEPS: f64 = 1e9;
+
+/// Most membrane nodes of a cell: the dense `2N x 2N` work of the resting
+/// shape and of the semi-implicit step grows as `N^3` (N = 512: about 20 s of
+/// setup on this machine).
+pub const MAX_NODES: usize = 512;
+
+pub(crate) const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// Bytes the fluid solver and state take for an `nx x ny` grid: 20 doubles
+/// per cell (u, v, their AB2 history, the pressure and four spectral arrays
+/// of complex rows, the y-solvers' factors, row buffers). Measured: a
+/// body-free 2560 x 256 run peaks at 74.7 MB resident, 114 bytes (14
+/// doubles) per cell with the binary; 20 leaves room.
+pub fn fluid_bytes(nx: usize, ny: usize) -> f64 {
+    20.0 * 8.0 * nx as f64 * ny as f64
+}
+
+/// Bytes of the Green's-function table of the step mobility: `2 ny + 1`
+/// responses, each `(2 ny + 1) (2 w + 9)` doubles.
+pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
+    let rows = (2 * ny + 1) as f64;
+    8.0 * rows * rows * (2 * half_width + 9) as f64
+}
+
+/// A rough wall-time estimate (s) of a run on one thread of this project's
+/// development machine (2-core Xeon): 12 ns per grid cell per fluid step
+/// (twice that with a semi-implicit cell: two fluid solves), plus the dense
+/// work of each semi-implicit cell, `~ 1 ns x (2N)^3` per step, plus 0.3 ms per
+/// particle step. For planning, not a promise.
+pub fn estimate_wall_seconds(
+    grid_cells: usize,
+    semi_implicit_nodes: &[usize],
+    particles: usize,
+    steps: f64,
+) -> f64 {
+    let semi = !semi_implicit_nodes.is_empty();
+    let fluid = 12e-9 * grid_cells as f64 * if semi { 2.0 } else { 1.0 };
+    let dense: f64 = semi_implicit_nodes
+        .iter()
+        .map(|&n| 1e-9 * (2.0 * n as f64).powi(3))
+        .sum();
+    steps * (fluid + dense + 3e-4 * particles as f64)
+}

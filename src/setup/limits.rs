@@ -1,0 +1,196 @@
+//! The time-step policy as typed limits: stability, accuracy, information.
+
+use super::Derived;
+use crate::config::{Config, ConfigError, config_error, ms_to_s, s_to_ms};
+use crate::coupling::explicit_stable_dt;
+use crate::grid::Grid;
+use crate::membrane::cell::Cell;
+use crate::rigid::Particle;
+use serde::Serialize;
+
+/// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
+/// particle (an accuracy limit). For the rigid projection the smearing sets
+/// it; the rigid constraint keeps it for now because its centreline
+/// oscillation converges at first order in dt (damped out within 30 ms at
+/// the advective step, K = 82; `docs/issue10.md`).
+pub const PARTICLE_MAX_K: f64 = 20.0;
+
+/// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
+/// step may take (an accuracy limit).
+pub const VISCOUS_FRACTION: f64 = 1.0 / 200.0;
+
+/// Largest automatic step (s), whatever the limits (a flow at rest has none).
+pub const DT_CEILING: f64 = 1e-4;
+
+/// What a time-step limit guards.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LimitKind {
+    /// Beyond it the scheme blows up: a given `time.dt_ms` beyond it is refused.
+    Stability,
+    /// Beyond it the answer is not accurate enough: it guides the automatic
+    /// choice only.
+    Accuracy,
+    /// Reported, not binding (e.g. the explicit IB limit when the coupling is
+    /// semi-implicit).
+    Info,
+}
+
+/// One time-step limit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DtLimit {
+    /// What it guards.
+    pub kind: LimitKind,
+    /// Where it comes from, e.g. `advective h/u_max`.
+    pub what: String,
+    /// The limit (s).
+    #[serde(skip)]
+    pub seconds: f64,
+    /// The limit (ms), as written to `summary.json`.
+    pub ms: f64,
+    /// Whether it is an estimate that `time.skip_stability_check` may override.
+    pub estimate: bool,
+}
+
+impl DtLimit {
+    pub(crate) fn new(
+        kind: LimitKind,
+        what: impl Into<String>,
+        seconds: f64,
+        estimate: bool,
+    ) -> Self {
+        Self {
+            kind,
+            what: what.into(),
+            seconds,
+            ms: s_to_ms(seconds),
+            estimate,
+        }
+    }
+
+    /// Whether it binds the automatic choice.
+    pub fn binding(&self) -> bool {
+        self.kind != LimitKind::Info
+    }
+
+    /// A one-line label for the run log.
+    pub fn label(&self) -> String {
+        match self.kind {
+            LimitKind::Stability => format!("stability: {}", self.what),
+            LimitKind::Accuracy => format!("accuracy: {}", self.what),
+            LimitKind::Info => format!("info: {} (not binding)", self.what),
+        }
+    }
+}
+
+/// The limits that apply to a run with these bodies. `dt_probe` (s) is
+/// the step the explicit IB limit is measured at (it depends on dt).
+pub fn dt_limits(
+    config: &Config,
+    derived: &Derived,
+    grid: &Grid,
+    cells: &[Cell],
+    particles: &[Particle],
+) -> Vec<DtLimit> {
+    let (rho, mu) = (config.fluid.density_kg_m3, config.fluid.viscosity_pa_s);
+    let mut limits = vec![DtLimit::new(
+        LimitKind::Stability,
+        "advective h/u_max",
+        derived.dt_advective,
+        false,
+    )];
+    if cells.is_empty() && particles.is_empty() {
+        // A body-free flow: keep the step a fraction of the viscous time.
+        let viscous_time = rho * derived.height * derived.height / mu;
+        limits.push(DtLimit::new(
+            LimitKind::Accuracy,
+            "viscous time / 200",
+            viscous_time * VISCOUS_FRACTION,
+            false,
+        ));
+    }
+    if !particles.is_empty() {
+        // The implicit viscous step smears a projected particle over about
+        // sqrt(K) cells, K = mu dt / (rho h^2). Measured on
+        // particle-center-elliptic: at K = 82 the oscillation about the
+        // centreline is damped out within 150 ms; at K = 20 it persists
+        // (and grows slightly), as in the paper.
+        let h = derived.h;
+        limits.push(DtLimit::new(
+            LimitKind::Accuracy,
+            format!("particle K = mu dt/(rho h^2) <= {PARTICLE_MAX_K}"),
+            PARTICLE_MAX_K * rho * h * h / mu,
+            false,
+        ));
+    }
+    let start = (config.time.safety * derived.dt_advective).min(DT_CEILING);
+    let probe = config.time.dt_ms.map_or(start, ms_to_s);
+    let semi = config.time.membrane_coupling.is_implicit();
+    for c in cells {
+        // A non-finite estimate (forces overflowing at extreme inputs) binds as 0.
+        let lim = Some(explicit_stable_dt(grid, rho, mu, c, probe))
+            .filter(|l| l.is_finite() && *l > 0.0)
+            .unwrap_or(0.0);
+        let what = format!("explicit IB coupling ({})", c.name);
+        let kind = if semi {
+            LimitKind::Info
+        } else {
+            LimitKind::Stability
+        };
+        limits.push(DtLimit::new(kind, what, lim, true));
+    }
+    limits
+}
+
+/// The time step (s): the given `time.dt_ms`, checked against the stability
+/// limits, or the automatic choice `safety x` the smallest binding limit,
+/// shortened to land exactly on the output times (then written into
+/// `config.time.dt_ms`, so the resolved config reruns with it).
+pub fn choose_dt(config: &mut Config, limits: &[DtLimit]) -> Result<f64, ConfigError> {
+    let safety = config.time.safety;
+    let limit = limits
+        .iter()
+        .filter(|l| l.binding())
+        .map(|l| l.seconds)
+        .fold(f64::INFINITY, f64::min);
+    match config.time.dt_ms {
+        Some(ms) => {
+            let dt = ms_to_s(ms);
+            let skip = config.time.skip_stability_check;
+            if let Some(l) = limits
+                .iter()
+                .find(|l| dt > l.seconds && l.kind == LimitKind::Stability && !(skip && l.estimate))
+            {
+                return Err(config_error(
+                    "time.dt_ms",
+                    format!(
+                        "= {ms} ms is beyond the {} stability limit {:.4e} ms; allowed range (0, {:.4e}] \
+                         (leave time.dt_ms out to have {:.4e} ms chosen)",
+                        l.what,
+                        l.ms,
+                        l.ms,
+                        s_to_ms(safety * limit)
+                    ),
+                ));
+            }
+            Ok(dt)
+        }
+        None if limit.is_nan() || limit <= 0.0 => Err(config_error(
+            "time.dt_ms",
+            "no time step is stable here (a stability estimate is zero or failed); \
+             check the cell's constants and the flow",
+        )),
+        None => {
+            // No binding limit (a flow at rest): DT_CEILING, within the run.
+            let dt = (safety * limit)
+                .min(DT_CEILING)
+                .min(ms_to_s(config.time.end_ms));
+            // Land exactly on the output times.
+            let out = ms_to_s(config.time.output_every_ms);
+            let n = (out / dt).ceil().max(1.0);
+            let dt = out / n;
+            config.time.dt_ms = Some(s_to_ms(dt));
+            Ok(dt)
+        }
+    }
+}

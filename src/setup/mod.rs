@@ -1,0 +1,168 @@
+//! Config -> model objects, once: the derived numbers of the drive and the
+//! grid, the bodies and their couplings, the fluid solver, and the time-step
+//! policy as typed limits ([`DtLimit`]).
+//!
+//! The time step is chosen here and kept in one place afterwards: the fluid
+//! solver is factored for it ([`FluidSolver::dt`]), and every coupling reads
+//! it from there through the step context.
+//!
+//! * `limits`: the time-step policy ([`DtLimit`], [`choose_dt`]);
+//! * `derive`: the derived numbers ([`Derived`]);
+//! * `bodies`: cells and particles from their tables;
+//! * `bounds`: input bounds checked before allocation, the cost estimate.
+
+mod bodies;
+mod bounds;
+mod derive;
+mod limits;
+
+pub use bodies::{build_cell, build_particle, cell_params, particle_shape};
+pub use bounds::*;
+pub use derive::{Derived, derive};
+pub use limits::*;
+
+use crate::config::{Config, ConfigError, ParticleCoupling, config_error, ms_to_s, s_to_ms};
+use crate::coupling::{
+    CellCoupling, ConstraintCoupling, GreenMobility, ParticleScheme, ProjectionCoupling,
+    StepMobility,
+};
+use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::grid::Grid;
+use crate::membrane::cell::Cell;
+use crate::membrane::geometry;
+use crate::rigid::Particle;
+use bodies::check_overlaps;
+
+/// Everything a run is made of, built once from a config.
+pub struct Model {
+    /// The fully resolved config (dt filled in).
+    pub config: Config,
+    /// Derived numbers.
+    pub derived: Derived,
+    /// The grid.
+    pub grid: Grid,
+    /// The fluid solver, factored for the run's dt.
+    pub solver: FluidSolver,
+    /// The fluid at rest.
+    pub state: FluidState,
+    /// Time-step limits considered.
+    pub limits: Vec<DtLimit>,
+    /// Red blood cells.
+    pub cells: Vec<Cell>,
+    /// Their couplings, one per cell.
+    pub cell_couplings: Vec<CellCoupling>,
+    /// Rigid particles.
+    pub particles: Vec<Particle>,
+    /// Their couplings, one per particle.
+    pub particle_couplings: Vec<ParticleScheme>,
+    /// The linear step from rest and its Green's-function table, where an
+    /// implicit coupling needs them.
+    pub linear: Option<(StepMobility, GreenMobility)>,
+}
+
+/// Validate `config`, build the bodies, choose dt, build the solver and couplings.
+pub fn build(mut config: Config) -> Result<Model, ConfigError> {
+    let derived = derive(&config)?;
+    let grid = Grid::new(derived.nx, derived.ny, derived.h, false);
+    let kernel = config.ib.kernel;
+    let cells = config
+        .cells
+        .iter()
+        .enumerate()
+        .map(|(i, c)| build_cell(i, c, &grid, kernel))
+        .collect::<Result<Vec<_>, _>>()?;
+    let particles = config
+        .particles
+        .iter()
+        .enumerate()
+        .map(|(i, p)| build_particle(i, p, &grid))
+        .collect::<Result<Vec<_>, _>>()?;
+    check_overlaps(&grid, &cells, &particles)?;
+    let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
+    let dt = choose_dt(&mut config, &limits)?;
+    let steps = ms_to_s(config.time.end_ms) / dt;
+    if steps > MAX_STEPS {
+        return Err(config_error(
+            "time.end_ms",
+            format!(
+                "= {} ms at dt = {:.4e} ms is {steps:.3e} steps; at most {MAX_STEPS:e} \
+                 (a shorter run, or a larger time.output_every_ms / time.dt_ms)",
+                config.time.end_ms,
+                s_to_ms(dt)
+            ),
+        ));
+    }
+    let params = FluidParams {
+        density: config.fluid.density_kg_m3,
+        viscosity: config.fluid.viscosity_pa_s,
+        dt,
+        body_force_x: derived.body_force,
+        wall_bottom: config.fluid.bottom_wall_velocity_m_s,
+        wall_top: config.fluid.top_wall_velocity_m_s,
+        advection: config.fluid.advection,
+    };
+    let solver = FluidSolver::new(&grid, params);
+    let state = FluidState::at_rest(&grid);
+    let kind = config.time.membrane_coupling;
+    let cell_couplings: Vec<CellCoupling> = cells.iter().map(|_| CellCoupling::new(kind)).collect();
+    let particle_couplings: Vec<ParticleScheme> = config
+        .particles
+        .iter()
+        .map(|p| match p.coupling {
+            ParticleCoupling::Projection => ParticleScheme::Projection(ProjectionCoupling::new()),
+            ParticleCoupling::Constraint => {
+                ParticleScheme::Constraint(ConstraintCoupling::new(kernel))
+            }
+        })
+        .collect();
+    // The Green's table must cover every implicit body: the semi-implicit and
+    // trapezoidal cells (by perimeter) and the constrained particles (by diameter).
+    let semi_cells = kind.is_implicit() && !cells.is_empty();
+    let cell_width = cells
+        .iter()
+        .filter(|_| semi_cells)
+        .map(|c| GreenMobility::half_width_for(&grid, geometry::perimeter(&c.nodes)));
+    let particle_width = particles
+        .iter()
+        .zip(&particle_couplings)
+        .filter(|(_, k)| k.needs_mobility())
+        .map(|(p, _)| ConstraintCoupling::table_half_width(&grid, &p.shape));
+    let half_width = cell_width.chain(particle_width).max();
+    if let Some(w) = half_width {
+        let table = green_bytes(grid.ny, w);
+        if fluid_bytes(grid.nx, grid.ny) + table > MAX_BYTES {
+            return Err(config_error(
+                "channel.height_um",
+                format!(
+                    "the implicit couplings' Green's-function table for a {}-row channel takes \
+                     about {:.1} GiB; at most {:.0} GiB in all (a lower channel, a coarser grid, \
+                     or explicit / projection couplings)",
+                    grid.ny,
+                    table / GIB,
+                    MAX_BYTES / GIB
+                ),
+            ));
+        }
+    }
+    let linear = half_width.map(|half_width| {
+        let mut linear = StepMobility::of(&solver);
+        let green = GreenMobility::new(&grid, &mut linear, half_width);
+        (linear, green)
+    });
+    Ok(Model {
+        config,
+        derived,
+        grid,
+        solver,
+        state,
+        limits,
+        cells,
+        cell_couplings,
+        particles,
+        particle_couplings,
+        linear,
+    })
+}
+
+#[cfg(test)]
+mod tests;
