@@ -173,14 +173,22 @@ fn step_mobility_is_symmetric_without_walls() {
         e / scale
     };
     let periodic = asym(true);
-    assert!(periodic < 1e-12, "periodic asymmetry {periodic:e}");
+    assert!(periodic < 2e-15, "periodic asymmetry {periodic:e}");
     let walls = asym(false);
     eprintln!("step mobility asymmetry: periodic {periodic:e}, walls {walls:e}");
-    assert!(walls < 0.03, "walled asymmetry {walls:e}");
+    // Measured 1.04 % (walls) and 5.8e-16 (periodic): bounds 2x and 3x.
+    assert!(walls < 0.02, "walled asymmetry {walls:e}");
 }
 
 /// The semi-implicit coupling agrees with the explicit one (issue 5's check,
 /// scaled down): mass-centre height and inclination at every output time.
+/// Bounds: measured 9.6e-9 m and 1.86 deg on this case (the angle gap is the
+/// semi-implicit step's first-order damping, see the trapezoidal tests); the
+/// height bound is 3x, the angle keeps its earlier 2 deg (only 1.07x: any
+/// growth of the semi-implicit error fails here).
+const DY_BOUND: f64 = 3e-8;
+const DA_BOUND: f64 = 2.0;
+
 #[test]
 fn semi_implicit_agrees_with_explicit() {
     let mut hist = vec![];
@@ -201,10 +209,16 @@ fn semi_implicit_agrees_with_explicit() {
         hist.push(rows);
     }
     assert_eq!(hist[0].len(), hist[1].len());
+    let (mut dy, mut da) = (0.0f64, 0.0f64);
     for (e, s) in hist[0].iter().zip(&hist[1]) {
-        assert!((e.0 - s.0).abs() < 0.05e-6, "height {} vs {}", e.0, s.0);
-        assert!((e.1 - s.1).abs() < 2.0, "angle {} vs {}", e.1, s.1);
+        dy = dy.max((e.0 - s.0).abs());
+        da = da.max((e.1 - s.1).abs());
     }
+    eprintln!("semi-implicit vs explicit: height {dy:e} m, angle {da:e} deg");
+    assert!(
+        dy < DY_BOUND && da < DA_BOUND,
+        "height {dy:e} m, angle {da:e} deg"
+    );
 }
 
 #[test]
