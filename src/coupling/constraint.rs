@@ -332,15 +332,6 @@ fn wall_force(p: &Particle, grid: &Grid) -> [f64; 2] {
 }
 
 impl Coupling<Particle> for ConstraintCoupling {
-    fn spread(
-        &mut self,
-        _p: &mut Particle,
-        _cx: &StepContext<'_>,
-        _force: &mut ForceDensity,
-    ) -> Result<bool, CouplingError> {
-        Ok(false)
-    }
-
     fn correct(
         &mut self,
         p: &mut Particle,

@@ -56,6 +56,31 @@ pub struct AssemblyScratch {
 /// stencil never leave the table (values are stored periodically wrapped).
 const PAD: usize = 4;
 
+/// The x weights of source stencil `s` and destination `d` correlated into 7
+/// (`sum_sx sum_dx wxs wxd G(o + dx - sx) = sum_m c_m G(o + m)`, `o` the
+/// minimum-image column offset), with the first table column `c0` they
+/// apply to; `None` when the offset is beyond the table's half width `w`.
+#[inline(always)]
+fn x_weights(s: &Stencil, d: &Stencil, nx: i64, w: i64) -> Option<([f64; 7], usize)> {
+    let half = nx / 2;
+    let mut o = d.i0 - s.i0;
+    if o > half {
+        o -= nx;
+    } else if o < -half {
+        o += nx;
+    }
+    if o.abs() > w + PAD as i64 - 3 {
+        return None;
+    }
+    let mut c = [0.0; 7];
+    for (sx, wxs) in s.wx.iter().enumerate() {
+        for (dx, wxd) in d.wx.iter().enumerate() {
+            c[dx + 3 - sx] += wxd * wxs;
+        }
+    }
+    Some((c, (o + w - 3) as usize + PAD))
+}
+
 fn comp(c: usize) -> Comp {
     if c == 0 { Comp::U } else { Comp::V }
 }
@@ -153,7 +178,6 @@ impl GreenMobility {
         let (offsets, rows, data) = (&self.offsets, self.rows, &self.data);
         let width = 2 * self.w + 1 + 2 * PAD;
         let w = self.w as i64;
-        let half = nx / 2;
         // Destination rows (table row index or None) per stencil, computed once.
         scratch.drows.clear();
         scratch.drows.extend(sts.iter().enumerate().map(|(k, d)| {
@@ -189,22 +213,9 @@ impl GreenMobility {
             }
             let src = &src[..n_src];
             for (k, (d, dr)) in sts.iter().zip(drows).enumerate() {
-                let mut o = d.i0 - s.i0;
-                if o > half {
-                    o -= nx;
-                } else if o < -half {
-                    o += nx;
-                }
-                if o.abs() > w + PAD as i64 - 3 {
+                let Some((c, c0)) = x_weights(&s, d, nx, w) else {
                     continue;
-                }
-                let mut c = [0.0; 7];
-                for (sx, wxs) in s.wx.iter().enumerate() {
-                    for (dx, wxd) in d.wx.iter().enumerate() {
-                        c[dx + 3 - sx] += wxd * wxs;
-                    }
-                }
-                let c0 = (o + w - 3) as usize + PAD;
+                };
                 let mut acc = 0.0;
                 for &(base, ws) in src {
                     let mut row_acc = 0.0;
@@ -323,7 +334,6 @@ impl ColumnKernel<'_> {
         let g = &gm.grid;
         let inv_h2 = 1.0 / (g.h * g.h);
         let nx = g.nx as i64;
-        let half = nx / 2;
         let w = gm.w as i64;
         let width = 2 * gm.w + 1 + 2 * PAD;
         let (data, data_t) = (&gm.data[..], &gm.data_t[..]);
@@ -344,22 +354,9 @@ impl ColumnKernel<'_> {
         }
         let src = &src[..n_src];
         for (k, ((d, dr), df)) in self.sts.iter().zip(self.drows).zip(self.dfast).enumerate() {
-            let mut o = d.i0 - s.i0;
-            if o > half {
-                o -= nx;
-            } else if o < -half {
-                o += nx;
-            }
-            if o.abs() > w + PAD as i64 - 3 {
+            let Some((c, c0)) = x_weights(&s, d, nx, w) else {
                 continue;
-            }
-            let mut c = [0.0; 7];
-            for (sx, wxs) in s.wx.iter().enumerate() {
-                for (dx, wxd) in d.wx.iter().enumerate() {
-                    c[dx + 3 - sx] += wxd * wxs;
-                }
-            }
-            let c0 = (o + w - 3) as usize + PAD;
+            };
             let mut acc = 0.0;
             match *df {
                 Some((a_off, nr, r0)) => {

@@ -113,24 +113,29 @@ impl ForceDensity {
 /// docs for when the loop calls what).
 pub trait Coupling<B> {
     /// Before the fluid step: add the body's force density to `force`;
-    /// true if anything was added.
+    /// true if anything was added. By default nothing (the fluid step sees
+    /// nothing of the body).
     fn spread(
         &mut self,
-        body: &mut B,
-        cx: &StepContext<'_>,
-        force: &mut ForceDensity,
-    ) -> Result<bool, CouplingError>;
+        _body: &mut B,
+        _cx: &StepContext<'_>,
+        _force: &mut ForceDensity,
+    ) -> Result<bool, CouplingError> {
+        Ok(false)
+    }
 
     /// After the fluid step, given its velocity: add the force density whose
     /// linear response completes the step to `correction`; true if anything
-    /// was added.
+    /// was added. By default nothing (an explicit scheme).
     fn correct(
         &mut self,
-        body: &mut B,
-        cx: &StepContext<'_>,
-        state: &FluidState,
-        correction: &mut ForceDensity,
-    ) -> Result<bool, CouplingError>;
+        _body: &mut B,
+        _cx: &StepContext<'_>,
+        _state: &FluidState,
+        _correction: &mut ForceDensity,
+    ) -> Result<bool, CouplingError> {
+        Ok(false)
+    }
 
     /// With the end-of-step velocity: constrain it where the scheme acts on
     /// the velocity, then move the body over `cx.dt`.

@@ -26,7 +26,7 @@
 //! the body's edge. That is why particle runs with this coupling keep `K`
 //! small (see `setup`).
 
-use super::{Coupling, CouplingError, ForceDensity, StepContext};
+use super::{Coupling, CouplingError, StepContext};
 use crate::fluid::FluidState;
 use crate::grid::{Field, Grid};
 use crate::linalg::solve_spd;
@@ -474,25 +474,6 @@ impl ProjectionCoupling {
 }
 
 impl Coupling<Particle> for ProjectionCoupling {
-    fn spread(
-        &mut self,
-        _p: &mut Particle,
-        _cx: &StepContext<'_>,
-        _force: &mut ForceDensity,
-    ) -> Result<bool, CouplingError> {
-        Ok(false)
-    }
-
-    fn correct(
-        &mut self,
-        _p: &mut Particle,
-        _cx: &StepContext<'_>,
-        _state: &FluidState,
-        _correction: &mut ForceDensity,
-    ) -> Result<bool, CouplingError> {
-        Ok(false)
-    }
-
     fn finish(
         &mut self,
         p: &mut Particle,
