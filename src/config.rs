@@ -95,12 +95,12 @@ pub enum MembraneCoupling {
     Explicit,
     /// Linearly implicit on the Lagrangian side: dt limited by advection only
     /// (first order in dt: it damps the cell's oscillations).
-    #[default]
     SemiImplicit,
     /// Trapezoidal rule on the membrane force with midpoint transfers, solved
     /// by Newton iterations on the exact residual: second order in dt, dt
-    /// limited by advection only. Not yet the default: at the advective dt
-    /// it still damps the centreline cell's oscillation (docs/issue11.md).
+    /// limited by advection only (the default; with the co-moving frame it
+    /// adds no damping of its own, docs/issue11.md).
+    #[default]
     Trapezoidal,
 }
 
@@ -236,6 +236,33 @@ pub struct Fluid {
     /// Include the nonlinear advection term (off: unsteady Stokes).
     #[serde(default = "yes")]
     pub advection: bool,
+    /// The frame the flow is solved in (`fluid.frame`): "comoving" (default)
+    /// or "lab". Outputs are in the lab frame either way.
+    #[serde(default)]
+    pub frame: Frame,
+    /// Speed of the co-moving frame along x (m/s); left out, the bodies'
+    /// initial mean undisturbed speed (`setup::frame`). Only with `frame = "comoving"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_velocity_m_s: Option<f64>,
+}
+
+/// The reference frame of the flow solve (`fluid.frame`).
+///
+/// The periodic channel is Galilean invariant: in a frame moving at a
+/// constant `U` along x the walls move at `-U`, the fluid starts at `-U`
+/// (at rest in the lab) and nothing else changes. Solving there keeps the
+/// bodies nearly still on the grid; in the lab frame a cell crosses 0.6-0.8
+/// grid cells per step at the advective dt, and that (not the coupling) is
+/// what damped the centreline cell's oscillation at first order
+/// (docs/issue11.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Frame {
+    /// Moving with the bodies' initial undisturbed speed (or `fluid.frame_velocity_m_s`).
+    #[default]
+    Comoving,
+    /// The walls' (lab) frame.
+    Lab,
 }
 
 fn default_density() -> f64 {
@@ -266,9 +293,9 @@ pub struct Time {
     /// immersed-boundary coupling (a warning is printed; for experiments).
     #[serde(default)]
     pub skip_stability_check: bool,
-    /// Membrane coupling: "explicit" (Peskin; dt limited by the membrane
-    /// stiffness) or "semi-implicit" (linearly implicit on the Lagrangian side;
-    /// dt limited by advection only).
+    /// Membrane coupling: "trapezoidal" (default; second order, dt limited by
+    /// advection only), "explicit" (Peskin; dt limited by the membrane
+    /// stiffness) or "semi-implicit" (linearly implicit, first order).
     #[serde(default)]
     pub membrane_coupling: MembraneCoupling,
 }

@@ -1,8 +1,9 @@
 //! The paper's cases (and a few validation flows) as built-in configs.
 
 use crate::config::{
-    CaseSection, CellConfig, Channel, Config, Fluid, IbSection, InitialShape, MembraneCoupling,
-    Motion, OutputSection, ParticleConfig, ParticleCoupling, ShapeKind, Time, paper,
+    CaseSection, CellConfig, Channel, Config, Fluid, Frame, IbSection, InitialShape,
+    MembraneCoupling, Motion, OutputSection, ParticleConfig, ParticleCoupling, ShapeKind, Time,
+    paper,
 };
 
 /// The paper's channel: 100 x `height_um` um, 64 points per 10 um, plasma.
@@ -23,6 +24,8 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
             top_wall_velocity_m_s: 0.0,
             bottom_wall_velocity_m_s: 0.0,
             advection: true,
+            frame: Frame::default(),
+            frame_velocity_m_s: None,
         },
         time: Time {
             dt_ms: None,
@@ -201,12 +204,12 @@ pub fn names() -> Vec<String> {
 }
 
 /// The embedded default of `rbcflow run`: the paper's headline cell
-/// (`rbc-center-s0.481-kb100`) for its first 10 ms, semi-implicit coupling.
+/// (`rbc-center-s0.481-kb100`) for its first 10 ms (the default coupling
+/// and frame: trapezoidal, co-moving).
 pub fn default_config() -> Config {
     let mut c = get("rbc-center-s0.481-kb100").expect("preset exists");
     c.case.name = "default".into();
     c.time.end_ms = 10.0;
     c.time.output_every_ms = 0.1;
-    c.time.membrane_coupling = MembraneCoupling::SemiImplicit;
     c
 }

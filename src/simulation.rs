@@ -10,7 +10,7 @@ use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
 use crate::coupling::{
     CellCoupling, Coupling, ForceDensity, GreenMobility, ParticleScheme, StepContext, StepMobility,
 };
-use crate::diagnostics::{cell_row, particle_outline, particle_row};
+use crate::diagnostics::{HistoryRow, cell_row, particle_outline, particle_row};
 use crate::fluid::{FluidSolver, FluidState, divergence_max, mean_profile};
 use crate::grid::Grid;
 use crate::io::{IoError, Recorder};
@@ -116,6 +116,9 @@ pub struct Summary {
     pub max_velocity_m_s: f64,
     /// Poiseuille centreline velocity of the drive alone (m/s).
     pub nominal_max_velocity_m_s: f64,
+    /// Speed of the frame the flow was solved in (m/s; 0: the lab frame);
+    /// every position and velocity written is in the lab frame.
+    pub frame_velocity_m_s: f64,
     /// Largest |div u| h / u_max at the final time.
     pub relative_divergence: f64,
     /// Time-step limits that were checked: kind, what, value (ms).
@@ -164,6 +167,8 @@ pub struct Simulation {
     force: ForceDensity,
     /// Smallest particle-wall gap seen so far (m).
     min_wall_gap: f64,
+    /// Speed of the frame the flow is solved in (m/s): lab = frame + U.
+    frame_velocity: f64,
 }
 
 impl Simulation {
@@ -188,7 +193,40 @@ impl Simulation {
             linear,
             green,
             min_wall_gap: f64::INFINITY,
+            frame_velocity: m.frame_velocity,
         })
+    }
+
+    /// Speed `U` (m/s) of the frame the flow is solved in (0 in the lab
+    /// frame): lab velocity = frame velocity + U, lab x = frame x + U t.
+    pub fn frame_velocity(&self) -> f64 {
+        self.frame_velocity
+    }
+
+    /// How far the frame has moved (m): `U t`, added to x for the lab frame.
+    pub fn frame_shift(&self) -> f64 {
+        self.frame_velocity * self.time
+    }
+
+    /// A row (or the summary's centre) in the lab frame: x shifted by `U t`,
+    /// x velocity by `U`.
+    fn to_lab(&self, mut row: HistoryRow) -> HistoryRow {
+        if self.frame_velocity != 0.0 {
+            row.x_um += self.frame_shift() * 1e6;
+            row.vx_m_s += self.frame_velocity;
+        }
+        row
+    }
+
+    /// Points (m) in the lab frame: x shifted by `U t`.
+    fn points_to_lab(&self, mut points: Vec<[f64; 2]>) -> Vec<[f64; 2]> {
+        let dx = self.frame_shift();
+        if dx != 0.0 {
+            for p in &mut points {
+                p[0] += dx;
+            }
+        }
+        points
     }
 
     /// The time step (s), the one the fluid solver is factored for.
@@ -373,16 +411,20 @@ impl Simulation {
     pub fn record(&mut self, rec: &mut Recorder, with_shapes: bool) {
         let t = s_to_ms(self.time);
         for c in &self.cells {
-            rec.history(&cell_row(t, c));
+            rec.history(&self.to_lab(cell_row(t, c)));
             if with_shapes {
-                rec.shape(t, &c.name, &c.nodes);
+                if self.frame_velocity == 0.0 {
+                    rec.shape(t, &c.name, &c.nodes);
+                } else {
+                    rec.shape(t, &c.name, &self.points_to_lab(c.nodes.clone()));
+                }
             }
         }
         for (i, p) in self.particles.iter().enumerate() {
             let name = format!("particle{i}");
-            rec.history(&particle_row(t, &name, p));
+            rec.history(&self.to_lab(particle_row(t, &name, p)));
             if with_shapes {
-                rec.shape(t, &name, &particle_outline(p));
+                rec.shape(t, &name, &self.points_to_lab(particle_outline(p)));
             }
         }
     }
@@ -409,11 +451,63 @@ impl Simulation {
         let scale = self.velocity_scale();
         if vmax > 100.0 * scale {
             return Some(format!(
-                "velocity {vmax:.3e} m/s exceeds 100 x the flow scale {scale:.3e} m/s at t = {:.6} ms",
-                s_to_ms(self.time)
+                "velocity {vmax:.3e} m/s exceeds 100 x the flow scale {scale:.3e} m/s at t = {:.6} ms{}",
+                s_to_ms(self.time),
+                self.nearest_body_to_peak()
             ));
         }
         None
+    }
+
+    /// Where the largest |u| is and which body is nearest to it, for the
+    /// divergence message: the distance to the nearest membrane node or
+    /// particle centre.
+    fn nearest_body_to_peak(&self) -> String {
+        let (mut best, mut at) = (-1.0, [0.0; 2]);
+        let h = self.grid.h;
+        for (f, off) in [(&self.state.u, [0.0, 0.5]), (&self.state.v, [0.5, 0.0])] {
+            for j in 0..f.rows {
+                for (i, x) in f.row(j).iter().enumerate() {
+                    if x.abs() > best || x.is_nan() {
+                        best = if x.is_nan() { f64::INFINITY } else { x.abs() };
+                        at = [(i as f64 + off[0]) * h, (j as f64 + off[1]) * h];
+                    }
+                }
+            }
+        }
+        let lx = self.grid.lx();
+        let dist = |c: [f64; 2]| {
+            let dx = (c[0] - at[0]).rem_euclid(lx);
+            let dx = dx.min(lx - dx);
+            (dx * dx + (c[1] - at[1]).powi(2)).sqrt()
+        };
+        let bodies = self
+            .cells
+            .iter()
+            .map(|c| {
+                let d = c
+                    .nodes
+                    .iter()
+                    .map(|&n| dist(n))
+                    .fold(f64::INFINITY, f64::min);
+                (c.name.clone(), d)
+            })
+            .chain(
+                self.particles
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| (format!("particle{i}"), dist(p.center))),
+            );
+        let near = bodies.min_by(|a, b| a.1.total_cmp(&b.1));
+        match near {
+            Some((name, d)) => format!(
+                "; largest at ({:.2}, {:.2}) um (frame), {:.2} um from {name}",
+                at[0] * 1e6,
+                at[1] * 1e6,
+                d * 1e6
+            ),
+            None => String::new(),
+        }
     }
 
     /// The velocity scale a healthy run stays within 100 x of (m/s): the
@@ -430,9 +524,15 @@ impl Simulation {
         self.derived.velocity_scale.max(elastic).max(1e-12)
     }
 
-    /// The x-averaged streamwise profile (m/s per cell row).
+    /// The x-averaged streamwise profile in the lab frame (m/s per cell row).
     pub fn profile(&self) -> Vec<f64> {
-        mean_profile(&self.state.u)
+        let mut p = mean_profile(&self.state.u);
+        if self.frame_velocity != 0.0 {
+            for u in &mut p {
+                *u += self.frame_velocity;
+            }
+        }
+        p
     }
 
     /// Run to `time.end_ms`, recording every `output_every_ms`, checking health,
@@ -522,6 +622,7 @@ impl Simulation {
             reynolds: self.derived.reynolds,
             max_velocity_m_s: umax,
             nominal_max_velocity_m_s: self.derived.u_max,
+            frame_velocity_m_s: self.frame_velocity,
             relative_divergence: divergence_max(&self.grid, &self.state.u, &self.state.v)
                 * self.grid.h
                 / scale,
@@ -535,7 +636,10 @@ impl Simulation {
                     BodySummary {
                         body: c.name.clone(),
                         capillary_number: Some(self.capillary_number(c)),
-                        final_center_um: [m.centroid[0] * 1e6, m.centroid[1] * 1e6],
+                        final_center_um: [
+                            m.centroid[0] * 1e6 + self.frame_shift() * 1e6,
+                            m.centroid[1] * 1e6,
+                        ],
                         final_angle_deg: m.angle_deg,
                         coupling: k.summary(),
                     }
@@ -543,7 +647,10 @@ impl Simulation {
                 .chain(self.particles.iter().enumerate().map(|(i, p)| BodySummary {
                     body: format!("particle{i}"),
                     capillary_number: None,
-                    final_center_um: [p.x_unwrapped * 1e6, p.center[1] * 1e6],
+                    final_center_um: [
+                        p.x_unwrapped * 1e6 + self.frame_shift() * 1e6,
+                        p.center[1] * 1e6,
+                    ],
                     final_angle_deg: p.angle.to_degrees(),
                     coupling: None,
                 }))

@@ -74,13 +74,26 @@ fn check_carried_downstream(coupling: MembraneCoupling) -> Simulation {
     assert!(worst < 0.01, "area change up to {worst}");
     assert!(sim.health().is_none(), "{:?}", sim.health());
     let c = geometry::centroid(&sim.cells[0].nodes);
-    let speed = (c[0] - x0) / sim.time;
+    // Lab-frame speed: the nodes are in the (co-moving) frame of the solve.
+    let speed = (c[0] + sim.frame_shift() - x0) / sim.time;
     let umax = sim.derived.u_max;
-    assert!(
-        speed > 0.5 * umax && speed < umax,
-        "mean speed {speed} m/s vs u_max {umax}"
+    eprintln!(
+        "{coupling:?}: mean speed {speed} m/s = {} u_max, height {}",
+        speed / umax,
+        c[1]
     );
-    assert!((c[1] - 5e-6).abs() < 0.5e-6, "height {}", c[1]);
+    // Measured: 0.7494 (explicit), 0.7499 (trapezoidal), 0.7522 (semi-implicit)
+    // u_max, the cell lagging the centreline flow at this confinement; the
+    // couplings agree to 0.4 %, so +-2 % around 0.75 (a frame shift left out
+    // would be off by 100 %, a cell stuck to the grid by far more).
+    assert!(
+        (speed / umax - 0.75).abs() < 0.015,
+        "mean speed {speed} m/s = {} u_max",
+        speed / umax
+    );
+    // Measured: 4.9391 (explicit), 4.9329, 4.9314 um: the three agree to
+    // 0.008 um; bound 3x around their middle.
+    assert!((c[1] - 4.935e-6).abs() < 0.025e-6, "height {}", c[1]);
     sim
 }
 

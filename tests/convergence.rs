@@ -3,7 +3,7 @@
 //! and at three grids (explicit), with the observed order asserted.
 //! Scaled down: a 25 x 10 um channel, 0.2 ms.
 
-use rbcflow::config::{Config, MembraneCoupling};
+use rbcflow::config::{Config, Frame, MembraneCoupling};
 use rbcflow::simulation::Simulation;
 
 const T_END: f64 = 0.2e-3;
@@ -56,16 +56,44 @@ fn orders(q: [[f64; 2]; 3]) -> [f64; 2] {
 /// first-order error of the linearly implicit step shows as extra damping
 /// over many oscillation periods (README, issue 11), which this test is too
 /// short to see. Asserted: orders > 1.3 (the margin below 1.58).
+/// These numbers are of the lab frame (`fluid.frame = "lab"`), where they
+/// were measured; in the co-moving frame the semi-implicit step's dt error
+/// here is 10x smaller and no longer in the asymptotic range (levels
+/// 4.61121, 4.61204, 4.61276 um: order 0.22), see the trapezoidal test.
 #[test]
 fn semi_implicit_converges_in_dt() {
     let dt = 2.0e-3; // ms, below the advective limit 2.6e-3 ms of this grid
-    let q =
-        [1.0, 2.0, 4.0].map(|d| at_end(case(3.2, MembraneCoupling::SemiImplicit, Some(dt / d))));
+    let lab = |mut c: Config| {
+        c.fluid.frame = Frame::Lab;
+        c
+    };
+    let q = [1.0, 2.0, 4.0]
+        .map(|d| at_end(lab(case(3.2, MembraneCoupling::SemiImplicit, Some(dt / d)))));
     let p = orders(q);
     eprintln!("semi-implicit: {q:?}, orders {p:?}");
     for o in p {
         assert!(o > 1.3, "order {o}");
     }
+}
+
+/// The default coupling (trapezoidal) in the default (co-moving) frame:
+/// its dt error is too small here to show an order (height and angle at
+/// 0.2 ms with dt = 2e-6, 1e-6, 5e-7 s, measured 4.61229, 4.61310,
+/// 4.61337 um and 26.0022, 26.0037, 26.0014 deg: a spread of 1.1e-3 um and
+/// 2.3e-3 deg against 0.0101 um and 0.24 deg for the semi-implicit step in
+/// the lab frame above). Its second order against the explicit reference
+/// is asserted in `tests/cell.rs`; here: the spread stays within 3x the
+/// measured one.
+#[test]
+fn trapezoidal_in_the_comoving_frame_hardly_moves_with_dt() {
+    let dt = 2.0e-3;
+    let q = [1.0, 2.0, 4.0].map(|d| at_end(case(3.2, MembraneCoupling::Trapezoidal, Some(dt / d))));
+    let spread = [0, 1].map(|k| {
+        let v = q.map(|x| x[k]);
+        v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
+    });
+    eprintln!("trapezoidal, co-moving: {q:?}, spread {spread:?}");
+    assert!(spread[0] < 3.3e-3 && spread[1] < 7e-3, "spread {spread:?}");
 }
 
 /// Three grids (3.2, 6.4, 12.8 cells/um) at one dt (5e-7 s). With the

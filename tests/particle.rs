@@ -306,7 +306,9 @@ fn constrained_step_is_divergence_free_rigid_and_force_free() {
     assert!(fr < 1e-12, "net force/torque of lambda {fr:e}");
     assert!(rig < 1e-9, "rigidity residual {rig:e}");
     let q = &sim.particles[0];
-    assert!(q.velocity[0] > 0.0 && q.velocity[0] < u_max);
+    // Lab frame: the solve's (co-moving) frame moves at U.
+    let vx = q.velocity[0] + sim.frame_velocity();
+    assert!(vx > 0.0 && vx < u_max, "V_x = {vx}");
 }
 
 #[test]
@@ -342,9 +344,9 @@ fn horizontal_mode_keeps_the_height_exactly() {
     eprintln!("horizontal: |sum lambda_x| / |sum lambda_y| <= {worst:e}");
     let q = &sim.particles[0];
     assert!(
-        q.x_unwrapped - x0 > 1e-7,
+        q.x_unwrapped + sim.frame_shift() - x0 > 1e-7,
         "x moved by {}",
-        q.x_unwrapped - x0
+        q.x_unwrapped + sim.frame_shift() - x0
     );
     // Below the centreline the shear is positive: the particle turns clockwise.
     assert!(q.angle < th0 - 1e-3, "angle moved by {}", q.angle - th0);

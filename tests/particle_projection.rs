@@ -323,9 +323,9 @@ fn horizontal_mode_keeps_the_height_exactly() {
     }
     let q = &sim.particles[0];
     assert!(
-        q.x_unwrapped - x0 > 1e-7,
+        q.x_unwrapped + sim.frame_shift() - x0 > 1e-7,
         "x moved by {}",
-        q.x_unwrapped - x0
+        q.x_unwrapped + sim.frame_shift() - x0
     );
     assert!(
         (q.angle - th0).abs() > 1e-3,
@@ -365,7 +365,8 @@ fn free_particle_in_poiseuille_stays_sane() {
         }
         let gaps = q.wall_gaps(&sim.grid).expect("walls");
         assert!(gaps[0] > 0.0 && gaps[1] > 0.0, "gaps {gaps:?}");
-        assert!(q.velocity[0] < u_max, "V_x = {}", q.velocity[0]);
+        let vx = q.velocity[0] + sim.frame_velocity();
+        assert!(vx < u_max, "V_x = {vx} (lab)");
         // Free and neutrally buoyant: the projection moves no momentum.
         let scale = q.mass(rho) * u_max / sim.dt();
         assert!(
@@ -375,13 +376,13 @@ fn free_particle_in_poiseuille_stays_sane() {
         );
     }
     let q = &sim.particles[0];
-    let dx = q.x_unwrapped - x0;
+    let dx = q.x_unwrapped + sim.frame_shift() - x0;
     assert!(
         dx > 0.0 && dx < u_max * sim.time,
         "dx = {dx}, u_max t = {}",
         u_max * sim.time
     );
-    assert!(q.velocity[0] > 0.0);
+    assert!(q.velocity[0] + sim.frame_velocity() > 0.0);
 }
 
 /// Cost and stability at the paper's setting (`particle-center-elliptic`,

@@ -4,13 +4,24 @@
 //! paper's resolution) so that each takes about a second.
 
 use rbcflow::config::{Config, MembraneCoupling};
-use rbcflow::simulation::Simulation;
+use rbcflow::simulation::{RunStatus, Simulation};
 
 const H_UM: f64 = 10.0;
 
 /// Mirror-test bounds for the particle (um, deg): 3x the measured 3.6e-15 um,
 /// 1.6e-14 deg (rounding).
 const PARTICLE_MIRROR: (f64, f64) = (1.1e-14, 5e-14);
+
+/// Lab vs co-moving frame bounds (um, deg, um of x), 3x the measured frame
+/// dependence of the discretisation on this coarse grid (3.2 cells/um):
+/// cell 4.3e-3 um, 0.073 deg, 6.8e-3 um after travelling 5.9 um; particle
+/// 8.2e-3 um, 0.058 deg, 4.2e-3 um after 12.3 um. A missing shift of x by
+/// `U t` would be off by microns, a fluid not started at `-U` by far more.
+const FRAME_CELL: (f64, f64, f64) = (0.013, 0.22, 0.02);
+const FRAME_PARTICLE: (f64, f64, f64) = (0.025, 0.18, 0.013);
+
+/// Frame speed of the mirror test (m/s): near a body's speed at y = 3.8 um.
+const MIRROR_FRAME_M_S: f64 = 0.06;
 
 /// One-vs-two-thread bounds for the particle (um, deg): 3x the measured
 /// 1.8e-15 um, 5.3e-14 deg (rounding).
@@ -134,6 +145,9 @@ fn mirrored_starts_give_mirrored_histories() {
     ] {
         let mut cfg = case(&cell(3.8, 30.0));
         cfg.time.membrane_coupling = coupling;
+        // The co-moving frame at a given speed: the speed chosen from the
+        // start would differ between the two starts at rounding level.
+        cfg.fluid.frame_velocity_m_s = Some(MIRROR_FRAME_M_S);
         let ha = track(cfg.clone(), steps);
         let hb = run(mirrored(cfg), steps);
         let moved = (ha[steps - 1].0 - 3.8).abs() + (ha[steps - 1].1 - 30.0).abs();
@@ -145,7 +159,8 @@ fn mirrored_starts_give_mirrored_histories() {
         );
         assert!(ey < tol_um && ea < tol_deg, "{ey:e} um, {ea:e} deg");
     }
-    let cfg = case(&particle(3.8, 30.0));
+    let mut cfg = case(&particle(3.8, 30.0));
+    cfg.fluid.frame_velocity_m_s = Some(MIRROR_FRAME_M_S);
     let (ha, hb) = (track(cfg.clone(), steps), run(mirrored(cfg), steps));
     let (ey, ea) = mirror_error(&ha, &hb);
     eprintln!("particle: mirror errors {ey:e} um, {ea:e} deg");
@@ -193,7 +208,7 @@ fn a_symmetric_body_on_the_centreline_stays_there() {
 /// The fluid's x-momentum changes by the drive minus the wall shear, step by
 /// step: `rho sum (u^{n+1} - u^n) h^2 = dt (f_p L H - tau_bottom L - tau_top L)`
 /// with the Crank–Nicolson wall shear `mu sum_i 2 (u_{i,0} + u_{i,ny-1})/h h`
-/// averaged over the step; the membrane's and the projection's forces carry no
+/// averaged over the step (`u_wall = -U` in the co-moving frame); the membrane's and the projection's forces carry no
 /// net momentum.
 #[test]
 fn momentum_budget_with_walls() {
@@ -225,9 +240,11 @@ fn momentum_budget_with_walls() {
                 * g.h
                 * g.h
         };
+        // In the co-moving frame (the default) both walls move at -U.
+        let u_wall = -sim.frame_velocity();
         let wall = |s: &Simulation| -> f64 {
             (0..g.nx)
-                .map(|i| s.state.u.at(i, 0) + s.state.u.at(i, g.ny - 1))
+                .map(|i| s.state.u.at(i, 0) + s.state.u.at(i, g.ny - 1) - 2.0 * u_wall)
                 .sum::<f64>()
                 * 2.0
                 * mu
@@ -285,5 +302,59 @@ fn one_thread_and_two_agree() {
             PARTICLE_THREADS
         };
         assert!(ey < tol.0 && ea < tol.1, "{body}: {ey:e} um, {ea:e} deg");
+    }
+}
+
+/// Galilean invariance: the co-moving frame (the default) and the lab frame
+/// solve the same problem, so a run in each gives the same lab-frame
+/// history up to the discretisation's frame dependence (the body sits at
+/// other places on the grid). Cell (explicit coupling, the reference: its
+/// time error is negligible, so what differs is the frame alone; 1500
+/// steps) and free particle (150 steps); the lab x must agree too.
+#[test]
+fn comoving_and_lab_frames_agree() {
+    for (what, body) in [("cell", cell(3.8, 30.0)), ("particle", particle(3.8, 30.0))] {
+        let mut cfg = case(&body);
+        let steps = if what == "cell" {
+            cfg.time.membrane_coupling = MembraneCoupling::Explicit;
+            1500
+        } else {
+            150
+        };
+        let mut lab = cfg.clone();
+        lab.fluid.frame = rbcflow::config::Frame::Lab;
+        let mut a = Simulation::new(cfg).expect("builds");
+        let mut b = Simulation::new(lab).expect("builds");
+        assert!(a.frame_velocity() > 0.05 && b.frame_velocity() == 0.0);
+        let (mut ey, mut ea) = (0.0f64, 0.0f64);
+        for _ in 0..steps {
+            a.step().expect("step");
+            b.step().expect("step");
+            let (pa, pb) = (body_pose(&a), body_pose(&b));
+            ey = ey.max((pa.0 - pb.0).abs());
+            ea = ea.max((pa.1 - pb.1).abs());
+        }
+        let (sa, sb) = (
+            a.summary(RunStatus::Completed, None, 0.0),
+            b.summary(RunStatus::Completed, None, 0.0),
+        );
+        let ex = (sa.bodies[0].final_center_um[0] - sb.bodies[0].final_center_um[0]).abs();
+        let moved = sb.bodies[0].final_center_um[0] - 5.0;
+        eprintln!(
+            "{what}: lab vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved {moved:.3} um)"
+        );
+        assert!(
+            moved > 2.0,
+            "{what}: the body must travel for the test to mean anything"
+        );
+        let (ty, ta, tx) = if what == "cell" {
+            FRAME_CELL
+        } else {
+            FRAME_PARTICLE
+        };
+        assert!(
+            ey < ty && ea < ta && ex < tx,
+            "{what}: {ey:e} um, {ea:e} deg, x {ex:e} um"
+        );
     }
 }

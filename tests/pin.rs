@@ -50,8 +50,11 @@ fn check(name: &str, sets: &[&str], preset: &str) {
     }
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("out");
+    // The pins are of the lab-frame arithmetic (the co-moving frame came later).
     let mut args = vec![
         "run",
+        "--set",
+        "fluid.frame=lab",
         "--preset",
         preset,
         "--threads",

@@ -14,6 +14,7 @@
 mod bodies;
 mod bounds;
 mod derive;
+pub mod frame;
 mod limits;
 
 pub use bodies::{build_cell, build_particle, cell_params, particle_shape};
@@ -21,7 +22,7 @@ pub use bounds::*;
 pub use derive::{Derived, derive};
 pub use limits::*;
 
-use crate::config::{Config, ConfigError, ParticleCoupling, config_error, ms_to_s, s_to_ms};
+use crate::config::{Config, ConfigError, Frame, ParticleCoupling, config_error, ms_to_s, s_to_ms};
 use crate::coupling::{
     CellCoupling, ConstraintCoupling, GreenMobility, ParticleScheme, ProjectionCoupling,
     StepMobility,
@@ -31,6 +32,7 @@ use crate::grid::Grid;
 use crate::membrane::cell::Cell;
 use crate::membrane::geometry;
 use crate::rigid::Particle;
+use crate::rigid::particle::OUTLINE_POINTS;
 use bodies::check_overlaps;
 
 /// Everything a run is made of, built once from a config.
@@ -43,8 +45,11 @@ pub struct Model {
     pub grid: Grid,
     /// The fluid solver, factored for the run's dt.
     pub solver: FluidSolver,
-    /// The fluid at rest.
+    /// The fluid at rest in the lab (at `-frame_velocity` in the frame).
     pub state: FluidState,
+    /// Speed of the frame the flow is solved in (m/s; 0 in the lab frame):
+    /// lab x = x + U t, lab u = u + U.
+    pub frame_velocity: f64,
     /// Time-step limits considered.
     pub limits: Vec<DtLimit>,
     /// Red blood cells.
@@ -78,6 +83,19 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         .map(|(i, p)| build_particle(i, p, &grid))
         .collect::<Result<Vec<_>, _>>()?;
     check_overlaps(&grid, &cells, &particles)?;
+    let spans: Vec<[f64; 2]> = cells
+        .iter()
+        .map(|c| y_span(&c.nodes))
+        .chain(
+            particles
+                .iter()
+                .map(|p| y_span(&p.outline_world(OUTLINE_POINTS))),
+        )
+        .collect();
+    let frame_velocity = frame::frame_velocity(&config, derived.height, derived.u_max, &spans)?;
+    if config.fluid.frame == Frame::Comoving {
+        config.fluid.frame_velocity_m_s = Some(frame_velocity);
+    }
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
     let dt = choose_dt(&mut config, &limits)?;
     let steps = ms_to_s(config.time.end_ms) / dt;
@@ -97,12 +115,21 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         viscosity: config.fluid.viscosity_pa_s,
         dt,
         body_force_x: derived.body_force,
-        wall_bottom: config.fluid.bottom_wall_velocity_m_s,
-        wall_top: config.fluid.top_wall_velocity_m_s,
+        wall_bottom: config.fluid.bottom_wall_velocity_m_s - frame_velocity,
+        wall_top: config.fluid.top_wall_velocity_m_s - frame_velocity,
         advection: config.fluid.advection,
     };
     let solver = FluidSolver::new(&grid, params);
-    let state = FluidState::at_rest(&grid);
+    let mut state = FluidState::at_rest(&grid);
+    let mut particles = particles;
+    if frame_velocity != 0.0 {
+        // At rest in the lab: the fluid and the particles move at -U in the frame.
+        state.u.data.fill(-frame_velocity);
+        for p in &mut particles {
+            p.set_velocity([-frame_velocity, 0.0], 0.0)
+                .map_err(|e| config_error("fluid.frame_velocity_m_s", e.to_string()))?;
+        }
+    }
     let kind = config.time.membrane_coupling;
     let cell_couplings: Vec<CellCoupling> = cells.iter().map(|_| CellCoupling::new(kind)).collect();
     let particle_couplings: Vec<ParticleScheme> = config
@@ -152,6 +179,7 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
     Ok(Model {
         config,
         derived,
+        frame_velocity,
         grid,
         solver,
         state,
@@ -162,6 +190,15 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         particle_couplings,
         linear,
     })
+}
+
+/// The lowest and highest y (m) of a set of points.
+fn y_span(points: &[[f64; 2]]) -> [f64; 2] {
+    points
+        .iter()
+        .fold([f64::INFINITY, f64::NEG_INFINITY], |s, p| {
+            [s[0].min(p[1]), s[1].max(p[1])]
+        })
 }
 
 #[cfg(test)]

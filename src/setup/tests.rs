@@ -112,3 +112,52 @@ fn body_errors_name_the_set_key() {
     let e = build_particle(0, &p, &g).err().unwrap();
     assert_eq!(e.key, "particle.0.radius_um");
 }
+
+/// The co-moving frame: its speed is the mean undisturbed speed over the
+/// body's start span, the walls and the fluid move at `-U`, the particle
+/// starts at `-U` (at rest in the lab); a frame speed in the lab frame is
+/// refused with the key; the lab frame leaves everything as it was.
+#[test]
+fn comoving_frame_is_set_up_from_the_bodies() {
+    let body =
+        "[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [1.5, 0.75]\ncenter_um = [5.0, 3.0]";
+    let text = |extra: &str| {
+        format!(
+            "[channel]\nlength_um = 20.0\nheight_um = 10.0\ncells_per_um = 1.6\n[fluid]\nmax_velocity_m_s = 0.075\n{extra}\n[time]\nend_ms = 1.0\noutput_every_ms = 0.05\n{body}\n"
+        )
+    };
+    let cfg = Config::from_toml_with_overrides(&text(""), &[]).unwrap();
+    let m = build(cfg).unwrap();
+    let p = &m.particles[0];
+    let span = y_span(&p.outline_world(OUTLINE_POINTS));
+    // An ellipse at 0 deg spans y = 3 +- 0.75 um (to the outline's sampling).
+    assert!((span[0] - 2.25e-6).abs() < 1e-12 && (span[1] - 3.75e-6).abs() < 1e-12);
+    let want = frame::mean_undisturbed_speed(span[0], span[1], m.derived.height, 0.075, [0.0, 0.0]);
+    assert_eq!(m.frame_velocity, want);
+    // 4 u_max y (H - y) / H^2 at 3 um is 0.063 m/s; the span average is a little less.
+    assert!(want > 0.062 && want < 0.063, "{want}");
+    assert_eq!(m.solver.params().wall_bottom, -want);
+    assert_eq!(m.solver.params().wall_top, -want);
+    assert!(m.state.u.data.iter().all(|&u| u == -want));
+    assert_eq!(p.velocity, [-want, 0.0]);
+    assert_eq!(m.config.fluid.frame_velocity_m_s, Some(want));
+
+    let lab = Config::from_toml_with_overrides(&text("frame = \"lab\""), &[]).unwrap();
+    let m = build(lab).unwrap();
+    assert_eq!(m.frame_velocity, 0.0);
+    assert_eq!(m.solver.params().wall_bottom, 0.0);
+    assert!(m.state.u.data.iter().all(|&u| u == 0.0));
+    assert_eq!(m.config.fluid.frame_velocity_m_s, None);
+
+    let bad =
+        Config::from_toml_with_overrides(&text("frame = \"lab\"\nframe_velocity_m_s = 0.05"), &[])
+            .unwrap();
+    let e = build(bad).err().expect("refused").to_string();
+    assert!(e.contains("fluid.frame_velocity_m_s"), "{e}");
+    let fast = Config::from_toml_with_overrides(&text("frame_velocity_m_s = 1e3"), &[]).unwrap();
+    let e = build(fast).err().expect("refused").to_string();
+    assert!(
+        e.contains("fluid.frame_velocity_m_s") && e.contains("allowed"),
+        "{e}"
+    );
+}
