@@ -293,6 +293,12 @@ pub struct OutputSection {
     /// Interval between membrane / outline snapshots in `shapes.csv` (ms); default: every output step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shapes_every_ms: Option<f64>,
+    /// Simulated interval between checkpoints (`checkpoint.bin`, for
+    /// `rbcflow run --resume`), at the next output time (ms); default: every
+    /// 10 minutes of wall time, and always at the start, on SIGINT/SIGTERM
+    /// and at the end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every_ms: Option<f64>,
 }
 
 /// One `[[cell]]`: a red blood cell (spring membrane, immersed boundary).

@@ -21,6 +21,9 @@ use crate::setup::{Derived, DtLimit, Model};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+pub mod checkpoint;
+pub use checkpoint::{Checkpointer, LoopState, Resumed, SimSnapshot};
+
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -77,6 +80,9 @@ pub struct Provenance {
     pub started_utc: String,
     /// Worker threads.
     pub threads: usize,
+    /// Set when this run continued from a checkpoint (`--resume`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed: Option<Resumed>,
 }
 
 /// The contents of `summary.json`.
@@ -170,9 +176,13 @@ impl Simulation {
     /// Validate `config`, choose dt where it is left out, build everything
     /// (see [`crate::setup::build`]).
     pub fn new(config: Config) -> Result<Self, SimError> {
-        let m: Model = crate::setup::build(config)?;
+        Ok(Self::from_model(crate::setup::build(config)?))
+    }
+
+    /// The simulation of a built model, at its start.
+    fn from_model(m: Model) -> Self {
         let (linear, green) = m.linear.map_or((None, None), |(l, g)| (Some(l), Some(g)));
-        Ok(Self {
+        Self {
             force: ForceDensity::zeros(&m.grid),
             config: m.config,
             derived: m.derived,
@@ -188,7 +198,7 @@ impl Simulation {
             linear,
             green,
             min_wall_gap: f64::INFINITY,
-        })
+        }
     }
 
     /// The time step (s), the one the fluid solver is factored for.
@@ -443,6 +453,22 @@ impl Simulation {
         stop: &AtomicBool,
         progress: &mut dyn FnMut(f64, u64),
     ) -> Result<(RunStatus, Option<String>), SimError> {
+        self.run_from(None, rec, stop, progress, None)
+    }
+
+    /// [`Simulation::run`] from the loop counters `start` of a checkpoint
+    /// (`None`: from the beginning, recording the initial row), writing
+    /// checkpoints through `checkpoints` at output times, when stopped and
+    /// at the end (see [`checkpoint`]). The same loop either way, so a
+    /// resumed run takes exactly the steps and outputs of one that ran on.
+    pub fn run_from(
+        &mut self,
+        start: Option<LoopState>,
+        rec: &mut Recorder,
+        stop: &AtomicBool,
+        progress: &mut dyn FnMut(f64, u64),
+        mut checkpoints: Option<&mut Checkpointer>,
+    ) -> Result<(RunStatus, Option<String>), SimError> {
         let dt = self.dt();
         let end = ms_to_s(self.config.time.end_ms);
         let total_steps = (end / dt - 1e-9).ceil() as u64;
@@ -453,14 +479,40 @@ impl Simulation {
             .shapes_every_ms
             .map(ms_to_s)
             .unwrap_or(out_every);
-        let mut next_out = out_every;
-        let mut next_shape = shapes_every;
-        self.record(rec, true);
-        let mut step = 0u64;
+        let resumed = start.is_some();
+        let LoopState {
+            mut step,
+            mut next_out,
+            mut next_shape,
+        } = start.unwrap_or(LoopState {
+            step: 0,
+            next_out: out_every,
+            next_shape: shapes_every,
+        });
+        if !resumed {
+            self.record(rec, true);
+        }
         let check_every = 50;
+        macro_rules! checkpoint {
+            ($write:ident) => {
+                if let Some(c) = checkpoints.as_deref_mut() {
+                    let lp = LoopState {
+                        step,
+                        next_out,
+                        next_shape,
+                    };
+                    c.$write(self, &lp, rec)?;
+                }
+            };
+        }
+        if !resumed {
+            rec.flush(false)?;
+            checkpoint!(write);
+        }
         while step < total_steps {
             if stop.load(Ordering::Relaxed) {
                 rec.flush(true)?;
+                checkpoint!(write);
                 return Ok((
                     RunStatus::Interrupted,
                     Some("interrupted by the user".into()),
@@ -489,10 +541,12 @@ impl Simulation {
                     next_out += out_every;
                 }
                 rec.flush(false)?;
+                checkpoint!(at_output);
                 progress(self.time, step);
             }
         }
         rec.flush(true)?;
+        checkpoint!(write);
         Ok((RunStatus::Completed, None))
     }
 

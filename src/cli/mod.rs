@@ -35,6 +35,7 @@ macro_rules! log {
 }
 
 mod couplings;
+mod resume;
 mod run;
 use couplings::bench_couplings;
 
@@ -70,6 +71,10 @@ enum Command {
         /// Clear another run's outputs from the output folder first.
         #[arg(long)]
         force: bool,
+        /// Continue the run in DIR from its checkpoint (only `--set
+        /// time.end_ms=...` may go with it, to run further).
+        #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "preset", "out", "check", "force"])]
+        resume: Option<PathBuf>,
     },
     /// List the built-in cases.
     Presets {
@@ -177,6 +182,7 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             threads,
             check,
             force,
+            resume,
         } => run::run(run::RunRequest {
             config,
             preset,
@@ -185,6 +191,7 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             threads,
             check,
             force,
+            resume,
             command_line,
         }),
         Command::Presets { name } => {

@@ -1,14 +1,19 @@
 //! `rbcflow run`: load and check the config, claim the output folder, build
 //! the simulation, run it with progress, signals and durable outputs.
 //!
-//! Exit codes: 0 done, 2 bad input (before any work), 3 diverged (outputs
-//! kept), 130 SIGINT, 143 SIGTERM (outputs kept, `summary.json` says
-//! `interrupted`), 1 other failures.
+//! Exit codes: 0 done, 2 bad input (before any work; for `--resume` also a
+//! missing, damaged, foreign or mismatched checkpoint), 3 diverged (outputs
+//! kept), 130 SIGINT, 143 SIGTERM (outputs kept, a checkpoint written,
+//! `summary.json` says `interrupted`), 1 other failures.
+//!
+//! `--resume DIR` continues the run in DIR from its checkpoint (see
+//! [`super::resume`] and `simulation::checkpoint`): the same code path as a
+//! run, from the restored state and loop counters.
 
 use super::{CliError, load_config, thread_pool};
 use crate::config::{Config, s_to_ms};
 use crate::io::{IoError, OutputDir, Recorder, atomic_write, write_json, write_profile};
-use crate::simulation::{Provenance, RunStatus, SimError, Simulation, Summary};
+use crate::simulation::{Checkpointer, Provenance, RunStatus, SimError, Simulation, Summary};
 use anyhow::Result;
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -32,13 +37,18 @@ pub struct RunRequest {
     pub check: bool,
     /// Clear another run's outputs from the folder.
     pub force: bool,
+    /// Continue the run in this folder from its checkpoint.
+    pub resume: Option<PathBuf>,
     /// The command line, for the provenance.
     pub command_line: Vec<String>,
 }
 
 /// Run the request; returns the exit code.
 pub fn run(req: RunRequest) -> Result<i32> {
-    let cfg = load_config(req.config.clone(), req.preset.clone(), &req.sets)?;
+    let cfg = match &req.resume {
+        Some(dir) => super::resume::load_config(dir, &req.sets)?,
+        None => load_config(req.config.clone(), req.preset.clone(), &req.sets)?,
+    };
     let pool = thread_pool(req.threads)?;
     pool.install(|| run_in_pool(cfg, &req))
 }
@@ -57,6 +67,8 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
     let started_utc = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
     let (out, created) = if req.check {
         (None, None)
+    } else if let Some(dir) = &req.resume {
+        (Some(super::resume::claim(dir)?), None)
     } else {
         let dir = req
             .out
@@ -65,7 +77,15 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         let existed = dir.exists();
         (Some(claim(&dir, req.force)?), (!existed).then_some(dir))
     };
-    let mut sim = match Simulation::new(cfg) {
+    let loaded = match (&req.resume, &out) {
+        (Some(_), Some(o)) => Some(super::resume::load(o.path(), &cfg)?),
+        _ => None,
+    };
+    let built = match &loaded {
+        Some(l) => Simulation::with_exact_dt(cfg, l.payload.dt),
+        None => Simulation::new(cfg),
+    };
+    let mut sim = match built {
         Ok(s) => s,
         Err(e) => {
             // Nothing was run: leave no folder behind that this run made.
@@ -79,6 +99,10 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
             });
         }
     };
+    if let Some(l) = &loaded {
+        sim.restore(&l.payload)
+            .map_err(|e| CliError::Input(format!("{}: {e}", l.path.display())))?;
+    }
     let d = &sim.derived;
     log!(
         "case {}: {} x {} grid, h = {:.4} um, Re = {:.4}, u_max = {:.4} m/s, dt = {:.4e} ms",
@@ -114,11 +138,18 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
             l.ms
         );
     }
+    if let Some(l) = &loaded {
+        super::resume::log_resume(l);
+    }
     let Some(out) = out else {
         out!("{}", sim.config.to_toml());
         return Ok(0);
     };
     let dir = out.path().to_path_buf();
+    let mut rec = match &loaded {
+        Some(l) => super::resume::recorder(&dir, l)?,
+        None => Recorder::new(&dir, sim.has_bodies())?,
+    };
     atomic_write(&dir.join("config.toml"), sim.config.to_toml().as_bytes())?;
     let provenance = Provenance {
         version: env!("CARGO_PKG_VERSION").into(),
@@ -126,6 +157,7 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         command_line: req.command_line.clone(),
         started_utc,
         threads: rayon::current_num_threads(),
+        resumed: loaded.as_ref().map(|l| super::resume::provenance(&dir, l)),
     };
     let summary_of = |sim: &Simulation, status, message, wall| -> Summary {
         let mut s = sim.summary(status, message, wall);
@@ -136,7 +168,7 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         &dir.join("summary.json"),
         &summary_of(&sim, RunStatus::Running, None, 0.0),
     )?;
-    let mut rec = Recorder::new(&dir, sim.has_bodies())?;
+    let mut checkpoints = Checkpointer::new(&dir, &sim);
 
     // SIGINT and SIGTERM stop the loop at the next step; `term` tells which.
     let stop = Arc::new(AtomicBool::new(false));
@@ -180,7 +212,14 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
             );
         }
     };
-    let (status, mut message) = sim.run(&mut rec, &stop, &mut progress)?;
+    let from = loaded.map(|l| l.payload.lp);
+    let (status, mut message) = sim.run_from(
+        from,
+        &mut rec,
+        &stop,
+        &mut progress,
+        Some(&mut checkpoints),
+    )?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

@@ -15,8 +15,8 @@
 //! is spread at the step's midpoint as the correction; the velocity is read
 //! back there and the nodes move from `X^n`.
 
-use super::semi_implicit::{RefreshRule, SemiImplicit};
-use super::trapezoidal::{CouplingSummary, NewtonStats, Trapezoidal};
+use super::semi_implicit::{RefreshRule, SemiImplicit, SemiImplicitState};
+use super::trapezoidal::{CouplingSummary, NewtonStats, Trapezoidal, TrapezoidalState};
 use super::{Coupling, CouplingError, ForceDensity, StepContext};
 use crate::config::{MembraneCoupling, s_to_ms};
 use crate::fluid::FluidState;
@@ -36,7 +36,56 @@ pub struct CellCoupling {
     wall_note: Option<String>,
 }
 
+/// What a cell's coupling carries between steps, for a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CellCouplingState {
+    /// The note of the kernel support reaching a wall, once set.
+    pub wall_note: Option<String>,
+    /// The scheme's own state.
+    pub scheme: SchemeState,
+}
+
+/// A scheme's carried state.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum SchemeState {
+    /// Explicit IB carries nothing.
+    Explicit,
+    /// The semi-implicit step's.
+    SemiImplicit(SemiImplicitState),
+    /// The trapezoidal step's.
+    Trapezoidal(TrapezoidalState),
+}
+
 impl CellCoupling {
+    /// The state carried between steps.
+    pub fn carried(&self) -> CellCouplingState {
+        CellCouplingState {
+            wall_note: self.wall_note.clone(),
+            scheme: match &self.scheme {
+                Scheme::Explicit => SchemeState::Explicit,
+                Scheme::SemiImplicit(s) => SchemeState::SemiImplicit(s.carried()),
+                Scheme::Trapezoidal(t) => SchemeState::Trapezoidal(t.carried()),
+            },
+        }
+    }
+
+    /// Continue from a carried state of the same scheme.
+    pub fn restore(&mut self, s: &CellCouplingState) -> Result<(), String> {
+        match (&mut self.scheme, &s.scheme) {
+            (Scheme::Explicit, SchemeState::Explicit) => {}
+            (Scheme::SemiImplicit(k), SchemeState::SemiImplicit(st)) => k.restore(st)?,
+            (Scheme::Trapezoidal(k), SchemeState::Trapezoidal(st)) => k.restore(st)?,
+            _ => {
+                return Err(format!(
+                    "the checkpoint's membrane coupling is not {:?}",
+                    self.kind()
+                ));
+            }
+        }
+        self.wall_note.clone_from(&s.wall_note);
+        Ok(())
+    }
+
     /// The coupling of `kind` (the implicit ones with the default refresh rule).
     pub fn new(kind: MembraneCoupling) -> Self {
         Self {

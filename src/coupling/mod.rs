@@ -47,12 +47,14 @@ pub mod trapezoidal;
 
 pub use constraint::{ConstraintCoupling, MarkerLayout};
 pub use green::GreenMobility;
-pub use membrane::CellCoupling;
+pub use membrane::{CellCoupling, CellCouplingState, SchemeState};
 pub use mobility::{StepMobility, explicit_stable_dt};
 pub use projection::{ProjectionCoupling, RigidProjector, smoothed_indicator};
 pub use rigid_scheme::ParticleScheme;
-pub use semi_implicit::{RefreshRule, SemiImplicit};
-pub use trapezoidal::{CouplingSummary, NewtonStats, TransferPoint, Trapezoidal};
+pub use semi_implicit::{MatrixSnapshot, RefreshRule, SemiImplicit, SemiImplicitState};
+pub use trapezoidal::{
+    CouplingSummary, NewtonStats, TransferPoint, Trapezoidal, TrapezoidalState,
+};
 
 use crate::fluid::FluidState;
 use crate::grid::{Field, Grid};

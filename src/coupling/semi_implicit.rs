@@ -203,6 +203,85 @@ impl SemiImplicit {
     }
 }
 
+/// A dense matrix as plain numbers (column-major), for a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MatrixSnapshot {
+    /// Rows.
+    pub rows: usize,
+    /// Columns.
+    pub cols: usize,
+    /// Values, column-major.
+    pub data: Vec<f64>,
+}
+
+impl MatrixSnapshot {
+    /// The matrix `m`.
+    pub fn of(m: &DMatrix<f64>) -> Self {
+        Self {
+            rows: m.nrows(),
+            cols: m.ncols(),
+            data: m.as_slice().to_vec(),
+        }
+    }
+
+    /// Back to a matrix (`None` if the sizes disagree).
+    pub fn to_matrix(&self) -> Option<DMatrix<f64>> {
+        (self.rows.checked_mul(self.cols) == Some(self.data.len()))
+            .then(|| DMatrix::from_column_slice(self.rows, self.cols, &self.data))
+    }
+}
+
+/// What the semi-implicit coupling carries between steps: the reference
+/// configuration of `K_-` and the statistics (`M` and the factors are
+/// renewed every step and not kept).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SemiImplicitState {
+    /// Refreshes done.
+    pub refreshes: u64,
+    /// `K_-` at the last refresh.
+    pub stiffness: MatrixSnapshot,
+    /// Largest asymmetry of `M` seen.
+    pub max_asymmetry: f64,
+    /// Largest clipped eigenvalue seen (relative).
+    pub max_clipped: f64,
+    /// Node positions relative to the centroid at the last refresh (m).
+    pub ref_rel: Vec<[f64; 2]>,
+    /// Centroid height at the last refresh (m).
+    pub ref_cy: f64,
+    /// Steps since the last refresh.
+    pub age: u64,
+}
+
+impl SemiImplicit {
+    /// The state carried between steps.
+    pub fn carried(&self) -> SemiImplicitState {
+        SemiImplicitState {
+            refreshes: self.refreshes,
+            stiffness: MatrixSnapshot::of(&self.stiffness),
+            max_asymmetry: self.max_asymmetry,
+            max_clipped: self.max_clipped,
+            ref_rel: self.ref_rel.clone(),
+            ref_cy: self.ref_cy,
+            age: self.age,
+        }
+    }
+
+    /// Continue from a carried state.
+    pub fn restore(&mut self, s: &SemiImplicitState) -> Result<(), String> {
+        self.stiffness = s
+            .stiffness
+            .to_matrix()
+            .ok_or("semi-implicit stiffness: wrong size")?;
+        self.refreshes = s.refreshes;
+        self.max_asymmetry = s.max_asymmetry;
+        self.max_clipped = s.max_clipped;
+        self.ref_rel.clone_from(&s.ref_rel);
+        self.ref_cy = s.ref_cy;
+        self.age = s.age;
+        Ok(())
+    }
+}
+
 /// The membrane stiffness `K = dF/dX` (N/m^2, `2N x 2N`) of a membrane with
 /// constants `params` at `nodes` (m), symmetrised and with its positive
 /// eigenvalues clipped to zero, and the largest clipped eigenvalue relative

@@ -73,7 +73,7 @@
 //! and adds no damping of its own to the slow ones beyond `O(dt^3)` per step.
 
 use super::green::{AssemblyScratch, GreenMobility};
-use super::semi_implicit::{RefreshRule, clipped_stiffness};
+use super::semi_implicit::{MatrixSnapshot, RefreshRule, clipped_stiffness};
 use crate::linalg::DenseLu;
 use crate::membrane::cell::{Cell, CellError};
 use crate::membrane::geometry;
@@ -90,7 +90,7 @@ pub enum TransferPoint {
 }
 
 /// What the Newton iterations did, over the run.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct NewtonStats {
     /// Steps solved.
     pub steps: u64,
@@ -197,7 +197,58 @@ pub struct Trapezoidal {
     kbuf: Vec<f64>,
 }
 
+/// What the trapezoidal coupling carries between steps: the last step's
+/// node velocity and the velocity read at this step's transfer points, the
+/// clipped stiffness and its reference, and the Newton statistics (its
+/// options come from the config; `M`, the factors and the iterates are
+/// renewed every step).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrapezoidalState {
+    /// The statistics so far.
+    pub stats: NewtonStats,
+    /// The stiffness of the Jacobian (`K_-` of the refresh rule).
+    pub stiffness: MatrixSnapshot,
+    /// Node positions relative to the centroid at the last refresh (m).
+    pub ref_rel: Vec<[f64; 2]>,
+    /// Centroid height at the last refresh (m).
+    pub ref_cy: f64,
+    /// Steps since the last refresh.
+    pub age: u64,
+    /// The last step's node velocity (m/s).
+    pub last_velocity: Option<Vec<[f64; 2]>>,
+    /// `J(Y) u^n` at this step's transfer points (m/s).
+    pub start_velocity: Option<Vec<[f64; 2]>>,
+}
+
 impl Trapezoidal {
+    /// The state carried between steps.
+    pub fn carried(&self) -> TrapezoidalState {
+        TrapezoidalState {
+            stats: self.stats,
+            stiffness: MatrixSnapshot::of(&self.stiffness),
+            ref_rel: self.ref_rel.clone(),
+            ref_cy: self.ref_cy,
+            age: self.age,
+            last_velocity: self.last_velocity.clone(),
+            start_velocity: self.start_velocity.clone(),
+        }
+    }
+
+    /// Continue from a carried state.
+    pub fn restore(&mut self, s: &TrapezoidalState) -> Result<(), String> {
+        self.stiffness = s
+            .stiffness
+            .to_matrix()
+            .ok_or("trapezoidal stiffness: wrong size")?;
+        self.stats = s.stats;
+        self.ref_rel.clone_from(&s.ref_rel);
+        self.ref_cy = s.ref_cy;
+        self.age = s.age;
+        self.last_velocity.clone_from(&s.last_velocity);
+        self.start_velocity.clone_from(&s.start_velocity);
+        Ok(())
+    }
+
     /// Empty state with the midpoint transfer and the default tolerance.
     pub fn new(rule: RefreshRule) -> Self {
         Self {

@@ -31,4 +31,4 @@ mod types;
 
 pub use diagnostics::{divergence_max, mean_profile};
 pub use solver::FluidSolver;
-pub use types::{FluidParams, FluidState, body_force_for_u_max, poiseuille_u_max};
+pub use types::{FluidParams, FluidSnapshot, FluidState, body_force_for_u_max, poiseuille_u_max};

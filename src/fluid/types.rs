@@ -59,6 +59,67 @@ impl FluidState {
     }
 }
 
+/// Everything of a [`FluidState`] that a step carries to the next, as plain
+/// numbers (ghost layers included), for a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FluidSnapshot {
+    /// `u.data`.
+    pub u: Vec<f64>,
+    /// `v.data`.
+    pub v: Vec<f64>,
+    /// `p_hat` as (re, im).
+    pub p_hat: Vec<[f64; 2]>,
+    /// `nu_prev.data`.
+    pub nu_prev: Vec<f64>,
+    /// `nv_prev.data`.
+    pub nv_prev: Vec<f64>,
+    /// `has_prev`.
+    pub has_prev: bool,
+    /// `steps`.
+    pub steps: u64,
+}
+
+impl FluidState {
+    /// The state as a [`FluidSnapshot`].
+    pub fn snapshot(&self) -> FluidSnapshot {
+        FluidSnapshot {
+            u: self.u.data.clone(),
+            v: self.v.data.clone(),
+            p_hat: self.p_hat.iter().map(|c| [c.re, c.im]).collect(),
+            nu_prev: self.nu_prev.data.clone(),
+            nv_prev: self.nv_prev.data.clone(),
+            has_prev: self.has_prev,
+            steps: self.steps,
+        }
+    }
+
+    /// Set the state from a snapshot of a state of the same grid; on a size
+    /// mismatch nothing is changed and the field is named.
+    pub fn restore(&mut self, s: &FluidSnapshot) -> Result<(), String> {
+        for (what, have, got) in [
+            ("u", self.u.data.len(), s.u.len()),
+            ("v", self.v.data.len(), s.v.len()),
+            ("p_hat", self.p_hat.len(), s.p_hat.len()),
+            ("nu_prev", self.nu_prev.data.len(), s.nu_prev.len()),
+            ("nv_prev", self.nv_prev.data.len(), s.nv_prev.len()),
+        ] {
+            if have != got {
+                return Err(format!("fluid {what}: {got} values, the grid has {have}"));
+            }
+        }
+        self.u.data.copy_from_slice(&s.u);
+        self.v.data.copy_from_slice(&s.v);
+        for (c, p) in self.p_hat.iter_mut().zip(&s.p_hat) {
+            *c = Complex64::new(p[0], p[1]);
+        }
+        self.nu_prev.data.copy_from_slice(&s.nu_prev);
+        self.nv_prev.data.copy_from_slice(&s.nv_prev);
+        self.has_prev = s.has_prev;
+        self.steps = s.steps;
+        Ok(())
+    }
+}
+
 /// Exact Poiseuille centreline velocity `f H^2 / (8 mu)` (m/s) for a body force `f` (N/m^3).
 pub fn poiseuille_u_max(body_force: f64, height: f64, viscosity: f64) -> f64 {
     body_force * height * height / (8.0 * viscosity)

@@ -11,10 +11,12 @@
 //!   file), and a folder holding another run's outputs refused unless the
 //!   caller clears it.
 
+pub mod checkpoint;
+
 pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
 use std::fs::{File, OpenOptions};
-use std::io::Write as _;
+use std::io::{Seek as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -48,6 +50,14 @@ pub enum IoError {
         holder: String,
         /// The lock file.
         lock: PathBuf,
+    },
+    /// A file to continue is not as the checkpoint left it.
+    #[error("cannot continue {path}: {message}")]
+    Resume {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
     },
     /// The folder holds another run's outputs.
     #[error(
@@ -110,12 +120,14 @@ pub fn ensure_dir(dir: &Path) -> Result<(), IoError> {
 }
 
 /// The files a run writes into its folder.
-pub const RUN_FILES: [&str; 5] = [
+pub const RUN_FILES: [&str; 7] = [
     "config.toml",
     "summary.json",
     "history.csv",
     "shapes.csv",
     "profile.csv",
+    checkpoint::CHECKPOINT_FILE,
+    checkpoint::PREVIOUS_FILE,
 ];
 
 /// Name of the lock file of a claimed output folder.
@@ -136,6 +148,43 @@ impl OutputDir {
     /// `force`, which removes them (only the files a run writes). A lock left
     /// by a process that no longer exists (Linux: no `/proc/PID`) is taken over.
     pub fn claim(path: &Path, force: bool) -> Result<Self, IoError> {
+        let dir = Self::lock(path)?;
+        let found: Vec<&str> = RUN_FILES
+            .iter()
+            .copied()
+            .filter(|f| path.join(f).exists())
+            .collect();
+        if !found.is_empty() {
+            if !force {
+                return Err(IoError::NotEmpty {
+                    path: path.to_path_buf(),
+                    found: found.join(", "),
+                });
+            }
+            for f in found {
+                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
+                    path: path.join(f),
+                    source,
+                })?;
+            }
+        }
+        Ok(dir)
+    }
+
+    /// Claim an existing run folder to continue the run in it (`--resume`):
+    /// the lock only, its outputs kept.
+    pub fn claim_to_resume(path: &Path) -> Result<Self, IoError> {
+        if !path.is_dir() {
+            return Err(IoError::Folder {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
+            });
+        }
+        Self::lock(path)
+    }
+
+    /// Make `path` and take its lock file.
+    fn lock(path: &Path) -> Result<Self, IoError> {
         ensure_dir(path)?;
         let lock = path.join(LOCK_FILE);
         let me = format!("pid {}", std::process::id());
@@ -173,30 +222,10 @@ impl OutputDir {
                 source,
             })?;
         }
-        let dir = Self {
+        Ok(Self {
             path: path.to_path_buf(),
             lock,
-        };
-        let found: Vec<&str> = RUN_FILES
-            .iter()
-            .copied()
-            .filter(|f| path.join(f).exists())
-            .collect();
-        if !found.is_empty() {
-            if !force {
-                return Err(IoError::NotEmpty {
-                    path: path.to_path_buf(),
-                    found: found.join(", "),
-                });
-            }
-            for f in found {
-                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
-                    path: path.join(f),
-                    source,
-                })?;
-            }
-        }
-        Ok(dir)
+        })
     }
 
     /// The folder.
@@ -292,6 +321,8 @@ struct Appender {
     path: PathBuf,
     file: File,
     pending: Table,
+    /// Bytes in the file after the last flush.
+    len: u64,
 }
 
 impl Appender {
@@ -301,11 +332,41 @@ impl Appender {
             source,
         };
         let mut file = File::create(&path).map_err(wrap)?;
-        file.write_all(Table::new(header).bytes()).map_err(wrap)?;
+        let head = Table::new(header).bytes().to_vec();
+        file.write_all(&head).map_err(wrap)?;
         Ok(Self {
             file,
             path,
             pending: Table::rows(),
+            len: head.len() as u64,
+        })
+    }
+
+    /// Open an existing file to append to, cut back to its first `len` bytes
+    /// (rows written after the checkpoint that recorded `len`).
+    fn reopen(path: PathBuf, len: u64) -> Result<Self, IoError> {
+        let wrap = |source| IoError::Write {
+            path: path.clone(),
+            source,
+        };
+        let mut file = OpenOptions::new().write(true).open(&path).map_err(wrap)?;
+        let have = file.metadata().map_err(wrap)?.len();
+        if have < len {
+            return Err(IoError::Resume {
+                path,
+                message: format!(
+                    "it has {have} bytes, fewer than the {len} the checkpoint recorded"
+                ),
+            });
+        }
+        file.set_len(len).map_err(wrap)?;
+        file.sync_data().map_err(wrap)?;
+        file.seek(std::io::SeekFrom::End(0)).map_err(wrap)?;
+        Ok(Self {
+            file,
+            path,
+            pending: Table::rows(),
+            len,
         })
     }
 
@@ -318,6 +379,7 @@ impl Appender {
         };
         if !bytes.is_empty() {
             self.file.write_all(&bytes).map_err(wrap)?;
+            self.len += bytes.len() as u64;
         }
         if sync {
             self.file.sync_data().map_err(wrap)?;
@@ -354,6 +416,30 @@ impl Recorder {
             last_sync: std::time::Instant::now(),
             sync_every: 5.0,
         })
+    }
+
+    /// Continue the outputs of a run in `dir` (`--resume`): `history.csv`
+    /// and `shapes.csv` cut back to `lengths` (bytes, as a checkpoint
+    /// recorded them) and appended to; `None` for a run without bodies.
+    pub fn resume(dir: &Path, lengths: Option<[u64; 2]>) -> Result<Self, IoError> {
+        let files = match lengths {
+            Some([h, s]) => Some([
+                Appender::reopen(dir.join("history.csv"), h)?,
+                Appender::reopen(dir.join("shapes.csv"), s)?,
+            ]),
+            None => None,
+        };
+        Ok(Self {
+            files,
+            last_sync: std::time::Instant::now(),
+            sync_every: 5.0,
+        })
+    }
+
+    /// Byte lengths of `history.csv` and `shapes.csv` after the last flush
+    /// (`None` without bodies).
+    pub fn lengths(&self) -> Option<[u64; 2]> {
+        self.files.as_ref().map(|[h, s]| [h.len, s.len])
     }
 
     /// Add a history row.

@@ -61,7 +61,55 @@ pub struct Cell {
     pub energies: Energies,
 }
 
+/// What a [`Cell`] carries from step to step (its constants and kernel come
+/// from the config), for a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CellSnapshot {
+    /// Node positions (m).
+    pub nodes: Vec<[f64; 2]>,
+    /// Node forces (N/m).
+    pub forces: Vec<[f64; 2]>,
+    /// Node velocities (m/s).
+    pub velocities: Vec<[f64; 2]>,
+    /// Energies: stretch, bending, area (J/m).
+    pub energies: [f64; 3],
+}
+
 impl Cell {
+    /// The cell's evolving state.
+    pub fn snapshot(&self) -> CellSnapshot {
+        let e = &self.energies;
+        CellSnapshot {
+            nodes: self.nodes.clone(),
+            forces: self.forces.clone(),
+            velocities: self.velocities.clone(),
+            energies: [e.stretch, e.bending, e.area],
+        }
+    }
+
+    /// Set the evolving state from a snapshot of a cell with as many nodes;
+    /// on a mismatch nothing is changed.
+    pub fn restore(&mut self, s: &CellSnapshot) -> Result<(), String> {
+        let n = self.nodes.len();
+        if [s.nodes.len(), s.forces.len(), s.velocities.len()] != [n; 3] {
+            return Err(format!(
+                "{}: the checkpoint has {} nodes, the config {n}",
+                self.name,
+                s.nodes.len()
+            ));
+        }
+        self.nodes.clone_from(&s.nodes);
+        self.forces.clone_from(&s.forces);
+        self.velocities.clone_from(&s.velocities);
+        let [stretch, bending, area] = s.energies;
+        self.energies = Energies {
+            stretch,
+            bending,
+            area,
+        };
+        Ok(())
+    }
+
     /// A cell with the resting shape `rest` (about its centroid, long axis along x)
     /// placed at `center` (m) and turned by `angle_rad`.
     pub fn new(

@@ -126,7 +126,71 @@ pub struct Particle {
     last_omega: f64,
 }
 
+/// What a [`Particle`] carries from step to step (its shape, motion mode
+/// and wall repulsion come from the config), for a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParticleSnapshot {
+    /// Centre (m, x wrapped).
+    pub center: [f64; 2],
+    /// Unwrapped x of the centre (m).
+    pub x_unwrapped: f64,
+    /// Angle (rad).
+    pub angle: f64,
+    /// Velocity (m/s).
+    pub velocity: [f64; 2],
+    /// Angular velocity (rad/s).
+    pub omega: f64,
+    /// Hydrodynamic force (N/m).
+    pub force: [f64; 2],
+    /// Hydrodynamic torque (N).
+    pub torque: f64,
+    /// Holding force (N/m).
+    pub holding_force: [f64; 2],
+    /// Holding torque (N).
+    pub holding_torque: f64,
+    /// Wall force (N/m).
+    pub wall_force: [f64; 2],
+    /// `V^n` of the position update.
+    pub last_velocity: [f64; 2],
+    /// `omega^n` of the position update.
+    pub last_omega: f64,
+}
+
 impl Particle {
+    /// The particle's evolving state.
+    pub fn snapshot(&self) -> ParticleSnapshot {
+        ParticleSnapshot {
+            center: self.center,
+            x_unwrapped: self.x_unwrapped,
+            angle: self.angle,
+            velocity: self.velocity,
+            omega: self.omega,
+            force: self.force,
+            torque: self.torque,
+            holding_force: self.holding_force,
+            holding_torque: self.holding_torque,
+            wall_force: self.wall_force,
+            last_velocity: self.last_velocity,
+            last_omega: self.last_omega,
+        }
+    }
+
+    /// Set the evolving state from a snapshot.
+    pub fn restore(&mut self, s: &ParticleSnapshot) {
+        self.center = s.center;
+        self.x_unwrapped = s.x_unwrapped;
+        self.angle = s.angle;
+        self.velocity = s.velocity;
+        self.omega = s.omega;
+        self.force = s.force;
+        self.torque = s.torque;
+        self.holding_force = s.holding_force;
+        self.holding_torque = s.holding_torque;
+        self.wall_force = s.wall_force;
+        self.last_velocity = s.last_velocity;
+        self.last_omega = s.last_omega;
+    }
+
     /// A particle at rest with centre `center` (m) and angle `angle` (rad) in
     /// the box of `grid`, with the default wall repulsion
     /// ([`WallRepulsion::for_grid`]). The centre x is wrapped into `[0, Lx)`.

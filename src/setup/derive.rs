@@ -173,6 +173,9 @@ pub fn derive(config: &Config) -> Result<Derived, ConfigError> {
             ));
         }
     }
+    if let Some(s) = config.output.checkpoint_every_ms {
+        positive("output.checkpoint_every_ms", s)?;
+    }
     if let Some(s) = config.output.shapes_every_ms {
         positive("output.shapes_every_ms", s)?;
     }

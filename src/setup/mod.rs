@@ -61,7 +61,15 @@ pub struct Model {
 }
 
 /// Validate `config`, build the bodies, choose dt, build the solver and couplings.
-pub fn build(mut config: Config) -> Result<Model, ConfigError> {
+pub fn build(config: Config) -> Result<Model, ConfigError> {
+    build_with_dt(config, None)
+}
+
+/// [`build`], with the time step `exact_dt` (s) instead of the one the
+/// config gives or implies, where it is the same to rounding (a relative
+/// 1e-12): a resumed run takes the exact `dt` of its checkpoint, which the
+/// `time.dt_ms` written in `config.toml` may miss by an ulp.
+pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model, ConfigError> {
     let derived = derive(&config)?;
     let grid = Grid::new(derived.nx, derived.ny, derived.h, false);
     let kernel = config.ib.kernel;
@@ -79,7 +87,20 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         .collect::<Result<Vec<_>, _>>()?;
     check_overlaps(&grid, &cells, &particles)?;
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
-    let dt = choose_dt(&mut config, &limits)?;
+    let mut dt = choose_dt(&mut config, &limits)?;
+    if let Some(exact) = exact_dt {
+        if !((exact - dt).abs() <= 1e-12 * dt) {
+            return Err(config_error(
+                "time.dt_ms",
+                format!(
+                    "= {:e} ms, but the checkpoint was taken at dt = {:e} ms",
+                    s_to_ms(dt),
+                    s_to_ms(exact)
+                ),
+            ));
+        }
+        dt = exact;
+    }
     let steps = ms_to_s(config.time.end_ms) / dt;
     if steps > MAX_STEPS {
         return Err(config_error(

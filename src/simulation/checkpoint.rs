@@ -1,0 +1,270 @@
+//! Checkpoints of a run and its restart, bit for bit.
+//!
+//! A checkpoint ([`SimSnapshot`]) holds everything a step carries to the
+//! next: the fluid state (velocities with their ghost layers, `p_hat`, the
+//! advection history of AB2, the step counter), every cell (nodes, forces,
+//! velocities, energies) and what its coupling carries (the semi-implicit
+//! step's stiffness reference, the trapezoidal step's last and midpoint
+//! velocities and Newton statistics, the wall note), every particle (pose,
+//! unwrapped x, velocities, forces, the start-of-step velocities of its
+//! trapezoidal position update), the time, the exact `dt`, the smallest
+//! particle-wall gap, the loop's counters ([`LoopState`]) and the byte
+//! lengths of `history.csv` and `shapes.csv`. What the config determines
+//! (grid, factorisations, the Green's table, the bodies' constants, the
+//! couplings' options, the particle schemes' caches) is rebuilt from
+//! `config.toml`. The envelope (magic, versions, config hash, checksum) is
+//! [`crate::io::checkpoint`]'s.
+//!
+//! [`Checkpointer`] writes them from the loop ([`Simulation::run_from`]):
+//! at the start, at output times once `output.checkpoint_every_ms` of
+//! simulated time or [`Checkpointer::wall_every`] of wall time has passed,
+//! at the step where a signal stopped the run, and at the end, always after
+//! the rows are flushed (and synced), so the files and the checkpoint agree.
+
+use super::{SimError, Simulation};
+use crate::config::{Config, ms_to_s, s_to_ms};
+use crate::coupling::CellCouplingState;
+use crate::fluid::FluidSnapshot;
+use crate::io::checkpoint::{
+    CheckpointError, LoadedCheckpoint, config_hash, encode, read_checkpoint, write_checkpoint,
+};
+use crate::io::Recorder;
+use crate::membrane::cell::CellSnapshot;
+use crate::rigid::particle::ParticleSnapshot;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The loop's own counters: steps taken, the next output time and the next
+/// snapshot time (s).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LoopState {
+    /// Steps taken.
+    pub step: u64,
+    /// Next output time (s).
+    pub next_out: f64,
+    /// Next `shapes.csv` snapshot time (s).
+    pub next_shape: f64,
+}
+
+/// The state of a run at a step boundary (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimSnapshot {
+    /// Simulated time (s).
+    pub time: f64,
+    /// The time step (s), exactly.
+    pub dt: f64,
+    /// Smallest particle-wall gap so far (m).
+    pub min_wall_gap: f64,
+    /// The loop's counters.
+    pub lp: LoopState,
+    /// Byte lengths of `history.csv` and `shapes.csv` (none without bodies).
+    pub outputs: Option<[u64; 2]>,
+    /// The fluid.
+    pub fluid: FluidSnapshot,
+    /// The cells.
+    pub cells: Vec<CellSnapshot>,
+    /// Their couplings.
+    pub cell_couplings: Vec<CellCouplingState>,
+    /// The particles (their schemes carry nothing between steps: the
+    /// projection's stencil and the constraint's markers are caches of the pose).
+    pub particles: Vec<ParticleSnapshot>,
+}
+
+/// How a run continued from a checkpoint, for the provenance.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Resumed {
+    /// The checkpoint file used.
+    pub checkpoint: String,
+    /// Its simulated time (ms).
+    pub time_ms: f64,
+    /// Its step.
+    pub step: u64,
+    /// Why the newest checkpoint was passed over, if it was.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fell_back: Option<String>,
+    /// The crate version that wrote the checkpoint.
+    pub written_by: String,
+    /// The provenance of the run before (from its `summary.json`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub earlier: Option<serde_json::Value>,
+}
+
+/// The hash a checkpoint is tied to: the resolved config's TOML with
+/// `time.end_ms` left out (a run may be extended).
+pub fn checkpoint_config_hash(config: &Config) -> u64 {
+    let mut c = config.clone();
+    c.time.end_ms = 0.0;
+    config_hash(&c.to_toml())
+}
+
+/// Read the checkpoint of the run folder `dir` for `config` (the one in
+/// `dir/config.toml`, with the end time of the resumed run): the newest, or
+/// the previous one where the newest is damaged; refused when it belongs to
+/// another config or lies past `time.end_ms`.
+pub fn load(dir: &Path, config: &Config) -> Result<LoadedCheckpoint<SimSnapshot>, String> {
+    let l: LoadedCheckpoint<SimSnapshot> = read_checkpoint(dir, checkpoint_config_hash(config))
+        .map_err(|e| match e {
+            e @ CheckpointError::Missing { .. } => e.to_string(),
+            e => format!("{}: {e}", dir.join(crate::io::checkpoint::CHECKPOINT_FILE).display()),
+        })?;
+    let s = &l.payload;
+    let total = total_steps(config.time.end_ms, s.dt);
+    if !(s.dt > 0.0 && s.dt.is_finite()) || total < s.lp.step {
+        return Err(format!(
+            "time.end_ms = {} ms is before the checkpoint's time {} ms (step {}); \
+             give --set time.end_ms=... at or after it",
+            config.time.end_ms,
+            s_to_ms(s.time),
+            s.lp.step
+        ));
+    }
+    Ok(l)
+}
+
+/// Steps of a run to `end_ms` at `dt` (s): the loop's own count.
+fn total_steps(end_ms: f64, dt: f64) -> u64 {
+    (ms_to_s(end_ms) / dt - 1e-9).ceil() as u64
+}
+
+impl Simulation {
+    /// Build the simulation of `config` with the exact time step `dt` (s) of
+    /// a checkpoint (see [`crate::setup::build_with_dt`]).
+    pub fn with_exact_dt(config: Config, dt: f64) -> Result<Self, SimError> {
+        Ok(Self::from_model(crate::setup::build_with_dt(
+            config,
+            Some(dt),
+        )?))
+    }
+
+    /// The state now, with the loop's counters `lp` and the outputs' lengths.
+    pub fn snapshot(&self, lp: &LoopState, outputs: Option<[u64; 2]>) -> SimSnapshot {
+        SimSnapshot {
+            time: self.time,
+            dt: self.dt(),
+            min_wall_gap: self.min_wall_gap,
+            lp: *lp,
+            outputs,
+            fluid: self.state.snapshot(),
+            cells: self.cells.iter().map(|c| c.snapshot()).collect(),
+            cell_couplings: self.cell_couplings.iter().map(|k| k.carried()).collect(),
+            particles: self.particles.iter().map(|p| p.snapshot()).collect(),
+        }
+    }
+
+    /// Continue from `s`, a snapshot of a simulation of the same config;
+    /// says what does not fit (then the state is not to be used).
+    pub fn restore(&mut self, s: &SimSnapshot) -> Result<(), String> {
+        if s.dt.to_bits() != self.dt().to_bits() {
+            return Err(format!(
+                "the checkpoint's dt {:e} s is not this run's {:e} s",
+                s.dt,
+                self.dt()
+            ));
+        }
+        if s.cells.len() != self.cells.len()
+            || s.cell_couplings.len() != self.cells.len()
+            || s.particles.len() != self.particles.len()
+        {
+            return Err(format!(
+                "the checkpoint has {} cells and {} particles, the config {} and {}",
+                s.cells.len(),
+                s.particles.len(),
+                self.cells.len(),
+                self.particles.len()
+            ));
+        }
+        if s.outputs.is_some() != self.has_bodies() {
+            return Err("the checkpoint's history files do not fit the bodies".into());
+        }
+        self.state.restore(&s.fluid)?;
+        for (c, cs) in self.cells.iter_mut().zip(&s.cells) {
+            c.restore(cs)?;
+        }
+        for (k, ks) in self.cell_couplings.iter_mut().zip(&s.cell_couplings) {
+            k.restore(ks)?;
+        }
+        for (p, ps) in self.particles.iter_mut().zip(&s.particles) {
+            p.restore(ps);
+        }
+        self.time = s.time;
+        self.min_wall_gap = s.min_wall_gap;
+        Ok(())
+    }
+}
+
+/// Writes a run's checkpoints into its folder (see the module docs).
+#[derive(Debug)]
+pub struct Checkpointer {
+    dir: PathBuf,
+    hash: u64,
+    /// Simulated interval between checkpoints (s), `output.checkpoint_every_ms`.
+    every: Option<f64>,
+    /// Next simulated time one is due (s).
+    next: f64,
+    /// Wall time between checkpoints (at the next output time after it).
+    pub wall_every: Duration,
+    last_wall: Instant,
+    /// Checkpoints written.
+    pub written: u64,
+}
+
+impl Checkpointer {
+    /// Default wall time between checkpoints: 10 minutes.
+    pub const WALL_EVERY: Duration = Duration::from_secs(600);
+
+    /// Checkpoints of `sim` into `dir`, the next one due after `sim.time`.
+    pub fn new(dir: &Path, sim: &Simulation) -> Self {
+        let every = sim.config.output.checkpoint_every_ms.map(ms_to_s);
+        let next = match every {
+            Some(e) => ((sim.time / e + 1e-9).floor() + 1.0) * e,
+            None => f64::INFINITY,
+        };
+        Self {
+            dir: dir.to_path_buf(),
+            hash: checkpoint_config_hash(&sim.config),
+            every,
+            next,
+            wall_every: Self::WALL_EVERY,
+            last_wall: Instant::now(),
+            written: 0,
+        }
+    }
+
+    /// At an output time: write one if due.
+    pub fn at_output(
+        &mut self,
+        sim: &Simulation,
+        lp: &LoopState,
+        rec: &mut Recorder,
+    ) -> Result<(), SimError> {
+        let tol = 1e-9 * sim.dt();
+        let due_sim = sim.time + tol >= self.next;
+        if due_sim || self.last_wall.elapsed() >= self.wall_every {
+            self.write(sim, lp, rec)?;
+        }
+        Ok(())
+    }
+
+    /// Write one now: the rows synced first, then `checkpoint.bin` (the
+    /// previous one kept as `checkpoint.prev.bin`).
+    pub fn write(
+        &mut self,
+        sim: &Simulation,
+        lp: &LoopState,
+        rec: &mut Recorder,
+    ) -> Result<(), SimError> {
+        rec.flush(true)?;
+        let bytes = encode(self.hash, &sim.snapshot(lp, rec.lengths()));
+        write_checkpoint(&self.dir, &bytes).map_err(SimError::Io)?;
+        if let Some(e) = self.every {
+            let tol = 1e-9 * sim.dt();
+            while self.next <= sim.time + tol {
+                self.next += e;
+            }
+        }
+        self.last_wall = Instant::now();
+        self.written += 1;
+        Ok(())
+    }
+}
