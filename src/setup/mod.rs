@@ -66,8 +66,8 @@ pub fn build(config: Config) -> Result<Model, ConfigError> {
 }
 
 /// [`build`], with the time step `exact_dt` (s) instead of the one the
-/// config gives or implies, where it is the same to rounding (a relative
-/// 1e-12): a resumed run takes the exact `dt` of its checkpoint, which the
+/// config gives, where it is the same to rounding (a relative 1e-12): a
+/// resumed run takes the exact `dt` of its checkpoint, which the
 /// `time.dt_ms` written in `config.toml` may miss by an ulp.
 pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model, ConfigError> {
     let derived = derive(&config)?;
@@ -87,20 +87,21 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         .collect::<Result<Vec<_>, _>>()?;
     check_overlaps(&grid, &cells, &particles)?;
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
-    let mut dt = choose_dt(&mut config, &limits)?;
-    if let Some(exact) = exact_dt {
-        if !((exact - dt).abs() <= 1e-12 * dt) {
+    let dt = match (exact_dt, config.time.dt_ms) {
+        // The run was accepted at this dt (its stability estimates may
+        // differ at another probe step: they are the checkpoint's to report).
+        (Some(exact), Some(ms)) if (ms_to_s(ms) - exact).abs() <= 1e-12 * exact => exact,
+        (Some(exact), ms) => {
             return Err(config_error(
                 "time.dt_ms",
                 format!(
-                    "= {:e} ms, but the checkpoint was taken at dt = {:e} ms",
-                    s_to_ms(dt),
+                    "= {ms:?} ms, but the checkpoint was taken at dt = {:e} ms",
                     s_to_ms(exact)
                 ),
             ));
         }
-        dt = exact;
-    }
+        (None, _) => choose_dt(&mut config, &limits)?,
+    };
     let steps = ms_to_s(config.time.end_ms) / dt;
     if steps > MAX_STEPS {
         return Err(config_error(

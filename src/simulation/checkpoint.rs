@@ -31,6 +31,7 @@ use crate::io::checkpoint::{
 use crate::io::Recorder;
 use crate::membrane::cell::CellSnapshot;
 use crate::rigid::particle::ParticleSnapshot;
+use crate::setup::{DtLimit, LimitKind};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -69,6 +70,56 @@ pub struct SimSnapshot {
     /// The particles (their schemes carry nothing between steps: the
     /// projection's stencil and the constraint's markers are caches of the pose).
     pub particles: Vec<ParticleSnapshot>,
+    /// The time-step limits the run started with, for its summary (a
+    /// stability estimate depends on the step it is probed at, which
+    /// `config.toml`'s `time.dt_ms` need not give).
+    pub dt_limits: Vec<LimitRecord>,
+}
+
+/// A [`DtLimit`] as plain data.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LimitRecord {
+    /// 0 stability, 1 accuracy, 2 information.
+    pub kind: u8,
+    /// What it guards.
+    pub what: String,
+    /// The limit (s).
+    pub seconds: f64,
+    /// The limit (ms).
+    pub ms: f64,
+    /// Whether it is an estimate.
+    pub estimate: bool,
+}
+
+impl LimitRecord {
+    fn of(l: &DtLimit) -> Self {
+        Self {
+            kind: match l.kind {
+                LimitKind::Stability => 0,
+                LimitKind::Accuracy => 1,
+                LimitKind::Info => 2,
+            },
+            what: l.what.clone(),
+            seconds: l.seconds,
+            ms: l.ms,
+            estimate: l.estimate,
+        }
+    }
+
+    fn limit(&self) -> Result<DtLimit, String> {
+        Ok(DtLimit {
+            kind: match self.kind {
+                0 => LimitKind::Stability,
+                1 => LimitKind::Accuracy,
+                2 => LimitKind::Info,
+                k => return Err(format!("unknown time-step limit kind {k}")),
+            },
+            what: self.what.clone(),
+            seconds: self.seconds,
+            ms: self.ms,
+            estimate: self.estimate,
+        })
+    }
 }
 
 /// How a run continued from a checkpoint, for the provenance.
@@ -149,6 +200,7 @@ impl Simulation {
             cells: self.cells.iter().map(|c| c.snapshot()).collect(),
             cell_couplings: self.cell_couplings.iter().map(|k| k.carried()).collect(),
             particles: self.particles.iter().map(|p| p.snapshot()).collect(),
+            dt_limits: self.dt_limits.iter().map(LimitRecord::of).collect(),
         }
     }
 
@@ -177,6 +229,11 @@ impl Simulation {
         if s.outputs.is_some() != self.has_bodies() {
             return Err("the checkpoint's history files do not fit the bodies".into());
         }
+        let limits = s
+            .dt_limits
+            .iter()
+            .map(LimitRecord::limit)
+            .collect::<Result<Vec<_>, _>>()?;
         self.state.restore(&s.fluid)?;
         for (c, cs) in self.cells.iter_mut().zip(&s.cells) {
             c.restore(cs)?;
@@ -189,6 +246,7 @@ impl Simulation {
         }
         self.time = s.time;
         self.min_wall_gap = s.min_wall_gap;
+        self.dt_limits = limits;
         Ok(())
     }
 }

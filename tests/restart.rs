@@ -1,0 +1,407 @@
+//! Checkpoints and `rbcflow run --resume DIR` (issue 12): a run continued
+//! from a checkpoint equals one that ran on, byte for byte in `history.csv`,
+//! `shapes.csv` and `profile.csv` and bit for bit in the final body state of
+//! `summary.json`, for every membrane coupling and particle coupling, on one
+//! and two threads; after SIGTERM, SIGINT and SIGKILL; and a damaged,
+//! truncated or foreign checkpoint is refused (exit 2, the problem named),
+//! the previous checkpoint serving when only the newest is damaged.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+}
+
+/// The small channel of `tests/durable.rs` with one body table.
+fn case(end_ms: f64, body: &str, extra_time: &str) -> String {
+    format!(
+        r#"
+[case]
+name = "restart"
+[channel]
+length_um = 25.0
+height_um = 10.0
+cells_per_um = 3.2
+[fluid]
+max_velocity_m_s = 0.075
+[time]
+end_ms = {end_ms}
+output_every_ms = 0.01
+{extra_time}
+[output]
+checkpoint_every_ms = 0.05
+{body}
+"#
+    )
+}
+
+const CELL: &str = "[[cell]]\ncenter_um = [5.0, 5.0]\nangle_deg = 45.0\nbending_multiple = 100.0";
+
+fn particle(coupling: &str) -> String {
+    format!(
+        "[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [8.0, 4.0]\n\
+         angle_deg = 30.0\ncoupling = \"{coupling}\""
+    )
+}
+
+fn cell_case(end_ms: f64, coupling: &str) -> String {
+    case(
+        end_ms,
+        CELL,
+        &format!("membrane_coupling = \"{coupling}\""),
+    )
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn write_config(dir: &Path, text: &str) -> String {
+    let p = dir.join("c.toml");
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// Run `config` into `out` on `threads` threads with extra arguments.
+fn run_case(config: &str, out: &Path, threads: &str, extra: &[&str]) -> Output {
+    let o = out.to_str().unwrap();
+    let mut args = vec!["run", config, "--out", o, "--threads", threads];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+fn resume(out: &Path, threads: &str, extra: &[&str]) -> Output {
+    let mut args = vec!["run", "--resume", out.to_str().unwrap(), "--threads", threads];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// What must agree between two runs: the growing files, the profile, and
+/// the summary's state (everything but the wall times and the provenance).
+#[derive(Debug, PartialEq)]
+struct Outputs {
+    history: String,
+    shapes: String,
+    profile: String,
+    state: serde_json::Value,
+}
+
+fn outputs(dir: &Path) -> Outputs {
+    let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap_or_default();
+    let mut s: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
+    let m = s.as_object_mut().unwrap();
+    for k in ["provenance", "wall_seconds", "wall_seconds_per_ms"] {
+        m.remove(k);
+    }
+    Outputs {
+        history: read("history.csv"),
+        shapes: read("shapes.csv"),
+        profile: read("profile.csv"),
+        state: s,
+    }
+}
+
+/// The differences, briefly, for a failure message.
+fn diff(a: &Outputs, b: &Outputs) -> String {
+    let mut out = vec![];
+    for (what, x, y) in [
+        ("history.csv", &a.history, &b.history),
+        ("shapes.csv", &a.shapes, &b.shapes),
+        ("profile.csv", &a.profile, &b.profile),
+    ] {
+        if x != y {
+            let line = x
+                .lines()
+                .zip(y.lines())
+                .position(|(p, q)| p != q)
+                .unwrap_or(x.lines().count().min(y.lines().count()));
+            out.push(format!(
+                "{what} differs from line {} ({} vs {} lines)",
+                line + 1,
+                x.lines().count(),
+                y.lines().count()
+            ));
+        }
+    }
+    if a.state != b.state {
+        out.push(format!("summary: {} vs {}", a.state, b.state));
+    }
+    out.join("; ")
+}
+
+fn assert_ok(o: &Output, what: &str) {
+    assert!(o.status.success(), "{what}: {:?}\n{}", o.status, stderr(o));
+}
+
+/// A run to `end` equals a run to `end / 2` extended to `end` by `--resume`.
+fn extension_equals_running_on(text: &str, end: f64, threads: &str) {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write_config(d.path(), text);
+    let (full, half) = (d.path().join("full"), d.path().join("half"));
+    assert_ok(&run_case(&cfg, &full, threads, &[]), "full run");
+    let half_end = format!("time.end_ms={}", end / 2.0);
+    assert_ok(
+        &run_case(&cfg, &half, threads, &["--set", &half_end]),
+        "half run",
+    );
+    assert!(half.join("checkpoint.bin").exists());
+    let end_set = format!("time.end_ms={end}");
+    let o = resume(&half, threads, &["--set", &end_set]);
+    assert_ok(&o, "resume");
+    let (a, b) = (outputs(&full), outputs(&half));
+    assert!(a == b, "{threads} thread(s): {}", diff(&a, &b));
+    assert!(a.history.lines().count() > 10, "{}", a.history);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(half.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["status"], "completed");
+    assert!(s["provenance"]["resumed"]["step"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn extended_cell_runs_equal_longer_runs_for_every_membrane_coupling() {
+    for (coupling, end) in [
+        ("explicit", 0.1),
+        ("semi-implicit", 0.2),
+        ("trapezoidal", 0.2),
+    ] {
+        for threads in ["1", "2"] {
+            eprintln!("cell, {coupling}, {threads} thread(s)");
+            extension_equals_running_on(&cell_case(end, coupling), end, threads);
+        }
+    }
+}
+
+#[test]
+fn extended_particle_runs_equal_longer_runs_for_every_particle_coupling() {
+    for coupling in ["projection", "constraint"] {
+        for threads in ["1", "2"] {
+            eprintln!("particle, {coupling}, {threads} thread(s)");
+            extension_equals_running_on(&case(0.2, &particle(coupling), ""), 0.2, threads);
+        }
+    }
+}
+
+/// Every line of a CSV file has the header's number of fields; returns the rows.
+fn parseable_rows(path: &Path) -> usize {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let n = lines.next().expect("header").split(',').count();
+    let mut rows = 0;
+    for l in lines {
+        assert_eq!(l.split(',').count(), n, "{}: bad row {l:?}", path.display());
+        rows += 1;
+    }
+    assert!(text.ends_with('\n'), "{} ends mid-row", path.display());
+    rows
+}
+
+/// The case the signal tests interrupt: about a second of work.
+fn signal_case() -> String {
+    cell_case(1.0, "trapezoidal")
+}
+
+/// The uninterrupted run of [`signal_case`], once for all the tests here.
+fn reference() -> &'static Outputs {
+    static R: OnceLock<Outputs> = OnceLock::new();
+    R.get_or_init(|| {
+        let d = tempfile::tempdir().unwrap();
+        let cfg = write_config(d.path(), &signal_case());
+        let out = d.path().join("out");
+        assert_ok(&run_case(&cfg, &out, "1", &[]), "reference run");
+        outputs(&out)
+    })
+}
+
+/// Start [`signal_case`], wait for `rows` history lines (and a second
+/// checkpoint), send `signal`, wait; the folder and the exit code.
+fn interrupted_run(signal: &str, rows: usize) -> (tempfile::TempDir, PathBuf, Option<i32>) {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write_config(d.path(), &signal_case());
+    let out = d.path().join("out");
+    let mut child = bin()
+        .args([
+            "run",
+            &cfg,
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+        ])
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    loop {
+        let n = std::fs::read_to_string(out.join("history.csv"))
+            .map(|s| s.lines().count())
+            .unwrap_or(0);
+        if n >= rows && out.join("checkpoint.prev.bin").exists() {
+            break;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "no history rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let code = child.wait().unwrap().code();
+    (d, out, code)
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// Interrupt with `signal`, check the exit code and the outputs, resume,
+/// compare with the reference.
+fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) {
+    let (_d, out, got) = interrupted_run(signal, 8);
+    assert_eq!(got, code, "{signal}");
+    assert_eq!(summary(&out)["status"], status, "{signal}");
+    assert!(out.join("checkpoint.bin").exists(), "{signal}: no checkpoint");
+    assert!(parseable_rows(&out.join("history.csv")) >= 7);
+    parseable_rows(&out.join("shapes.csv"));
+    let finished = summary(&out)["time_ms"].as_f64().unwrap();
+    assert!(finished < 1.0, "{signal}: the run ended first ({finished} ms)");
+    let o = resume(&out, "1", &[]);
+    assert_ok(&o, "resume");
+    let (a, b) = (reference(), outputs(&out));
+    assert!(*a == b, "{signal}: {}", diff(a, &b));
+}
+
+#[test]
+fn sigterm_exits_143_with_a_checkpoint_and_resume_finishes_identically() {
+    signal_then_resume("-TERM", Some(143), "interrupted");
+}
+
+#[test]
+fn sigint_exits_130_with_a_checkpoint_and_resume_finishes_identically() {
+    signal_then_resume("-INT", Some(130), "interrupted");
+}
+
+/// SIGKILL leaves rows written after the last checkpoint; `--resume` cuts
+/// them off and goes on from the checkpoint.
+#[test]
+fn sigkill_then_resume_continues_from_the_last_checkpoint_identically() {
+    signal_then_resume("-KILL", None, "running");
+}
+
+/// Finish a short run and return its folder, for the refusals below.
+fn finished_run(d: &Path, name: &str, text: &str) -> PathBuf {
+    let sub = d.join(name);
+    std::fs::create_dir_all(&sub).unwrap();
+    let cfg = write_config(&sub, text);
+    let out = sub.join("out");
+    assert_ok(&run_case(&cfg, &out, "1", &[]), name);
+    out
+}
+
+fn assert_refused(o: &Output, needle: &str) {
+    let e = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains(needle), "wanted {needle:?} in: {e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn damaged_truncated_and_foreign_checkpoints_are_refused() {
+    let d = tempfile::tempdir().unwrap();
+    let text = case(0.1, &particle("projection"), "");
+    let out = finished_run(d.path(), "a", &text);
+    let newest = out.join("checkpoint.bin");
+    let prev = out.join("checkpoint.prev.bin");
+    let good = std::fs::read(&newest).unwrap();
+    let good_prev = std::fs::read(&prev).unwrap();
+    let history = std::fs::read_to_string(out.join("history.csv")).unwrap();
+    let flip = |b: &[u8]| {
+        let mut b = b.to_vec();
+        let k = b.len() / 2;
+        b[k] ^= 0x40;
+        b
+    };
+
+    // Only the newest damaged: the previous one serves, and the log says so.
+    std::fs::write(&newest, flip(&good)).unwrap();
+    let o = resume(&out, "1", &[]);
+    assert_ok(&o, "resume from the previous checkpoint");
+    let e = stderr(&o);
+    assert!(e.contains("damaged") && e.contains("previous"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("history.csv")).unwrap(),
+        history
+    );
+
+    // Both damaged: refused, the damage named.
+    std::fs::write(&newest, flip(&good)).unwrap();
+    std::fs::write(&prev, flip(&good_prev)).unwrap();
+    assert_refused(&resume(&out, "1", &[]), "damaged checkpoint");
+
+    // Truncated, no previous one.
+    std::fs::remove_file(&prev).unwrap();
+    std::fs::write(&newest, &good[..good.len() - 100]).unwrap();
+    assert_refused(&resume(&out, "1", &[]), "truncated checkpoint");
+
+    // Not a checkpoint at all.
+    std::fs::write(&newest, b"hello").unwrap();
+    assert_refused(&resume(&out, "1", &[]), "not an rbcflow checkpoint");
+
+    // Foreign: another config's checkpoint.
+    let other = finished_run(
+        d.path(),
+        "b",
+        &case(0.1, &particle("projection"), "safety = 0.4"),
+    );
+    std::fs::copy(other.join("checkpoint.bin"), &newest).unwrap();
+    assert_refused(&resume(&out, "1", &[]), "another configuration");
+
+    // None at all.
+    std::fs::remove_file(&newest).unwrap();
+    assert_refused(&resume(&out, "1", &[]), "no checkpoint");
+    // The outputs were not touched by any of the refusals.
+    assert_eq!(
+        std::fs::read_to_string(out.join("history.csv")).unwrap(),
+        history
+    );
+}
+
+#[test]
+fn resume_refuses_other_keys_an_earlier_end_and_a_folder_that_is_no_run() {
+    let d = tempfile::tempdir().unwrap();
+    let out = finished_run(d.path(), "a", &case(0.1, &particle("constraint"), ""));
+    assert_refused(
+        &resume(&out, "1", &["--set", "fluid.max_velocity_m_s=0.1"]),
+        "fluid.max_velocity_m_s",
+    );
+    assert_refused(&resume(&out, "1", &["--set", "time.end_ms=0.05"]), "time.end_ms");
+    assert_refused(&resume(&d.path().join("nowhere"), "1", &[]), "nowhere");
+    // The same end: nothing to do, still completed.
+    let o = resume(&out, "1", &[]);
+    assert_ok(&o, "resume at the end");
+    assert_eq!(summary(&out)["status"], "completed");
+    // --resume goes alone (no config, --out or --force).
+    let o = run(&["run", "x.toml", "--resume", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
+fn checkpoint_every_ms_must_be_positive() {
+    for bad in ["0", "-1", "nan"] {
+        let o = run(&[
+            "run",
+            "--check",
+            "--set",
+            &format!("output.checkpoint_every_ms={bad}"),
+        ]);
+        assert_refused(&o, "output.checkpoint_every_ms");
+    }
+}
