@@ -67,11 +67,13 @@ fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")
 }
 
-/// The non-test `.rs` files of a module (a folder or a file).
+/// The non-test `.rs` files of a module (a folder, a file, or a file with
+/// its submodules in the folder of its name).
 fn files(module: &str) -> Vec<PathBuf> {
     let dir = src().join(module);
+    let file = src().join(format!("{module}.rs"));
     if dir.is_dir() {
-        let mut out = vec![];
+        let mut out: Vec<PathBuf> = file.is_file().then_some(file).into_iter().collect();
         let mut stack = vec![dir];
         while let Some(d) = stack.pop() {
             for e in std::fs::read_dir(&d).unwrap() {
@@ -87,7 +89,7 @@ fn files(module: &str) -> Vec<PathBuf> {
         out.sort();
         out
     } else {
-        vec![src().join(format!("{module}.rs"))]
+        vec![file]
     }
 }
 
