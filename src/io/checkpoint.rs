@@ -378,6 +378,7 @@ mod tests {
         assert_eq!(l.payload.n, 42);
         assert!(l.fell_back.unwrap().contains("damaged"));
         // Another config's checkpoint is refused outright.
+        write_checkpoint(d.path(), &encode(9, &s)).unwrap();
         assert!(matches!(
             read_checkpoint::<State>(d.path(), 10),
             Err(CheckpointError::Foreign { .. })

@@ -572,6 +572,48 @@ mod tests {
         );
     }
 
+    /// A resumed recorder cuts the files back to the recorded lengths and
+    /// appends after them; a file shorter than recorded is refused.
+    #[test]
+    fn recorder_resumes_at_the_recorded_lengths() {
+        let d = tempfile::tempdir().unwrap();
+        let row = HistoryRow {
+            body: "cell0".into(),
+            ..Default::default()
+        };
+        let mut r = Recorder::new(d.path(), true).unwrap();
+        r.history(&row);
+        r.flush(true).unwrap();
+        let lens = r.lengths().unwrap();
+        let at_checkpoint = std::fs::read(d.path().join("history.csv")).unwrap();
+        assert_eq!(lens[0], at_checkpoint.len() as u64);
+        // Rows after the checkpoint (a killed run's), then the resume.
+        r.history(&row);
+        r.shape(1.0, "cell0", &[[0.0, 0.0]]);
+        r.flush(true).unwrap();
+        drop(r);
+        let mut r = Recorder::resume(d.path(), Some(lens)).unwrap();
+        assert_eq!(
+            std::fs::read(d.path().join("history.csv")).unwrap(),
+            at_checkpoint
+        );
+        r.history(&row);
+        r.flush(true).unwrap();
+        let text = std::fs::read_to_string(d.path().join("history.csv")).unwrap();
+        assert_eq!(text.lines().count(), 3);
+        assert_eq!(r.lengths().unwrap()[0], text.len() as u64);
+        assert_eq!(
+            std::fs::read_to_string(d.path().join("shapes.csv")).unwrap(),
+            format!("{SHAPES_HEADER}\n")
+        );
+        drop(r);
+        assert!(matches!(
+            Recorder::resume(d.path(), Some([lens[0] + 10_000, lens[1]])),
+            Err(IoError::Resume { .. })
+        ));
+        assert!(Recorder::resume(d.path(), None).unwrap().lengths().is_none());
+    }
+
     #[test]
     fn history_rows_have_the_header_columns() {
         let mut t = Table::new(HISTORY_HEADER);
