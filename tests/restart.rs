@@ -48,11 +48,7 @@ fn particle(coupling: &str) -> String {
 }
 
 fn cell_case(end_ms: f64, coupling: &str) -> String {
-    case(
-        end_ms,
-        CELL,
-        &format!("membrane_coupling = \"{coupling}\""),
-    )
+    case(end_ms, CELL, &format!("membrane_coupling = \"{coupling}\""))
 }
 
 fn run(args: &[&str]) -> Output {
@@ -78,7 +74,13 @@ fn run_case(config: &str, out: &Path, threads: &str, extra: &[&str]) -> Output {
 }
 
 fn resume(out: &Path, threads: &str, extra: &[&str]) -> Output {
-    let mut args = vec!["run", "--resume", out.to_str().unwrap(), "--threads", threads];
+    let mut args = vec![
+        "run",
+        "--resume",
+        out.to_str().unwrap(),
+        "--threads",
+        threads,
+    ];
     args.extend_from_slice(extra);
     run(&args)
 }
@@ -159,8 +161,7 @@ fn extension_equals_running_on(text: &str, end: f64, threads: &str) {
     assert!(a == b, "{threads} thread(s): {}", diff(&a, &b));
     assert!(a.history.lines().count() > 10, "{}", a.history);
     let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(half.join("summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(half.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["status"], "completed");
     assert!(s["provenance"]["resumed"]["step"].as_u64().unwrap() > 0);
 }
@@ -268,11 +269,17 @@ fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) {
     let (_d, out, got) = interrupted_run(signal, 8);
     assert_eq!(got, code, "{signal}");
     assert_eq!(summary(&out)["status"], status, "{signal}");
-    assert!(out.join("checkpoint.bin").exists(), "{signal}: no checkpoint");
+    assert!(
+        out.join("checkpoint.bin").exists(),
+        "{signal}: no checkpoint"
+    );
     assert!(parseable_rows(&out.join("history.csv")) >= 7);
     parseable_rows(&out.join("shapes.csv"));
     let finished = summary(&out)["time_ms"].as_f64().unwrap();
-    assert!(finished < 1.0, "{signal}: the run ended first ({finished} ms)");
+    assert!(
+        finished < 1.0,
+        "{signal}: the run ended first ({finished} ms)"
+    );
     let o = resume(&out, "1", &[]);
     assert_ok(&o, "resume");
     let (a, b) = (reference(), outputs(&out));
@@ -382,7 +389,10 @@ fn resume_refuses_other_keys_an_earlier_end_and_a_folder_that_is_no_run() {
         &resume(&out, "1", &["--set", "fluid.max_velocity_m_s=0.1"]),
         "fluid.max_velocity_m_s",
     );
-    assert_refused(&resume(&out, "1", &["--set", "time.end_ms=0.05"]), "time.end_ms");
+    assert_refused(
+        &resume(&out, "1", &["--set", "time.end_ms=0.05"]),
+        "time.end_ms",
+    );
     assert_refused(&resume(&d.path().join("nowhere"), "1", &[]), "nowhere");
     // The same end: nothing to do, still completed.
     let o = resume(&out, "1", &[]);

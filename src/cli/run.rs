@@ -213,13 +213,8 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         }
     };
     let from = loaded.map(|l| l.payload.lp);
-    let (status, mut message) = sim.run_from(
-        from,
-        &mut rec,
-        &stop,
-        &mut progress,
-        Some(&mut checkpoints),
-    )?;
+    let (status, mut message) =
+        sim.run_from(from, &mut rec, &stop, &mut progress, Some(&mut checkpoints))?;
     if let Some(b) = &bar {
         b.finish_and_clear();
     }

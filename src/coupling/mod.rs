@@ -52,9 +52,7 @@ pub use mobility::{StepMobility, explicit_stable_dt};
 pub use projection::{ProjectionCoupling, RigidProjector, smoothed_indicator};
 pub use rigid_scheme::ParticleScheme;
 pub use semi_implicit::{MatrixSnapshot, RefreshRule, SemiImplicit, SemiImplicitState};
-pub use trapezoidal::{
-    CouplingSummary, NewtonStats, TransferPoint, Trapezoidal, TrapezoidalState,
-};
+pub use trapezoidal::{CouplingSummary, NewtonStats, TransferPoint, Trapezoidal, TrapezoidalState};
 
 use crate::fluid::FluidState;
 use crate::grid::{Field, Grid};

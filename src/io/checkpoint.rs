@@ -196,7 +196,8 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<(CheckpointHeader, T)
             bytes.len() - r.at
         )));
     }
-    let payload = postcard::from_bytes(body).map_err(|e| CheckpointError::Payload(e.to_string()))?;
+    let payload =
+        postcard::from_bytes(body).map_err(|e| CheckpointError::Payload(e.to_string()))?;
     Ok((
         CheckpointHeader {
             crate_version: version,
@@ -313,7 +314,14 @@ mod tests {
 
     fn state() -> State {
         State {
-            x: vec![0.1, -0.0, f64::INFINITY, 1e-310, f64::MIN_POSITIVE, 1.0 / 3.0],
+            x: vec![
+                0.1,
+                -0.0,
+                f64::INFINITY,
+                1e-310,
+                f64::MIN_POSITIVE,
+                1.0 / 3.0,
+            ],
             n: 42,
             note: Some("cell0".into()),
         }

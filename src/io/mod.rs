@@ -611,7 +611,12 @@ mod tests {
             Recorder::resume(d.path(), Some([lens[0] + 10_000, lens[1]])),
             Err(IoError::Resume { .. })
         ));
-        assert!(Recorder::resume(d.path(), None).unwrap().lengths().is_none());
+        assert!(
+            Recorder::resume(d.path(), None)
+                .unwrap()
+                .lengths()
+                .is_none()
+        );
     }
 
     #[test]

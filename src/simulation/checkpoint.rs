@@ -25,10 +25,10 @@ use super::{SimError, Simulation};
 use crate::config::{Config, ms_to_s, s_to_ms};
 use crate::coupling::CellCouplingState;
 use crate::fluid::FluidSnapshot;
+use crate::io::Recorder;
 use crate::io::checkpoint::{
     CheckpointError, LoadedCheckpoint, config_hash, encode, read_checkpoint, write_checkpoint,
 };
-use crate::io::Recorder;
 use crate::membrane::cell::CellSnapshot;
 use crate::rigid::particle::ParticleSnapshot;
 use crate::setup::{DtLimit, LimitKind};
@@ -157,7 +157,10 @@ pub fn load(dir: &Path, config: &Config) -> Result<LoadedCheckpoint<SimSnapshot>
     let l: LoadedCheckpoint<SimSnapshot> = read_checkpoint(dir, checkpoint_config_hash(config))
         .map_err(|e| match e {
             e @ CheckpointError::Missing { .. } => e.to_string(),
-            e => format!("{}: {e}", dir.join(crate::io::checkpoint::CHECKPOINT_FILE).display()),
+            e => format!(
+                "{}: {e}",
+                dir.join(crate::io::checkpoint::CHECKPOINT_FILE).display()
+            ),
         })?;
     let s = &l.payload;
     let total = total_steps(config.time.end_ms, s.dt);
