@@ -78,6 +78,15 @@ pub(super) fn log_resume(l: &LoadedCheckpoint<SimSnapshot>) {
             env!("CARGO_PKG_VERSION")
         );
     }
+    let threads = rayon::current_num_threads();
+    // One thread and two or more round differently (the two-band fluid step).
+    if (l.payload.threads == 1) != (threads == 1) {
+        log!(
+            "  warning: the checkpoint was written on {} thread(s), this run has {threads}: \
+             the rest of the run rounds differently from one that ran on",
+            l.payload.threads
+        );
+    }
     log!(
         "  resuming from {} at t = {:.6} ms (step {})",
         l.path.display(),

@@ -74,6 +74,9 @@ pub struct SimSnapshot {
     /// stability estimate depends on the step it is probed at, which
     /// `config.toml`'s `time.dt_ms` need not give).
     pub dt_limits: Vec<LimitRecord>,
+    /// Worker threads of the run that wrote it (one thread and two or more
+    /// round differently: bit-identity needs the same kind of count).
+    pub threads: usize,
 }
 
 /// A [`DtLimit`] as plain data.
@@ -204,6 +207,7 @@ impl Simulation {
             cell_couplings: self.cell_couplings.iter().map(|k| k.carried()).collect(),
             particles: self.particles.iter().map(|p| p.snapshot()).collect(),
             dt_limits: self.dt_limits.iter().map(LimitRecord::of).collect(),
+            threads: rayon::current_num_threads(),
         }
     }
 
