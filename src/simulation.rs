@@ -479,33 +479,22 @@ impl Simulation {
             .shapes_every_ms
             .map(ms_to_s)
             .unwrap_or(out_every);
-        let resumed = start.is_some();
         let LoopState {
             mut step,
             mut next_out,
             mut next_shape,
-        } = start.unwrap_or(LoopState {
-            step: 0,
-            next_out: out_every,
-            next_shape: shapes_every,
-        });
-        if !resumed {
-            self.record(rec, true);
-        }
+        } = start.unwrap_or(LoopState::new(0, out_every, shapes_every));
         let check_every = 50;
+        // A checkpoint: `write` one now, or `at_output` if one is due.
         macro_rules! checkpoint {
             ($write:ident) => {
                 if let Some(c) = checkpoints.as_deref_mut() {
-                    let lp = LoopState {
-                        step,
-                        next_out,
-                        next_shape,
-                    };
-                    c.$write(self, &lp, rec)?;
+                    c.$write(self, &LoopState::new(step, next_out, next_shape), rec)?;
                 }
             };
         }
-        if !resumed {
+        if start.is_none() {
+            self.record(rec, true);
             rec.flush(false)?;
             checkpoint!(write);
         }

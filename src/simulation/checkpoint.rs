@@ -48,6 +48,17 @@ pub struct LoopState {
     pub next_shape: f64,
 }
 
+impl LoopState {
+    /// The counters `step`, `next_out`, `next_shape`.
+    pub fn new(step: u64, next_out: f64, next_shape: f64) -> Self {
+        Self {
+            step,
+            next_out,
+            next_shape,
+        }
+    }
+}
+
 /// The state of a run at a step boundary (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimSnapshot {

@@ -1,0 +1,123 @@
+//! Continuing a run's growing files (`--resume`): `history.csv` and
+//! `shapes.csv` cut back to the lengths a checkpoint recorded, then appended
+//! to as by a fresh [`Recorder`].
+
+use super::{Appender, IoError, Recorder, Table};
+use std::fs::OpenOptions;
+use std::io::Seek as _;
+use std::path::{Path, PathBuf};
+
+impl Appender {
+    /// Open an existing file to append to, cut back to its first `len` bytes
+    /// (rows written after the checkpoint that recorded `len`).
+    fn reopen(path: PathBuf, len: u64) -> Result<Self, IoError> {
+        let wrap = |source| IoError::Write {
+            path: path.clone(),
+            source,
+        };
+        if !path.is_file() {
+            return Err(IoError::Resume {
+                path,
+                message: "it is missing".into(),
+            });
+        }
+        let mut file = OpenOptions::new().write(true).open(&path).map_err(wrap)?;
+        let have = file.metadata().map_err(wrap)?.len();
+        if have < len {
+            return Err(IoError::Resume {
+                path,
+                message: format!(
+                    "it has {have} bytes, fewer than the {len} the checkpoint recorded"
+                ),
+            });
+        }
+        file.set_len(len).map_err(wrap)?;
+        file.sync_data().map_err(wrap)?;
+        file.seek(std::io::SeekFrom::End(0)).map_err(wrap)?;
+        Ok(Self {
+            file,
+            path,
+            pending: Table::rows(),
+            len,
+        })
+    }
+}
+
+impl Recorder {
+    /// Continue the outputs of a run in `dir` (`--resume`): `history.csv`
+    /// and `shapes.csv` cut back to `lengths` (bytes, as a checkpoint
+    /// recorded them) and appended to; `None` for a run without bodies.
+    pub fn resume(dir: &Path, lengths: Option<[u64; 2]>) -> Result<Self, IoError> {
+        let files = match lengths {
+            Some([h, s]) => Some([
+                Appender::reopen(dir.join("history.csv"), h)?,
+                Appender::reopen(dir.join("shapes.csv"), s)?,
+            ]),
+            None => None,
+        };
+        Ok(Self {
+            files,
+            last_sync: std::time::Instant::now(),
+            sync_every: 5.0,
+        })
+    }
+
+    /// Byte lengths of `history.csv` and `shapes.csv` after the last flush
+    /// (`None` without bodies).
+    pub fn lengths(&self) -> Option<[u64; 2]> {
+        self.files.as_ref().map(|[h, s]| [h.len, s.len])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{HistoryRow, SHAPES_HEADER};
+    use super::*;
+
+    /// A resumed recorder cuts the files back to the recorded lengths and
+    /// appends after them; a file shorter than recorded is refused.
+    #[test]
+    fn recorder_resumes_at_the_recorded_lengths() {
+        let d = tempfile::tempdir().unwrap();
+        let row = HistoryRow {
+            body: "cell0".into(),
+            ..Default::default()
+        };
+        let mut r = Recorder::new(d.path(), true).unwrap();
+        r.history(&row);
+        r.flush(true).unwrap();
+        let lens = r.lengths().unwrap();
+        let at_checkpoint = std::fs::read(d.path().join("history.csv")).unwrap();
+        assert_eq!(lens[0], at_checkpoint.len() as u64);
+        // Rows after the checkpoint (a killed run's), then the resume.
+        r.history(&row);
+        r.shape(1.0, "cell0", &[[0.0, 0.0]]);
+        r.flush(true).unwrap();
+        drop(r);
+        let mut r = Recorder::resume(d.path(), Some(lens)).unwrap();
+        assert_eq!(
+            std::fs::read(d.path().join("history.csv")).unwrap(),
+            at_checkpoint
+        );
+        r.history(&row);
+        r.flush(true).unwrap();
+        let text = std::fs::read_to_string(d.path().join("history.csv")).unwrap();
+        assert_eq!(text.lines().count(), 3);
+        assert_eq!(r.lengths().unwrap()[0], text.len() as u64);
+        assert_eq!(
+            std::fs::read_to_string(d.path().join("shapes.csv")).unwrap(),
+            format!("{SHAPES_HEADER}\n")
+        );
+        drop(r);
+        assert!(matches!(
+            Recorder::resume(d.path(), Some([lens[0] + 10_000, lens[1]])),
+            Err(IoError::Resume { .. })
+        ));
+        assert!(
+            Recorder::resume(d.path(), None)
+                .unwrap()
+                .lengths()
+                .is_none()
+        );
+    }
+}
