@@ -204,9 +204,13 @@ fn parseable_rows(path: &Path) -> usize {
     rows
 }
 
-/// The case the signal tests interrupt: about a second of work.
-fn signal_case() -> String {
-    cell_case(1.0, "trapezoidal")
+/// The case the signal tests interrupt: about a second of work; a
+/// checkpoint every `every` ms (which changes no number).
+fn signal_case(every: f64) -> String {
+    cell_case(1.0, "trapezoidal").replace(
+        "checkpoint_every_ms = 0.05",
+        &format!("checkpoint_every_ms = {every}"),
+    )
 }
 
 /// The uninterrupted run of [`signal_case`], once for all the tests here.
@@ -214,7 +218,7 @@ fn reference() -> &'static Outputs {
     static R: OnceLock<Outputs> = OnceLock::new();
     R.get_or_init(|| {
         let d = tempfile::tempdir().unwrap();
-        let cfg = write_config(d.path(), &signal_case());
+        let cfg = write_config(d.path(), &signal_case(0.05));
         let out = d.path().join("out");
         assert_ok(&run_case(&cfg, &out, "1", &[]), "reference run");
         outputs(&out)
@@ -223,9 +227,13 @@ fn reference() -> &'static Outputs {
 
 /// Start [`signal_case`], wait for `rows` history lines (and a second
 /// checkpoint), send `signal`, wait; the folder and the exit code.
-fn interrupted_run(signal: &str, rows: usize) -> (tempfile::TempDir, PathBuf, Option<i32>) {
+fn interrupted_run(
+    signal: &str,
+    every: f64,
+    rows: usize,
+) -> (tempfile::TempDir, PathBuf, Option<i32>) {
     let d = tempfile::tempdir().unwrap();
-    let cfg = write_config(d.path(), &signal_case());
+    let cfg = write_config(d.path(), &signal_case(every));
     let out = d.path().join("out");
     let mut child = bin()
         .args([
@@ -264,26 +272,32 @@ fn summary(dir: &Path) -> serde_json::Value {
 }
 
 /// Interrupt with `signal`, check the exit code and the outputs, resume,
-/// compare with the reference.
-fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) {
-    let (_d, out, got) = interrupted_run(signal, 8);
+/// compare with the reference; the resume's log.
+fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) -> String {
+    // SIGKILL: checkpoints at 0, 0.3, 0.6 and 0.9 ms, killed after the row
+    // at 0.31 ms, so that there are rows after the last checkpoint to cut.
+    let (every, rows) = if code.is_none() { (0.3, 33) } else { (0.05, 8) };
+    let (_d, out, got) = interrupted_run(signal, every, rows);
     assert_eq!(got, code, "{signal}");
     assert_eq!(summary(&out)["status"], status, "{signal}");
     assert!(
         out.join("checkpoint.bin").exists(),
         "{signal}: no checkpoint"
     );
-    assert!(parseable_rows(&out.join("history.csv")) >= 7);
+    assert!(parseable_rows(&out.join("history.csv")) >= rows - 1);
     parseable_rows(&out.join("shapes.csv"));
-    let finished = summary(&out)["time_ms"].as_f64().unwrap();
+    let history = std::fs::read_to_string(out.join("history.csv")).unwrap();
+    let last = history.lines().last().unwrap().split(',').next().unwrap();
+    let stopped_at: f64 = last.parse().unwrap();
     assert!(
-        finished < 1.0,
-        "{signal}: the run ended first ({finished} ms)"
+        stopped_at < 1.0,
+        "{signal}: the run ended first ({stopped_at} ms)"
     );
     let o = resume(&out, "1", &[]);
     assert_ok(&o, "resume");
     let (a, b) = (reference(), outputs(&out));
     assert!(*a == b, "{signal}: {}", diff(a, &b));
+    stderr(&o)
 }
 
 #[test]
@@ -296,11 +310,13 @@ fn sigint_exits_130_with_a_checkpoint_and_resume_finishes_identically() {
     signal_then_resume("-INT", Some(130), "interrupted");
 }
 
-/// SIGKILL leaves rows written after the last checkpoint; `--resume` cuts
-/// them off and goes on from the checkpoint.
+/// SIGKILL leaves rows written after the last checkpoint (and `summary.json`
+/// saying `running`); `--resume` cuts them off and goes on from the
+/// checkpoint.
 #[test]
 fn sigkill_then_resume_continues_from_the_last_checkpoint_identically() {
-    signal_then_resume("-KILL", None, "running");
+    let log = signal_then_resume("-KILL", None, "running");
+    assert!(log.contains("written after the checkpoint"), "{log}");
 }
 
 /// Finish a short run and return its folder, for the refusals below.
@@ -414,4 +430,63 @@ fn checkpoint_every_ms_must_be_positive() {
         ]);
         assert_refused(&o, "output.checkpoint_every_ms");
     }
+}
+
+/// The library API: with a checkpoint at every output (wall cadence zero),
+/// a simulation rebuilt from the checkpoint file goes on bit for bit as the
+/// one that ran on.
+#[test]
+fn library_resume_from_the_checkpoint_file_continues_bit_for_bit() {
+    use rbcflow::config::Config;
+    use rbcflow::io::Recorder;
+    use rbcflow::simulation::{Checkpointer, Simulation, checkpoint};
+    use std::sync::atomic::AtomicBool;
+    let cfg = Config::from_toml_with_overrides(&cell_case(0.2, "semi-implicit"), &[]).unwrap();
+    let d = tempfile::tempdir().unwrap();
+    let (full, half) = (d.path().join("full"), d.path().join("half"));
+    let stop = AtomicBool::new(false);
+    let mut quiet = |_: f64, _: u64| {};
+    std::fs::create_dir_all(&full).unwrap();
+    let mut sim = Simulation::new(cfg.clone()).unwrap();
+    let mut rec = Recorder::new(&full, true).unwrap();
+    sim.run(&mut rec, &stop, &mut quiet).unwrap();
+    drop(rec);
+
+    std::fs::create_dir_all(&half).unwrap();
+    let mut short = cfg.clone();
+    short.time.end_ms = 0.1;
+    let mut sim = Simulation::new(short).unwrap();
+    let mut rec = Recorder::new(&half, true).unwrap();
+    let mut ck = Checkpointer::new(&half, &sim);
+    ck.wall_every = Duration::ZERO;
+    sim.run_from(None, &mut rec, &stop, &mut quiet, Some(&mut ck))
+        .unwrap();
+    // At the start, at the 10 output times, at the end.
+    assert_eq!(ck.written, 12);
+    drop(rec);
+
+    // The resolved config (dt filled in), run further.
+    let mut resolved = sim.config.clone();
+    resolved.time.end_ms = 0.2;
+    let l = checkpoint::load(&half, &resolved).unwrap();
+    assert!(l.fell_back.is_none());
+    let mut sim = Simulation::with_exact_dt(resolved, l.payload.dt).unwrap();
+    sim.restore(&l.payload).unwrap();
+    let (mut rec, cut) = Recorder::resume(&half, l.payload.outputs).unwrap();
+    assert_eq!(cut, [0, 0]);
+    sim.run_from(Some(l.payload.lp), &mut rec, &stop, &mut quiet, None)
+        .unwrap();
+    drop(rec);
+    for f in ["history.csv", "shapes.csv"] {
+        let (a, b) = (
+            std::fs::read_to_string(full.join(f)).unwrap(),
+            std::fs::read_to_string(half.join(f)).unwrap(),
+        );
+        assert!(a == b, "{f} differs");
+    }
+    // A snapshot of another config is refused by restore.
+    let mut other = cfg.clone();
+    other.cells.clear();
+    let mut sim = Simulation::new(other).unwrap();
+    assert!(sim.restore(&l.payload).is_err());
 }

@@ -57,10 +57,16 @@ pub(super) fn load(dir: &Path, config: &Config) -> Result<LoadedCheckpoint<SimSn
 
 /// The outputs cut back to the checkpoint, to append to.
 pub(super) fn recorder(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Result<Recorder> {
-    Recorder::resume(dir, l.payload.outputs).map_err(|e| match e {
-        IoError::Resume { .. } => CliError::Input(format!("cannot resume: {e}")).into(),
+    let (rec, [h, s]) = Recorder::resume(dir, l.payload.outputs).map_err(|e| match e {
+        IoError::Resume { .. } => {
+            anyhow::Error::from(CliError::Input(format!("cannot resume: {e}")))
+        }
         e => e.into(),
-    })
+    })?;
+    if h + s > 0 {
+        log!("  cut {h} bytes of history.csv and {s} of shapes.csv written after the checkpoint");
+    }
+    Ok(rec)
 }
 
 /// Say where the run goes on from.

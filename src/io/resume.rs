@@ -9,8 +9,9 @@ use std::path::{Path, PathBuf};
 
 impl Appender {
     /// Open an existing file to append to, cut back to its first `len` bytes
-    /// (rows written after the checkpoint that recorded `len`).
-    fn reopen(path: PathBuf, len: u64) -> Result<Self, IoError> {
+    /// (rows written after the checkpoint that recorded `len`); also the
+    /// bytes cut.
+    fn reopen(path: PathBuf, len: u64) -> Result<(Self, u64), IoError> {
         let wrap = |source| IoError::Write {
             path: path.clone(),
             source,
@@ -34,12 +35,15 @@ impl Appender {
         file.set_len(len).map_err(wrap)?;
         file.sync_data().map_err(wrap)?;
         file.seek(std::io::SeekFrom::End(0)).map_err(wrap)?;
-        Ok(Self {
-            file,
-            path,
-            pending: Table::rows(),
-            len,
-        })
+        Ok((
+            Self {
+                file,
+                path,
+                pending: Table::rows(),
+                len,
+            },
+            have - len,
+        ))
     }
 }
 
@@ -47,19 +51,23 @@ impl Recorder {
     /// Continue the outputs of a run in `dir` (`--resume`): `history.csv`
     /// and `shapes.csv` cut back to `lengths` (bytes, as a checkpoint
     /// recorded them) and appended to; `None` for a run without bodies.
-    pub fn resume(dir: &Path, lengths: Option<[u64; 2]>) -> Result<Self, IoError> {
-        let files = match lengths {
-            Some([h, s]) => Some([
-                Appender::reopen(dir.join("history.csv"), h)?,
-                Appender::reopen(dir.join("shapes.csv"), s)?,
-            ]),
-            None => None,
+    /// Also the bytes cut from each (rows a killed run wrote after its
+    /// last checkpoint).
+    pub fn resume(dir: &Path, lengths: Option<[u64; 2]>) -> Result<(Self, [u64; 2]), IoError> {
+        let (files, cut) = match lengths {
+            Some([h, s]) => {
+                let (h, ch) = Appender::reopen(dir.join("history.csv"), h)?;
+                let (s, cs) = Appender::reopen(dir.join("shapes.csv"), s)?;
+                (Some([h, s]), [ch, cs])
+            }
+            None => (None, [0, 0]),
         };
-        Ok(Self {
+        let rec = Self {
             files,
             last_sync: std::time::Instant::now(),
             sync_every: 5.0,
-        })
+        };
+        Ok((rec, cut))
     }
 
     /// Byte lengths of `history.csv` and `shapes.csv` after the last flush
@@ -94,7 +102,8 @@ mod tests {
         r.shape(1.0, "cell0", &[[0.0, 0.0]]);
         r.flush(true).unwrap();
         drop(r);
-        let mut r = Recorder::resume(d.path(), Some(lens)).unwrap();
+        let (mut r, cut) = Recorder::resume(d.path(), Some(lens)).unwrap();
+        assert!(cut[0] > 0 && cut[1] > 0, "{cut:?}");
         assert_eq!(
             std::fs::read(d.path().join("history.csv")).unwrap(),
             at_checkpoint
@@ -113,11 +122,7 @@ mod tests {
             Recorder::resume(d.path(), Some([lens[0] + 10_000, lens[1]])),
             Err(IoError::Resume { .. })
         ));
-        assert!(
-            Recorder::resume(d.path(), None)
-                .unwrap()
-                .lengths()
-                .is_none()
-        );
+        let (r, cut) = Recorder::resume(d.path(), None).unwrap();
+        assert!(r.lengths().is_none() && cut == [0, 0]);
     }
 }
