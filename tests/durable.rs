@@ -260,6 +260,7 @@ fn mutated_configs_exit_0_or_2() {
         "time.membrane_coupling",
         "ib.kernel",
         "output.shapes_every_ms",
+        "output.checkpoint_every_ms",
         "cell.0.center_um",
         "cell.0.angle_deg",
         "cell.0.swelling_ratio",

@@ -258,6 +258,10 @@ fn interrupted_run(
         assert!(t.elapsed() < Duration::from_secs(120), "no history rows");
         std::thread::sleep(Duration::from_millis(5));
     }
+    if signal == "-TERM" {
+        // The folder is locked while its run lives: a resume is refused.
+        assert_refused(&resume(&out, "1", &[]), "in use by another run");
+    }
     let status = Command::new("kill")
         .args([signal, &child.id().to_string()])
         .status()
