@@ -521,6 +521,12 @@ impl Simulation {
                 return Ok((RunStatus::Diverged, Some(msg)));
             }
             if at_out {
+                if self.time + tol < next_out
+                    && let Some(c) = checkpoints.as_deref_mut()
+                {
+                    // The end's row at no output time: an extension goes on from before it.
+                    c.before_final_row(LoopState::new(step, next_out, next_shape), rec);
+                }
                 let shapes = self.time + tol >= next_shape;
                 self.record(rec, shapes);
                 if shapes {

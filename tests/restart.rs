@@ -190,6 +190,41 @@ fn extended_particle_runs_equal_longer_runs_for_every_particle_coupling() {
     }
 }
 
+/// The loop records a row at a run's end even at no output time; a run
+/// extended past such an end goes on from before that row (the checkpoint
+/// keeps the counters and lengths from before it), so that it equals a run
+/// that went on at once: through two such ends, and a resume at the same
+/// end (nothing to do) between them.
+#[test]
+fn extensions_past_ends_at_no_output_time_equal_running_on() {
+    let d = tempfile::tempdir().unwrap();
+    let text = case(0.2, &particle("projection"), "");
+    let cfg = write_config(d.path(), &text);
+    let (full, part) = (d.path().join("full"), d.path().join("part"));
+    assert_ok(&run_case(&cfg, &full, "1", &[]), "full run");
+    assert_ok(
+        &run_case(&cfg, &part, "1", &["--set", "time.end_ms=0.095"]),
+        "to 0.095",
+    );
+    let rows = |dir: &Path| {
+        std::fs::read_to_string(dir.join("history.csv"))
+            .unwrap()
+            .lines()
+            .count()
+    };
+    // Rows at 0, 0.01, ..., 0.09 and the end's at 0.095.
+    assert_eq!(rows(&part), 1 + 10 + 1);
+    assert_ok(&resume(&part, "1", &[]), "resume at the same end");
+    assert_eq!(rows(&part), 1 + 10 + 1);
+    for end in ["time.end_ms=0.155", "time.end_ms=0.2"] {
+        let o = resume(&part, "1", &["--set", end]);
+        assert_ok(&o, end);
+        assert!(stderr(&o).contains("cut"), "{}", stderr(&o));
+    }
+    let (a, b) = (outputs(&full), outputs(&part));
+    assert!(a == b, "{}", diff(&a, &b));
+}
+
 /// Every line of a CSV file has the header's number of fields; returns the rows.
 fn parseable_rows(path: &Path) -> usize {
     let text = std::fs::read_to_string(path).unwrap();
@@ -461,7 +496,7 @@ fn library_resume_from_the_checkpoint_file_continues_bit_for_bit() {
     short.time.end_ms = 0.1;
     let mut sim = Simulation::new(short).unwrap();
     let mut rec = Recorder::new(&half, true).unwrap();
-    let mut ck = Checkpointer::new(&half, &sim);
+    let mut ck = Checkpointer::new(&half, &sim, None);
     ck.wall_every = Duration::ZERO;
     sim.run_from(None, &mut rec, &stop, &mut quiet, Some(&mut ck))
         .unwrap();

@@ -64,7 +64,10 @@ pub(super) fn recorder(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Result<
         e => e.into(),
     })?;
     if h + s > 0 {
-        log!("  cut {h} bytes of history.csv and {s} of shapes.csv written after the checkpoint");
+        log!(
+            "  cut {h} bytes of history.csv and {s} of shapes.csv written after the checkpoint \
+             (or the row of the end, at no output time, that a longer run has not)"
+        );
     }
     Ok(rec)
 }

@@ -168,7 +168,7 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         &dir.join("summary.json"),
         &summary_of(&sim, RunStatus::Running, None, 0.0),
     )?;
-    let mut checkpoints = Checkpointer::new(&dir, &sim);
+    let mut checkpoints = Checkpointer::new(&dir, &sim, loaded.as_ref().map(|l| &l.payload));
 
     // SIGINT and SIGTERM stop the loop at the next step; `term` tells which.
     let stop = Arc::new(AtomicBool::new(false));

@@ -9,7 +9,10 @@
 //! unwrapped x, velocities, forces, the start-of-step velocities of its
 //! trapezoidal position update), the time, the exact `dt`, the smallest
 //! particle-wall gap, the loop's counters ([`LoopState`]) and the byte
-//! lengths of `history.csv` and `shapes.csv`. What the config determines
+//! lengths of `history.csv` and `shapes.csv` (at the end of a run whose
+//! last step is no output time, also the counters and lengths from before
+//! the row the loop records there, [`SimSnapshot::final_row`], so that a run
+//! extended past that end equals one that ran on). What the config determines
 //! (grid, factorisations, the Green's table, the bodies' constants, the
 //! couplings' options, the particle schemes' caches) is rebuilt from
 //! `config.toml`. The envelope (magic, versions, config hash, checksum) is
@@ -85,6 +88,11 @@ pub struct SimSnapshot {
     /// stability estimate depends on the step it is probed at, which
     /// `config.toml`'s `time.dt_ms` need not give).
     pub dt_limits: Vec<LimitRecord>,
+    /// Set at the end of a run whose last step was no output time (the loop
+    /// records a row there all the same): the counters and lengths from
+    /// before that row, which a run extended past this end goes on from, as
+    /// one that ran on at once would not have written it.
+    pub final_row: Option<FinalRow>,
     /// Worker threads of the run that wrote it (one thread and two or more
     /// round differently: bit-identity needs the same kind of count).
     pub threads: usize,
@@ -136,6 +144,37 @@ impl LimitRecord {
     }
 }
 
+/// The loop's counters and the outputs' lengths before the row of a run's
+/// end at no output time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalRow {
+    /// The counters.
+    pub lp: LoopState,
+    /// The lengths of `history.csv` and `shapes.csv`.
+    pub outputs: Option<[u64; 2]>,
+}
+
+impl SimSnapshot {
+    /// Whether a run to `end_ms` goes past this snapshot's step.
+    pub fn goes_on_to(&self, end_ms: f64) -> bool {
+        total_steps(end_ms, self.dt) > self.lp.step
+    }
+
+    /// For a run going on past the end this snapshot was taken at: take
+    /// the counters and lengths from before the end's extra row, if there
+    /// is one; says whether there was.
+    pub fn drop_final_row(&mut self) -> bool {
+        match self.final_row.take() {
+            Some(f) => {
+                self.lp = f.lp;
+                self.outputs = f.outputs;
+                true
+            }
+            None => false,
+        }
+    }
+}
+
 /// How a run continued from a checkpoint, for the provenance.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Resumed {
@@ -176,7 +215,8 @@ pub fn load(dir: &Path, config: &Config) -> Result<LoadedCheckpoint<SimSnapshot>
                 dir.join(crate::io::checkpoint::CHECKPOINT_FILE).display()
             ),
         })?;
-    let s = &l.payload;
+    let mut l = l;
+    let s = &mut l.payload;
     let total = total_steps(config.time.end_ms, s.dt);
     if !(s.dt > 0.0 && s.dt.is_finite()) || total < s.lp.step {
         return Err(format!(
@@ -186,6 +226,9 @@ pub fn load(dir: &Path, config: &Config) -> Result<LoadedCheckpoint<SimSnapshot>
             s_to_ms(s.time),
             s.lp.step
         ));
+    }
+    if s.goes_on_to(config.time.end_ms) {
+        s.drop_final_row();
     }
     Ok(l)
 }
@@ -218,6 +261,7 @@ impl Simulation {
             cell_couplings: self.cell_couplings.iter().map(|k| k.carried()).collect(),
             particles: self.particles.iter().map(|p| p.snapshot()).collect(),
             dt_limits: self.dt_limits.iter().map(LimitRecord::of).collect(),
+            final_row: None,
             threads: rayon::current_num_threads(),
         }
     }
@@ -283,14 +327,18 @@ pub struct Checkpointer {
     last_wall: Instant,
     /// Checkpoints written.
     pub written: u64,
+    /// Set by the loop before the end's row at no output time.
+    final_row: Option<FinalRow>,
 }
 
 impl Checkpointer {
     /// Default wall time between checkpoints: 10 minutes.
     pub const WALL_EVERY: Duration = Duration::from_secs(600);
 
-    /// Checkpoints of `sim` into `dir`, the next one due after `sim.time`.
-    pub fn new(dir: &Path, sim: &Simulation) -> Self {
+    /// Checkpoints of `sim` into `dir`, the next one due after `sim.time`;
+    /// `from`: the snapshot `sim` was restored from, if it was (its
+    /// [`SimSnapshot::final_row`] is kept while the run does not go past it).
+    pub fn new(dir: &Path, sim: &Simulation, from: Option<&SimSnapshot>) -> Self {
         let every = sim.config.output.checkpoint_every_ms.map(ms_to_s);
         let next = match every {
             Some(e) => ((sim.time / e + 1e-9).floor() + 1.0) * e,
@@ -304,16 +352,31 @@ impl Checkpointer {
             wall_every: Self::WALL_EVERY,
             last_wall: Instant::now(),
             written: 0,
+            final_row: from.and_then(|s| s.final_row.clone()),
         }
     }
 
-    /// At an output time: write one if due.
+    /// The loop is about to record the row of the run's end at no output
+    /// time: note the counters `lp` and the lengths of the files before it
+    /// (for the end's checkpoint, see [`SimSnapshot::final_row`]).
+    pub fn before_final_row(&mut self, lp: LoopState, rec: &Recorder) {
+        self.final_row = Some(FinalRow {
+            lp,
+            outputs: rec.lengths(),
+        });
+    }
+
+    /// At an output time: write one if due (not at the end's extra row:
+    /// the end's checkpoint follows).
     pub fn at_output(
         &mut self,
         sim: &Simulation,
         lp: &LoopState,
         rec: &mut Recorder,
     ) -> Result<(), SimError> {
+        if self.final_row.is_some() {
+            return Ok(());
+        }
         let tol = 1e-9 * sim.dt();
         let due_sim = sim.time + tol >= self.next;
         if due_sim || self.last_wall.elapsed() >= self.wall_every {
@@ -331,7 +394,9 @@ impl Checkpointer {
         rec: &mut Recorder,
     ) -> Result<(), SimError> {
         rec.flush(true)?;
-        let bytes = encode(self.hash, &sim.snapshot(lp, rec.lengths()));
+        let mut snap = sim.snapshot(lp, rec.lengths());
+        snap.final_row.clone_from(&self.final_row);
+        let bytes = encode(self.hash, &snap);
         write_checkpoint(&self.dir, &bytes).map_err(SimError::Io)?;
         if let Some(e) = self.every {
             let tol = 1e-9 * sim.dt();
