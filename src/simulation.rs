@@ -21,6 +21,9 @@ use crate::setup::{Derived, DtLimit, Model};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+pub mod checkpoint;
+pub use checkpoint::{Checkpointer, LoopState, Resumed, SimSnapshot};
+
 /// How a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -77,6 +80,9 @@ pub struct Provenance {
     pub started_utc: String,
     /// Worker threads.
     pub threads: usize,
+    /// Set when this run continued from a checkpoint (`--resume`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub resumed: Option<Resumed>,
 }
 
 /// The contents of `summary.json`.
@@ -175,9 +181,13 @@ impl Simulation {
     /// Validate `config`, choose dt where it is left out, build everything
     /// (see [`crate::setup::build`]).
     pub fn new(config: Config) -> Result<Self, SimError> {
-        let m: Model = crate::setup::build(config)?;
+        Ok(Self::from_model(crate::setup::build(config)?))
+    }
+
+    /// The simulation of a built model, at its start.
+    fn from_model(m: Model) -> Self {
         let (linear, green) = m.linear.map_or((None, None), |(l, g)| (Some(l), Some(g)));
-        Ok(Self {
+        Self {
             force: ForceDensity::zeros(&m.grid),
             config: m.config,
             derived: m.derived,
@@ -194,7 +204,7 @@ impl Simulation {
             green,
             min_wall_gap: f64::INFINITY,
             frame_velocity: m.frame_velocity,
-        })
+        }
     }
 
     /// Speed `U` (m/s) of the frame the flow is solved in (0 in the lab
@@ -543,6 +553,22 @@ impl Simulation {
         stop: &AtomicBool,
         progress: &mut dyn FnMut(f64, u64),
     ) -> Result<(RunStatus, Option<String>), SimError> {
+        self.run_from(None, rec, stop, progress, None)
+    }
+
+    /// [`Simulation::run`] from the loop counters `start` of a checkpoint
+    /// (`None`: from the beginning, recording the initial row), writing
+    /// checkpoints through `checkpoints` at output times, when stopped and
+    /// at the end (see [`checkpoint`]). The same loop either way, so a
+    /// resumed run takes exactly the steps and outputs of one that ran on.
+    pub fn run_from(
+        &mut self,
+        start: Option<LoopState>,
+        rec: &mut Recorder,
+        stop: &AtomicBool,
+        progress: &mut dyn FnMut(f64, u64),
+        mut checkpoints: Option<&mut Checkpointer>,
+    ) -> Result<(RunStatus, Option<String>), SimError> {
         let dt = self.dt();
         let end = ms_to_s(self.config.time.end_ms);
         let total_steps = (end / dt - 1e-9).ceil() as u64;
@@ -553,14 +579,29 @@ impl Simulation {
             .shapes_every_ms
             .map(ms_to_s)
             .unwrap_or(out_every);
-        let mut next_out = out_every;
-        let mut next_shape = shapes_every;
-        self.record(rec, true);
-        let mut step = 0u64;
+        let LoopState {
+            mut step,
+            mut next_out,
+            mut next_shape,
+        } = start.unwrap_or(LoopState::new(0, out_every, shapes_every));
         let check_every = 50;
+        // A checkpoint: `write` one now, or `at_output` if one is due.
+        macro_rules! checkpoint {
+            ($write:ident) => {
+                if let Some(c) = checkpoints.as_deref_mut() {
+                    c.$write(self, &LoopState::new(step, next_out, next_shape), rec)?;
+                }
+            };
+        }
+        if start.is_none() {
+            self.record(rec, true);
+            rec.flush(false)?;
+            checkpoint!(write);
+        }
         while step < total_steps {
             if stop.load(Ordering::Relaxed) {
                 rec.flush(true)?;
+                checkpoint!(write);
                 return Ok((
                     RunStatus::Interrupted,
                     Some("interrupted by the user".into()),
@@ -580,6 +621,12 @@ impl Simulation {
                 return Ok((RunStatus::Diverged, Some(msg)));
             }
             if at_out {
+                if self.time + tol < next_out
+                    && let Some(c) = checkpoints.as_deref_mut()
+                {
+                    // The end's row at no output time: an extension goes on from before it.
+                    c.before_final_row(LoopState::new(step, next_out, next_shape), rec);
+                }
                 let shapes = self.time + tol >= next_shape;
                 self.record(rec, shapes);
                 if shapes {
@@ -589,10 +636,12 @@ impl Simulation {
                     next_out += out_every;
                 }
                 rec.flush(false)?;
+                checkpoint!(at_output);
                 progress(self.time, step);
             }
         }
         rec.flush(true)?;
+        checkpoint!(write);
         Ok((RunStatus::Completed, None))
     }
 

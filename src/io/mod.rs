@@ -11,6 +11,9 @@
 //!   file), and a folder holding another run's outputs refused unless the
 //!   caller clears it.
 
+pub mod checkpoint;
+mod resume;
+
 pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
 use std::fs::{File, OpenOptions};
@@ -48,6 +51,14 @@ pub enum IoError {
         holder: String,
         /// The lock file.
         lock: PathBuf,
+    },
+    /// A file to continue is not as the checkpoint left it.
+    #[error("cannot continue {path}: {message}")]
+    Resume {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
     },
     /// The folder holds another run's outputs.
     #[error(
@@ -110,12 +121,14 @@ pub fn ensure_dir(dir: &Path) -> Result<(), IoError> {
 }
 
 /// The files a run writes into its folder.
-pub const RUN_FILES: [&str; 5] = [
+pub const RUN_FILES: [&str; 7] = [
     "config.toml",
     "summary.json",
     "history.csv",
     "shapes.csv",
     "profile.csv",
+    checkpoint::CHECKPOINT_FILE,
+    checkpoint::PREVIOUS_FILE,
 ];
 
 /// Name of the lock file of a claimed output folder.
@@ -136,6 +149,43 @@ impl OutputDir {
     /// `force`, which removes them (only the files a run writes). A lock left
     /// by a process that no longer exists (Linux: no `/proc/PID`) is taken over.
     pub fn claim(path: &Path, force: bool) -> Result<Self, IoError> {
+        let dir = Self::lock(path)?;
+        let found: Vec<&str> = RUN_FILES
+            .iter()
+            .copied()
+            .filter(|f| path.join(f).exists())
+            .collect();
+        if !found.is_empty() {
+            if !force {
+                return Err(IoError::NotEmpty {
+                    path: path.to_path_buf(),
+                    found: found.join(", "),
+                });
+            }
+            for f in found {
+                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
+                    path: path.join(f),
+                    source,
+                })?;
+            }
+        }
+        Ok(dir)
+    }
+
+    /// Claim an existing run folder to continue the run in it (`--resume`):
+    /// the lock only, its outputs kept.
+    pub fn claim_to_resume(path: &Path) -> Result<Self, IoError> {
+        if !path.is_dir() {
+            return Err(IoError::Folder {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such folder"),
+            });
+        }
+        Self::lock(path)
+    }
+
+    /// Make `path` and take its lock file.
+    fn lock(path: &Path) -> Result<Self, IoError> {
         ensure_dir(path)?;
         let lock = path.join(LOCK_FILE);
         let me = format!("pid {}", std::process::id());
@@ -173,30 +223,10 @@ impl OutputDir {
                 source,
             })?;
         }
-        let dir = Self {
+        Ok(Self {
             path: path.to_path_buf(),
             lock,
-        };
-        let found: Vec<&str> = RUN_FILES
-            .iter()
-            .copied()
-            .filter(|f| path.join(f).exists())
-            .collect();
-        if !found.is_empty() {
-            if !force {
-                return Err(IoError::NotEmpty {
-                    path: path.to_path_buf(),
-                    found: found.join(", "),
-                });
-            }
-            for f in found {
-                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
-                    path: path.join(f),
-                    source,
-                })?;
-            }
-        }
-        Ok(dir)
+        })
     }
 
     /// The folder.
@@ -292,6 +322,8 @@ struct Appender {
     path: PathBuf,
     file: File,
     pending: Table,
+    /// Bytes in the file after the last flush.
+    len: u64,
 }
 
 impl Appender {
@@ -301,11 +333,13 @@ impl Appender {
             source,
         };
         let mut file = File::create(&path).map_err(wrap)?;
-        file.write_all(Table::new(header).bytes()).map_err(wrap)?;
+        let head = Table::new(header).bytes().to_vec();
+        file.write_all(&head).map_err(wrap)?;
         Ok(Self {
             file,
             path,
             pending: Table::rows(),
+            len: head.len() as u64,
         })
     }
 
@@ -318,6 +352,7 @@ impl Appender {
         };
         if !bytes.is_empty() {
             self.file.write_all(&bytes).map_err(wrap)?;
+            self.len += bytes.len() as u64;
         }
         if sync {
             self.file.sync_data().map_err(wrap)?;

@@ -66,7 +66,15 @@ pub struct Model {
 }
 
 /// Validate `config`, build the bodies, choose dt, build the solver and couplings.
-pub fn build(mut config: Config) -> Result<Model, ConfigError> {
+pub fn build(config: Config) -> Result<Model, ConfigError> {
+    build_with_dt(config, None)
+}
+
+/// [`build`], with the time step `exact_dt` (s) instead of the one the
+/// config gives, where it is the same to rounding (a relative 1e-12): a
+/// resumed run takes the exact `dt` of its checkpoint, which the
+/// `time.dt_ms` written in `config.toml` may miss by an ulp.
+pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model, ConfigError> {
     let derived = derive(&config)?;
     let grid = Grid::new(derived.nx, derived.ny, derived.h, false);
     let kernel = config.ib.kernel;
@@ -97,7 +105,21 @@ pub fn build(mut config: Config) -> Result<Model, ConfigError> {
         config.fluid.frame_velocity_m_s = Some(frame_velocity);
     }
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
-    let dt = choose_dt(&mut config, &limits)?;
+    let dt = match (exact_dt, config.time.dt_ms) {
+        // The run was accepted at this dt (its stability estimates may
+        // differ at another probe step: they are the checkpoint's to report).
+        (Some(exact), Some(ms)) if (ms_to_s(ms) - exact).abs() <= 1e-12 * exact => exact,
+        (Some(exact), ms) => {
+            return Err(config_error(
+                "time.dt_ms",
+                format!(
+                    "= {ms:?} ms, but the checkpoint was taken at dt = {:e} ms",
+                    s_to_ms(exact)
+                ),
+            ));
+        }
+        (None, _) => choose_dt(&mut config, &limits)?,
+    };
     let steps = ms_to_s(config.time.end_ms) / dt;
     if steps > MAX_STEPS {
         return Err(config_error(
