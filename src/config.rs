@@ -293,6 +293,13 @@ pub struct OutputSection {
     /// Interval between membrane / outline snapshots in `shapes.csv` (ms); default: every output step.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shapes_every_ms: Option<f64>,
+    /// Interval between ParaView field outputs (ms): the flow, the membranes
+    /// and the particle outlines as VTK XML files in `fields/`, listed in
+    /// `fields.pvd` (see `io::vtk`); left out, none are written. In
+    /// `(0, time.end_ms]`, and the run is refused if the files would exceed
+    /// `io::vtk::MAX_FIELD_BYTES` in all.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fields_every_ms: Option<f64>,
 }
 
 /// One `[[cell]]`: a red blood cell (spring membrane, immersed boundary).

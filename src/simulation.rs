@@ -11,8 +11,15 @@ use crate::coupling::{
     CellCoupling, Coupling, ForceDensity, GreenMobility, ParticleScheme, StepContext, StepMobility,
 };
 use crate::diagnostics::{cell_row, particle_outline, particle_row};
-use crate::fluid::{FluidSolver, FluidState, divergence_max, mean_profile};
+use crate::fluid::{
+    FluidSolver, FluidState, cell_centre_velocity, divergence_max, mean_profile,
+    vorticity_centres, zero_mean_cells,
+};
 use crate::grid::Grid;
+use crate::io::vtk::{
+    BodyOutline, FieldSchedule, FlowField, FrameOffset, MAX_FIELD_BYTES, MAX_FIELD_OUTPUTS,
+    estimate_output_bytes,
+};
 use crate::io::{IoError, Recorder};
 use crate::membrane::cell::Cell;
 use crate::membrane::{capillary_number, geometry};
@@ -164,6 +171,9 @@ pub struct Simulation {
     force: ForceDensity,
     /// Smallest particle-wall gap seen so far (m).
     min_wall_gap: f64,
+    /// Where the ParaView field outputs stand (`output.fields_every_ms`;
+    /// `None`: none are written).
+    pub field_schedule: Option<FieldSchedule>,
 }
 
 impl Simulation {
@@ -172,7 +182,11 @@ impl Simulation {
     pub fn new(config: Config) -> Result<Self, SimError> {
         let m: Model = crate::setup::build(config)?;
         let (linear, green) = m.linear.map_or((None, None), |(l, g)| (Some(l), Some(g)));
-        Ok(Self {
+        let field_schedule = m.config.output.fields_every_ms.map(|_| FieldSchedule {
+            written: 0,
+            next_s: 0.0,
+        });
+        let sim = Self {
             force: ForceDensity::zeros(&m.grid),
             config: m.config,
             derived: m.derived,
@@ -188,7 +202,144 @@ impl Simulation {
             linear,
             green,
             min_wall_gap: f64::INFINITY,
-        })
+            field_schedule,
+        };
+        sim.check_field_budget()?;
+        Ok(sim)
+    }
+
+    /// The field output times of a run (`output.fields_every_ms`): t = 0,
+    /// every interval (at most one per step), and the end if it is not one.
+    fn field_output_count(&self) -> u64 {
+        let Some(every) = self.config.output.fields_every_ms else {
+            return 0;
+        };
+        let end = self.config.time.end_ms;
+        let steps = (ms_to_s(end) / self.dt() - 1e-9).ceil();
+        let k = (end / every * (1.0 + 1e-9)).floor();
+        let last = if k * every < end * (1.0 - 1e-9) { 1.0 } else { 0.0 };
+        (k + 1.0 + last).min(steps + 1.0) as u64
+    }
+
+    /// Refuse a field output cadence whose files would be too many or too
+    /// large in all ([`MAX_FIELD_OUTPUTS`], [`MAX_FIELD_BYTES`]), with the
+    /// estimate in the message.
+    fn check_field_budget(&self) -> Result<(), SimError> {
+        let Some(every) = self.config.output.fields_every_ms else {
+            return Ok(());
+        };
+        let bodies: Vec<(usize, bool)> = self
+            .cells
+            .iter()
+            .map(|c| (c.nodes.len(), true))
+            .chain(
+                self.particles
+                    .iter()
+                    .map(|p| (p.outline_unwrapped().len(), false)),
+            )
+            .collect();
+        let n = self.field_output_count();
+        let each = estimate_output_bytes(self.grid.nx, self.grid.ny, &bodies);
+        // The collection: about 90 bytes per dataset, at its largest.
+        let total = n as f64 * (each + 90.0 * (1 + bodies.len()) as f64);
+        if n > MAX_FIELD_OUTPUTS || total > MAX_FIELD_BYTES {
+            return Err(crate::config::config_error(
+                "output.fields_every_ms",
+                format!(
+                    "= {every} ms gives {n} field outputs of about {:.3} MB each, {:.3} GB in all;                      at most {MAX_FIELD_OUTPUTS} outputs and {:.0} GB: a larger                      output.fields_every_ms or a shorter time.end_ms",
+                    each / 1e6,
+                    total / 1e9,
+                    MAX_FIELD_BYTES / 1e9
+                ),
+            )
+            .into());
+        }
+        Ok(())
+    }
+
+    /// What separates the written (lab) frame from the solver's frame: zero
+    /// while the solver works in the lab frame. (A co-moving frame at speed
+    /// `U` returns `x_m = U * time`, `u_m_s = U`.)
+    pub fn frame_offset(&self) -> FrameOffset {
+        FrameOffset::default()
+    }
+
+    /// Whether a field output is due now (`last`: the final step, which
+    /// always writes one when fields are on).
+    fn fields_due(&self, tol: f64, last: bool) -> bool {
+        self.field_schedule
+            .is_some_and(|f| last || self.time + tol >= f.next_s)
+    }
+
+    /// Write the ParaView field files of the current time ([`crate::io::vtk`])
+    /// and move the schedule on. The pressure is the solver's `p^{n-1/2}`
+    /// with zero mean, without the driving gradient.
+    pub fn write_fields(&mut self, rec: &mut Recorder) -> Result<(), IoError> {
+        let Some(mut sched) = self.field_schedule else {
+            return Ok(());
+        };
+        let every = ms_to_s(self.config.output.fields_every_ms.unwrap_or(f64::INFINITY));
+        let (u, v) = (&self.state.u, &self.state.v);
+        let velocity = cell_centre_velocity(&self.grid, u, v);
+        let params = self.solver.params();
+        let walls = [params.wall_bottom, params.wall_top];
+        let drive_pa_m = params.body_force_x;
+        let vorticity = vorticity_centres(&self.grid, u, v, walls);
+        let pressure = zero_mean_cells(&self.solver.pressure(&self.state));
+        let flow = FlowField {
+            nx: self.grid.nx,
+            ny: self.grid.ny,
+            h: self.grid.h,
+            velocity: &velocity,
+            pressure: &pressure,
+            vorticity: &vorticity,
+            drive_pa_m,
+        };
+        // Membrane forces at the written positions (the cells keep those of
+        // the last step's start).
+        let forces: Vec<Vec<[f64; 2]>> = self
+            .cells
+            .iter()
+            .map(|c| {
+                let mut f = vec![[0.0; 2]; c.nodes.len()];
+                if crate::membrane::forces(&c.params, &c.nodes, &mut f).is_err() {
+                    f.fill([f64::NAN; 2]);
+                }
+                f
+            })
+            .collect();
+        let outlines: Vec<(String, Vec<[f64; 2]>)> = self
+            .particles
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (format!("particle{i}"), particle_outline(p)))
+            .collect();
+        let bodies: Vec<BodyOutline> = self
+            .cells
+            .iter()
+            .zip(&forces)
+            .map(|(c, f)| BodyOutline {
+                name: &c.name,
+                points: &c.nodes,
+                // Node 0 is the marked node (`Cell::nodes`).
+                membrane: Some((0, f)),
+            })
+            .chain(outlines.iter().map(|(name, pts)| BodyOutline {
+                name,
+                points: pts,
+                membrane: None,
+            }))
+            .collect();
+        let offset = self.frame_offset();
+        rec.fields()?
+            .write(sched.written, s_to_ms(self.time), offset, &flow, &bodies)?;
+        sched.written += 1;
+        let tol = 1e-9 * self.dt();
+        while sched.next_s <= self.time + tol {
+            sched.next_s += every;
+        }
+        self.field_schedule = Some(sched);
+        Ok(())
     }
 
     /// The time step (s), the one the fluid solver is factored for.
@@ -456,6 +607,9 @@ impl Simulation {
         let mut next_out = out_every;
         let mut next_shape = shapes_every;
         self.record(rec, true);
+        if self.fields_due(0.0, false) {
+            self.write_fields(rec)?;
+        }
         let mut step = 0u64;
         let check_every = 50;
         while step < total_steps {
@@ -473,7 +627,8 @@ impl Simulation {
             step += 1;
             let tol = 1e-9 * dt;
             let at_out = self.time + tol >= next_out || step == total_steps;
-            if (at_out || step.is_multiple_of(check_every))
+            let at_fields = self.fields_due(tol, step == total_steps);
+            if (at_out || at_fields || step.is_multiple_of(check_every))
                 && let Some(msg) = self.health()
             {
                 rec.flush(true)?;
@@ -490,6 +645,9 @@ impl Simulation {
                 }
                 rec.flush(false)?;
                 progress(self.time, step);
+            }
+            if at_fields {
+                self.write_fields(rec)?;
             }
         }
         rec.flush(true)?;

@@ -3,7 +3,8 @@
 //!
 //! Files, from the data to the step's versions and what they rest on:
 //! - `types.rs`: [`FluidParams`], [`FluidState`], the Poiseuille helpers;
-//! - `diagnostics.rs`: [`divergence_max`], [`mean_profile`];
+//! - `diagnostics.rs`: [`divergence_max`], [`mean_profile`], and the samples of
+//!   the field outputs ([`cell_centre_velocity`], [`vorticity_centres`], [`zero_mean_cells`]);
 //! - `solver.rs`: [`FluidSolver`], what the rest of the crate calls (construction,
 //!   step dispatch, ghosts, pressure) and the explicit right-hand side;
 //! - `reference.rs`: the scheme, and the step pass by pass (the reference version);
@@ -29,6 +30,8 @@ mod step_tests;
 mod team;
 mod types;
 
-pub use diagnostics::{divergence_max, mean_profile};
+pub use diagnostics::{
+    cell_centre_velocity, divergence_max, mean_profile, vorticity_centres, zero_mean_cells,
+};
 pub use solver::FluidSolver;
 pub use types::{FluidParams, FluidState, body_force_for_u_max, poiseuille_u_max};

@@ -7,9 +7,13 @@
 //!   output time in whole rows and synced every few seconds of wall time
 //!   ([`Recorder`]): a killed run leaves parseable files that lack at most the
 //!   last output interval;
+//! * the ParaView field files (`fields/`, `fields.pvd`), each written
+//!   whole with [`atomic_write`] ([`vtk`]);
 //! * the output folder claimed by one run at a time ([`OutputDir`]: a lock
 //!   file), and a folder holding another run's outputs refused unless the
 //!   caller clears it.
+
+pub mod vtk;
 
 pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
@@ -109,14 +113,26 @@ pub fn ensure_dir(dir: &Path) -> Result<(), IoError> {
     })
 }
 
-/// The files a run writes into its folder.
-pub const RUN_FILES: [&str; 5] = [
+/// The files a run writes into its folder (besides the folder [`vtk::FIELDS_DIR`]).
+pub const RUN_FILES: [&str; 6] = [
     "config.toml",
     "summary.json",
     "history.csv",
     "shapes.csv",
     "profile.csv",
+    vtk::PVD_FILE,
 ];
+
+/// The field files (`.vti`, `.vtp`) in `dir/fields/`.
+fn field_files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir.join(vtk::FIELDS_DIR)) else {
+        return vec![];
+    };
+    entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "vti" || x == "vtp"))
+        .collect()
+}
 
 /// Name of the lock file of a claimed output folder.
 pub const LOCK_FILE: &str = ".rbcflow.lock";
@@ -177,11 +193,15 @@ impl OutputDir {
             path: path.to_path_buf(),
             lock,
         };
-        let found: Vec<&str> = RUN_FILES
+        let mut found: Vec<&str> = RUN_FILES
             .iter()
             .copied()
             .filter(|f| path.join(f).exists())
             .collect();
+        let fields = field_files(path);
+        if !fields.is_empty() {
+            found.push("fields/");
+        }
         if !found.is_empty() {
             if !force {
                 return Err(IoError::NotEmpty {
@@ -189,12 +209,15 @@ impl OutputDir {
                     found: found.join(", "),
                 });
             }
-            for f in found {
-                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
-                    path: path.join(f),
-                    source,
-                })?;
+            let files = found
+                .into_iter()
+                .filter(|f| !f.ends_with('/'))
+                .map(|f| path.join(f));
+            for f in files.chain(fields) {
+                std::fs::remove_file(&f).map_err(|source| IoError::Write { path: f, source })?;
             }
+            // The folder goes too if nothing else is in it.
+            let _ = std::fs::remove_dir(path.join(vtk::FIELDS_DIR));
         }
         Ok(dir)
     }
@@ -332,6 +355,8 @@ impl Appender {
 /// end.
 pub struct Recorder {
     files: Option<[Appender; 2]>,
+    dir: PathBuf,
+    fields: Option<vtk::FieldWriter>,
     last_sync: std::time::Instant,
     /// Wall seconds between syncs to disk.
     pub sync_every: f64,
@@ -351,6 +376,8 @@ impl Recorder {
         };
         Ok(Self {
             files,
+            dir: dir.to_path_buf(),
+            fields: None,
             last_sync: std::time::Instant::now(),
             sync_every: 5.0,
         })
@@ -378,6 +405,15 @@ impl Recorder {
                 format!("{:.6}", p[1] * 1e6),
             ]);
         }
+    }
+
+    /// The writer of the ParaView field files of this run folder, made
+    /// (with `fields/`) on first use.
+    pub fn fields(&mut self) -> Result<&mut vtk::FieldWriter, IoError> {
+        if self.fields.is_none() {
+            self.fields = Some(vtk::FieldWriter::new(&self.dir)?);
+        }
+        Ok(self.fields.as_mut().expect("just made"))
     }
 
     /// Append what was recorded; sync to disk if `sync_every` has passed (or `force`).
@@ -455,6 +491,16 @@ mod tests {
         let again = OutputDir::claim(&p, true).unwrap();
         assert!(!p.join("summary.json").exists() && p.join("notes.txt").exists());
         drop(again);
+        // Field files count as a run's outputs; forced, they go, and their
+        // folder with them when nothing else is in it.
+        std::fs::create_dir(p.join("fields")).unwrap();
+        std::fs::write(p.join("fields/flow_000000.vti"), "x").unwrap();
+        assert!(matches!(
+            OutputDir::claim(&p, false),
+            Err(IoError::NotEmpty { found, .. }) if found == "fields/"
+        ));
+        drop(OutputDir::claim(&p, true).unwrap());
+        assert!(!p.join("fields").exists());
         // A stale lock of a process that does not exist is taken over.
         std::fs::write(p.join(LOCK_FILE), "pid 4294967294").unwrap();
         assert!(OutputDir::claim(&p, false).is_ok());

@@ -176,6 +176,14 @@ pub fn derive(config: &Config) -> Result<Derived, ConfigError> {
     if let Some(s) = config.output.shapes_every_ms {
         positive("output.shapes_every_ms", s)?;
     }
+    if let Some(f) = config.output.fields_every_ms
+        && !(f.is_finite() && f > 0.0 && f <= t.end_ms)
+    {
+        return Err(config_error(
+            "output.fields_every_ms",
+            format!("= {f}: allowed range (0, time.end_ms = {}]", t.end_ms),
+        ));
+    }
     Ok(Derived {
         nx,
         ny,
