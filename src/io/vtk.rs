@@ -183,8 +183,8 @@ impl FieldWriter {
         for e in &self.entries {
             let _ = writeln!(
                 s,
-                "    <DataSet timestep=\"{}\" group=\"\" part=\"{}\" file=\"{}\"/>",
-                num(e.time_ms),
+                "    <DataSet timestep=\"{:.6}\" group=\"\" part=\"{}\" file=\"{}\"/>",
+                e.time_ms,
                 e.part,
                 e.file
             );
@@ -298,8 +298,10 @@ fn header(kind: &str) -> String {
     )
 }
 
-/// `TimeValue` (ms), `length_unit_m` and `extra` as one-value FieldData arrays.
+/// `TimeValue` (ms, to 1e-6 as in `history.csv`), `length_unit_m` and
+/// `extra` as one-value FieldData arrays.
 fn field_data(s: &mut String, time_ms: f64, extra: &[(&str, f64)]) {
+    let time_ms = format!("{time_ms:.6}").parse().unwrap_or(time_ms);
     s.push_str("    <FieldData>\n");
     for (name, v) in [("TimeValue", time_ms), ("length_unit_m", 1e-6)]
         .into_iter()
