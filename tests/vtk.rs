@@ -1,7 +1,7 @@
 //! ParaView field outputs (issue 12): `output.fields_every_ms` writes the
 //! flow (`.vti`), the membranes and particle outlines (`.vtp`) and the
 //! collection `fields.pvd`; VTK's own readers (Python `vtk`, Debian's
-//! `python3-vtk9`, which `.ci/run` installs) read them back and
+//! `python3-vtk9`, with `python3-numpy`; `.ci/run` installs both) read them back and
 //! `tests/vtk_read.py` measures them against the run's CSV outputs.
 //!
 //! Without a Python that imports `vtk` these tests fail, they do not skip.
@@ -28,7 +28,7 @@ fn python() -> String {
         .collect();
     for py in candidates {
         let ok = Command::new(&py)
-            .args(["-c", "import vtk"])
+            .args(["-c", "import vtk, numpy"])
             .output()
             .is_ok_and(|o| o.status.success());
         if ok {
@@ -37,8 +37,8 @@ fn python() -> String {
         tried.push(py);
     }
     panic!(
-        "no Python with the vtk module (tried {tried:?}): install it with \
-         `apt-get install -y python3-vtk9` (.ci/run does), or set RBCFLOW_PYTHON"
+        "no Python with the vtk and numpy modules (tried {tried:?}): install them with \
+         `apt-get install -y python3-vtk9 python3-numpy` (.ci/run does), or set RBCFLOW_PYTHON"
     );
 }
 

@@ -26,7 +26,8 @@
 //!
 //! Arrays are base64 binary (`format="binary"`, a `UInt64` byte count
 //! before the little-endian values), Float64 for exact round trips: about
-//! 10.7 bytes per value, 4.4 MB for the paper's 640 x 128 grid.
+//! 10.7 bytes per value: measured 2.19 MB per flow file on the paper's
+//! 640 x 64 grid, 8.0 kB per 76-node membrane.
 //!
 //! Why by hand rather than with the `vtkio` crate: its last release is from
 //! 2021 (0.6.3; 0.7 is still a release candidate), it brings nom 3,
