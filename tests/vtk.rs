@@ -60,8 +60,19 @@ fn read_back(dir: &Path, extra: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).expect("vtk_read.py prints JSON")
 }
 
-/// Run `text` into `dir/name` with `sets`; the output folder.
+/// Run `text` into `dir/name` with `sets` on one thread; the output folder.
 fn run(dir: &Path, name: &str, text: &str, sets: &[&str]) -> std::path::PathBuf {
+    run_on(dir, name, text, sets, 1)
+}
+
+/// The same on `threads` threads.
+fn run_on(
+    dir: &Path,
+    name: &str,
+    text: &str,
+    sets: &[&str],
+    threads: usize,
+) -> std::path::PathBuf {
     let cfg = dir.join(format!("{name}.toml"));
     std::fs::write(&cfg, text).unwrap();
     let out = dir.join(name);
@@ -71,7 +82,7 @@ fn run(dir: &Path, name: &str, text: &str, sets: &[&str]) -> std::path::PathBuf 
         "--out".into(),
         out.to_string_lossy().into_owned(),
         "--threads".into(),
-        "1".into(),
+        threads.to_string(),
     ];
     for s in sets {
         args.extend(["--set".to_string(), s.to_string()]);
@@ -240,23 +251,84 @@ fn poiseuille_vorticity_is_the_analytic_one() {
     let rel = f(&r["vorticity_max_abs_err"]) / f(&r["vorticity_scale"]);
     eprintln!("Poiseuille vorticity: max error / (4 u_max / H) = {rel:.3e}");
     assert!(rel < 1e-10, "{rel:e}: {r}");
+    // The periodic pressure of the pure drive is zero (measured: 0 exactly);
+    // the drive itself, 8 mu u_max / H^2 with mu = 1.2e-3 Pa s, is in the FieldData.
+    for p in r["pressure_range"].as_array().unwrap() {
+        assert!(f(p).abs() < 1e-9, "{r}");
+    }
+    let drive = 8.0 * 1.2e-3 * 0.075 / 1e-10;
+    assert!((f(&r["field_data"]["drive_pa_m"]) - drive).abs() < 1e-9 * drive);
 }
 
-/// Writing fields changes nothing in the run: the histories, shapes and
-/// profile are byte for byte those of the same run without them.
+/// The collection is whole whenever it is read during a run, and an
+/// interrupted run leaves a collection whose every file VTK reads.
+#[test]
+fn the_collection_is_always_whole_and_survives_an_interrupt() {
+    use std::time::{Duration, Instant};
+    let d = tempfile::tempdir().unwrap();
+    let text = CELL
+        .replace("end_ms = 0.2", "end_ms = 100.0")
+        .replace("fields_every_ms = 0.05", "fields_every_ms = 0.02");
+    let cfg = d.path().join("long.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let out = d.path().join("long");
+    let mut child = bin()
+        .args(["run", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+        .args(["--threads", "1"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    let mut reads = 0;
+    loop {
+        if let Ok(pvd) = std::fs::read_to_string(out.join("fields.pvd")) {
+            reads += 1;
+            assert!(pvd.ends_with("</VTKFile>\n"), "a partial collection:\n{pvd}");
+            if pvd.matches("part=\"0\"").count() >= 5 {
+                break;
+            }
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "no field outputs");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let r = read_back(&out, &[]);
+    assert!(r["flow_files"].as_u64().unwrap() >= 5, "{r}");
+    assert_eq!(r["bodies"]["cell0"]["files"], r["flow_files"]);
+    assert_eq!(r["flow_finite"], true);
+    assert!(reads > 1);
+}
+
+/// Writing fields changes nothing in the run (the pressure is read through
+/// the solver's scratch buffers): the histories, shapes and profile are
+/// byte for byte those of the same run without them, on one thread (the
+/// fused step) and on two (the two-band step).
 #[test]
 fn field_output_leaves_the_run_unchanged() {
     let d = tempfile::tempdir().unwrap();
-    let with = run(d.path(), "with", CELL, &[]);
     let without_cfg = CELL.replace("fields_every_ms = 0.05", "");
-    let without = run(d.path(), "without", &without_cfg, &[]);
-    assert!(!without.join("fields.pvd").exists() && !without.join("fields").exists());
-    for file in ["history.csv", "shapes.csv", "profile.csv"] {
-        assert_eq!(
-            std::fs::read(with.join(file)).unwrap(),
-            std::fs::read(without.join(file)).unwrap(),
-            "{file}"
+    for threads in [1, 2] {
+        let with = run_on(d.path(), &format!("with{threads}"), CELL, &[], threads);
+        let without = run_on(
+            d.path(),
+            &format!("without{threads}"),
+            &without_cfg,
+            &[],
+            threads,
         );
+        assert!(!without.join("fields.pvd").exists() && !without.join("fields").exists());
+        for file in ["history.csv", "shapes.csv", "profile.csv"] {
+            assert_eq!(
+                std::fs::read(with.join(file)).unwrap(),
+                std::fs::read(without.join(file)).unwrap(),
+                "{file} on {threads} threads"
+            );
+        }
     }
 }
 
