@@ -12,8 +12,8 @@ use crate::coupling::{
 };
 use crate::diagnostics::{cell_row, particle_outline, particle_row};
 use crate::fluid::{
-    FluidSolver, FluidState, cell_centre_velocity, divergence_max, mean_profile,
-    vorticity_centres, zero_mean_cells,
+    FluidSolver, FluidState, cell_centre_velocity, divergence_max, mean_profile, vorticity_centres,
+    zero_mean_cells,
 };
 use crate::grid::Grid;
 use crate::io::vtk::{
@@ -217,7 +217,11 @@ impl Simulation {
         let end = self.config.time.end_ms;
         let steps = (ms_to_s(end) / self.dt() - 1e-9).ceil();
         let k = (end / every * (1.0 + 1e-9)).floor();
-        let last = if k * every < end * (1.0 - 1e-9) { 1.0 } else { 0.0 };
+        let last = if k * every < end * (1.0 - 1e-9) {
+            1.0
+        } else {
+            0.0
+        };
         (k + 1.0 + last).min(steps + 1.0) as u64
     }
 

@@ -66,13 +66,7 @@ fn run(dir: &Path, name: &str, text: &str, sets: &[&str]) -> std::path::PathBuf 
 }
 
 /// The same on `threads` threads.
-fn run_on(
-    dir: &Path,
-    name: &str,
-    text: &str,
-    sets: &[&str],
-    threads: usize,
-) -> std::path::PathBuf {
+fn run_on(dir: &Path, name: &str, text: &str, sets: &[&str], threads: usize) -> std::path::PathBuf {
     let cfg = dir.join(format!("{name}.toml"));
     std::fs::write(&cfg, text).unwrap();
     let out = dir.join(name);
@@ -185,7 +179,11 @@ fn cell_fields_read_back_with_vtk_and_match_the_csv_outputs() {
     assert_eq!(r["flow_finite"], true);
     assert_eq!(f(&r["field_data"]["length_unit_m"]), 1e-6);
     // Zero-mean pressure gauge.
-    assert!(f(&r["pressure_mean"]).abs() < 1e-9, "{}", r["pressure_mean"]);
+    assert!(
+        f(&r["pressure_mean"]).abs() < 1e-9,
+        "{}",
+        r["pressure_mean"]
+    );
     // The x-averaged u of the last file is profile.csv's, to its 10 digits
     // (measured 4.7e-12 m/s against u_max 0.066).
     assert_eq!(r["profile_rows"], 32);
@@ -206,7 +204,10 @@ fn cell_fields_read_back_with_vtk_and_match_the_csv_outputs() {
     }
     assert_eq!(c["node_index_ok"], true);
     // The marked node is node 0, and only it.
-    assert_eq!((c["marked_sum"].as_u64(), c["marked_at"].as_u64()), (Some(1), Some(0)));
+    assert_eq!(
+        (c["marked_sum"].as_u64(), c["marked_at"].as_u64()),
+        (Some(1), Some(0))
+    );
     assert_eq!(c["finite"], true);
     assert!(f(&c["force_max"]) > 0.0);
     // The outline is shapes.csv's last snapshot, to its 6 decimals (um).
@@ -229,7 +230,10 @@ fn particle_outlines_are_wrapped_into_the_box_and_unwrap_to_shapes_csv() {
     assert!(p["point_arrays"].get("marked").is_none() && p["point_arrays"].get("force").is_none());
     assert_eq!(p["point_arrays"]["node_index"][0], p["points"]);
     // It crossed x = 25 um: written one period back, the shift recorded.
-    assert!((f(&p["field_data"]["unwrap_shift_um"]) - 25.0).abs() < 1e-9, "{p}");
+    assert!(
+        (f(&p["field_data"]["unwrap_shift_um"]) - 25.0).abs() < 1e-9,
+        "{p}"
+    );
     assert_eq!(p["shapes_rows"], p["points"]);
     assert!(f(&p["shapes_max_abs_diff_um"]) < 1e-6, "{p}");
     assert!(f(&r["profile_max_abs_diff"]) < 1e-9 * f(&r["profile_max"]));
@@ -283,7 +287,10 @@ fn the_collection_is_always_whole_and_survives_an_interrupt() {
     loop {
         if let Ok(pvd) = std::fs::read_to_string(out.join("fields.pvd")) {
             reads += 1;
-            assert!(pvd.ends_with("</VTKFile>\n"), "a partial collection:\n{pvd}");
+            assert!(
+                pvd.ends_with("</VTKFile>\n"),
+                "a partial collection:\n{pvd}"
+            );
             if pvd.matches("part=\"0\"").count() >= 5 {
                 break;
             }
@@ -372,7 +379,9 @@ fn bad_field_cadences_are_refused_before_the_run() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{e}");
     assert!(
-        e.contains("output.fields_every_ms") && e.contains("GB in all") && e.contains("field outputs"),
+        e.contains("output.fields_every_ms")
+            && e.contains("GB in all")
+            && e.contains("field outputs"),
         "{e}"
     );
     // Within bounds, --check passes.

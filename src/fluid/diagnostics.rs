@@ -133,7 +133,11 @@ mod tests {
             let y = (j as f64 + 0.5) * g.h;
             let exact = -a * (hh - 2.0 * y);
             for i in 0..g.nx {
-                assert!((w[j * g.nx + i] - exact).abs() < 1e-12, "{j}: {}", w[j * g.nx + i]);
+                assert!(
+                    (w[j * g.nx + i] - exact).abs() < 1e-12,
+                    "{j}: {}",
+                    w[j * g.nx + i]
+                );
             }
         }
         let c = cell_centre_velocity(&g, &u, &v);

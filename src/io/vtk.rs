@@ -185,9 +185,7 @@ impl FieldWriter {
             let _ = writeln!(
                 s,
                 "    <DataSet timestep=\"{:.6}\" group=\"\" part=\"{}\" file=\"{}\"/>",
-                e.time_ms,
-                e.part,
-                e.file
+                e.time_ms, e.part, e.file
             );
         }
         s.push_str("  </Collection>\n</VTKFile>\n");
@@ -474,10 +472,17 @@ mod tests {
         assert!((vti.len() as f64) < est && est < 2.0 * vti.len() as f64 + 2000.0);
         let vtp = std::fs::read_to_string(d.path().join("fields/cell0_000000.vtp")).unwrap();
         // Mean x 10 um in a period of 8 um: shifted by -8 um.
-        assert!(vtp.contains("Name=\"unwrap_shift_um\" NumberOfTuples=\"1\" format=\"ascii\">8e0<"));
+        assert!(
+            vtp.contains("Name=\"unwrap_shift_um\" NumberOfTuples=\"1\" format=\"ascii\">8e0<")
+        );
         let est = estimate_output_bytes(0, 0, &[(3, true)]);
         assert!((vtp.len() as f64) < est, "{} vs {est}", vtp.len());
         // Nothing else in the folders (no temporary files left).
-        assert_eq!(std::fs::read_dir(d.path().join(FIELDS_DIR)).unwrap().count(), 4);
+        assert_eq!(
+            std::fs::read_dir(d.path().join(FIELDS_DIR))
+                .unwrap()
+                .count(),
+            4
+        );
     }
 }
