@@ -349,9 +349,9 @@ fn int_array(s: &mut String, name: &str, v: &[i64]) {
 
 /// A binary DataArray: base64 of the byte count (UInt64) and the values.
 fn data_array<T: LeBytes>(s: &mut String, ty: &str, name: &str, comps: usize, v: &[T]) {
-    let size = std::mem::size_of::<T>();
-    let mut bytes = Vec::with_capacity(8 + v.len() * size);
-    bytes.extend_from_slice(&((v.len() * size) as u64).to_le_bytes());
+    let size = std::mem::size_of_val(v);
+    let mut bytes = Vec::with_capacity(8 + size);
+    bytes.extend_from_slice(&(size as u64).to_le_bytes());
     for &x in v {
         x.put(&mut bytes);
     }
