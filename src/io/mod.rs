@@ -416,6 +416,14 @@ impl Recorder {
         Ok(self.fields.as_mut().expect("just made"))
     }
 
+    /// Go on with the field files already in this run folder, `written`
+    /// outputs of which belong to the state resumed from
+    /// ([`vtk::FieldWriter::resume`]).
+    pub fn resume_fields(&mut self, written: u64) -> Result<(), IoError> {
+        self.fields = Some(vtk::FieldWriter::resume(&self.dir, written)?);
+        Ok(())
+    }
+
     /// Append what was recorded; sync to disk if `sync_every` has passed (or `force`).
     pub fn flush(&mut self, force: bool) -> Result<(), IoError> {
         let sync = force || self.last_sync.elapsed().as_secs_f64() >= self.sync_every;

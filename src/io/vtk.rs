@@ -36,6 +36,11 @@
 //! writing by hand anyway. The two dataset types used here take a hundred
 //! lines; the tests read every file back with VTK's own readers.
 //!
+//! Resuming: the run keeps where the outputs stand in a [`FieldSchedule`]
+//! (`Simulation::field_schedule`, for a checkpoint to save), and
+//! [`FieldWriter::resume`] goes on with the collection of the outputs that
+//! schedule had written.
+//!
 //! Co-moving frames: [`FrameOffset`] shifts the grid's origin and the body
 //! points along x and adds a velocity to `u`, so a solver working in a
 //! moving frame writes lab quantities; it is zero in the lab frame.
@@ -135,6 +140,46 @@ impl FieldWriter {
             root: root.to_path_buf(),
             entries: vec![],
         })
+    }
+
+    /// A writer that goes on with the collection already in `root`, for a
+    /// run resumed from a state that had written `written` field outputs:
+    /// the datasets of outputs `0..written` are kept, any later ones (written
+    /// after that state was saved) dropped, to be written again. Without a
+    /// collection it starts empty.
+    pub fn resume(root: &Path, written: u64) -> Result<Self, IoError> {
+        let mut w = Self::new(root)?;
+        let Ok(text) = std::fs::read_to_string(root.join(PVD_FILE)) else {
+            return Ok(w);
+        };
+        for line in text.lines().map(str::trim) {
+            if !line.starts_with("<DataSet ") {
+                continue;
+            }
+            let attr = |k: &str| {
+                let pat = format!(" {k}=\"");
+                let i = line.find(&pat)? + pat.len();
+                Some(&line[i..i + line[i..].find('"')?])
+            };
+            let time_ms = attr("timestep").and_then(|s| s.parse().ok());
+            let part = attr("part").and_then(|s| s.parse().ok());
+            let (Some(time_ms), Some(part), Some(file)) = (time_ms, part, attr("file")) else {
+                continue;
+            };
+            // The output index: the digits between the last '_' and the extension.
+            let index = file
+                .rsplit_once('_')
+                .and_then(|(_, r)| r.split('.').next())
+                .and_then(|s| s.parse::<u64>().ok());
+            if index.is_some_and(|i| i < written) {
+                w.entries.push(PvdEntry {
+                    time_ms,
+                    part,
+                    file: file.to_string(),
+                });
+            }
+        }
+        Ok(w)
     }
 
     /// Write output `index` at `time_ms`: the flow, every body, then the
@@ -252,13 +297,25 @@ fn wrap_shift(points: &[[f64; 2]], period: f64) -> f64 {
     -(mean / period).floor() * period
 }
 
+/// A body's points as written, `(x, y, 0)` in um, lab frame, shifted by
+/// whole periods so that their mean x lies in the box, and the shift (um)
+/// that gives back the unwrapped lab x.
+fn lab_points_um(points: &[[f64; 2]], offset: FrameOffset, period: f64) -> (Vec<f64>, f64) {
+    let shift = wrap_shift(points, period);
+    let xyz = points
+        .iter()
+        .flat_map(|p| [(p[0] + shift + offset.x_m) * 1e6, p[1] * 1e6, 0.0])
+        .collect();
+    (xyz, -shift * 1e6)
+}
+
 /// The `.vtp` text of a body.
 fn poly_data(time_ms: f64, offset: FrameOffset, period: f64, b: &BodyOutline) -> String {
     let n = b.points.len();
-    let shift = wrap_shift(b.points, period);
+    let (pts, unwrap_um) = lab_points_um(b.points, offset, period);
     let mut s = header("PolyData");
     s.push_str("  <PolyData>\n");
-    field_data(&mut s, time_ms, &[("unwrap_shift_um", -shift * 1e6)]);
+    field_data(&mut s, time_ms, &[("unwrap_shift_um", unwrap_um)]);
     let _ = writeln!(
         s,
         "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"0\" NumberOfLines=\"1\" \
@@ -275,11 +332,6 @@ fn poly_data(time_ms: f64, offset: FrameOffset, period: f64, b: &BodyOutline) ->
         float_array(&mut s, "force", 3, &f);
     }
     s.push_str("      </PointData>\n      <Points>\n");
-    let pts: Vec<f64> = b
-        .points
-        .iter()
-        .flat_map(|p| [(p[0] + shift + offset.x_m) * 1e6, p[1] * 1e6, 0.0])
-        .collect();
     float_array(&mut s, "Points", 3, &pts);
     s.push_str("      </Points>\n      <Lines>\n");
     // One closed polyline: the first point again at the end.
@@ -484,5 +536,60 @@ mod tests {
                 .count(),
             4
         );
+        // Resumed after output 0 (output 1 written after the saved state):
+        // output 1 again, listed once.
+        let mut w = FieldWriter::resume(d.path(), 1).unwrap();
+        assert_eq!(w.entries.len(), 2);
+        w.write(1, 0.5, FrameOffset::default(), &flow, &bodies)
+            .unwrap();
+        assert_eq!(
+            std::fs::read_to_string(d.path().join(PVD_FILE)).unwrap(),
+            pvd
+        );
+    }
+
+    /// A frame offset moves the grid origin and the bodies along x and adds
+    /// to u only.
+    #[test]
+    fn frame_offset_shifts_origin_points_and_u() {
+        let vel = [[1.0, 2.0]; 16];
+        let zero = [0.0; 16];
+        let flow = FlowField {
+            nx: 4,
+            ny: 4,
+            h: 1e-6,
+            velocity: &vel,
+            pressure: &zero,
+            vorticity: &zero,
+            drive_pa_m: 0.0,
+        };
+        let off = FrameOffset {
+            x_m: 10e-6,
+            u_m_s: 0.5,
+        };
+        let moved = image_data(0.0, off, &flow);
+        assert!(moved.contains("Origin=\"1e1 0 0\""), "{moved}");
+        let shifted = [[1.5, 2.0]; 16];
+        let lab = image_data(
+            0.0,
+            FrameOffset::default(),
+            &FlowField {
+                velocity: &shifted,
+                ..flow
+            },
+        );
+        assert!(lab.contains("Origin=\"0e0 0 0\""));
+        assert_eq!(
+            moved.replace("Origin=\"1e1 0 0\"", "Origin=\"0e0 0 0\""),
+            lab
+        );
+        // Points: wrapped by whole periods in the solver frame, then shifted.
+        let pts = [[13e-6, 1e-6], [14e-6, 1e-6], [13.5e-6, 2e-6]];
+        let (xyz, unwrap_um) = lab_points_um(&pts, off, 4e-6);
+        assert!((unwrap_um - 12.0).abs() < 1e-9, "{unwrap_um}");
+        for (q, p) in xyz.chunks(3).zip(&pts) {
+            assert!((q[0] + unwrap_um - (p[0] + off.x_m) * 1e6).abs() < 1e-9);
+            assert!((10.0..14.0).contains(&q[0]) && q[1] == p[1] * 1e6 && q[2] == 0.0);
+        }
     }
 }
