@@ -13,26 +13,33 @@ its x-average on each row: for a cell in Poiseuille flow, the disturbance
 that the cell makes.
 
 Needs Python's vtk (Debian: python3-vtk9), numpy and matplotlib (not needed
-by the simulator itself).
+by the simulator itself); where another python3 comes first on the PATH, run
+it with Debian's: /usr/bin/python3 scripts/render_field.py ...
 
 Example (the README's figure):
   rbcflow run --preset rbc-center-s0.481-kb100 --set time.end_ms=3 \\
       --set output.fields_every_ms=1 --out /tmp/fields-center
   scripts/render_field.py /tmp/fields-center --fields vorticity,vorticity:dev \\
-      --xlim 0 40 --out docs/figures/center-vorticity.png
+      --center-on 1 --width 30 --out docs/figures/center-vorticity.png
 """
 import argparse
 import os
 import sys
 import xml.etree.ElementTree as ET
 
-import matplotlib
+try:
+    import matplotlib
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import vtk  # noqa: E402
-from vtk.util.numpy_support import vtk_to_numpy  # noqa: E402
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+except ImportError as e:
+    sys.exit(
+        f"{e}: this script needs Python's vtk, numpy and matplotlib (Debian: apt-get install "
+        "python3-vtk9 python3-numpy python3-matplotlib, then run it with /usr/bin/python3)"
+    )
 
 UNITS = {"vorticity": "1/s", "pressure": "Pa", "u": "m/s", "v": "m/s", "speed": "m/s"}
 

@@ -611,13 +611,9 @@ impl Simulation {
         (k + 1.0 + last).min(steps + 1.0) as u64
     }
 
-    /// Refuse a field output cadence whose files would be too many or too
-    /// large in all ([`MAX_FIELD_OUTPUTS`], [`MAX_FIELD_BYTES`]), with the
-    /// estimate in the message.
-    fn check_field_budget(&self) -> Result<(), SimError> {
-        let Some(every) = self.config.output.fields_every_ms else {
-            return Ok(());
-        };
+    /// The number of field outputs, the estimated bytes of one, and of all
+    /// (with the collection).
+    fn field_estimate(&self) -> (u64, f64, f64) {
         let bodies: Vec<(usize, bool)> = self
             .cells
             .iter()
@@ -632,6 +628,29 @@ impl Simulation {
         let each = estimate_output_bytes(self.grid.nx, self.grid.ny, &bodies);
         // The collection: about 90 bytes per dataset, at its largest.
         let total = n as f64 * (each + 90.0 * (1 + bodies.len()) as f64);
+        (n, each, total)
+    }
+
+    /// One line for the run log on the field outputs, if any.
+    pub fn describe_fields(&self) -> Option<String> {
+        let every = self.config.output.fields_every_ms?;
+        let (n, each, total) = self.field_estimate();
+        Some(format!(
+            "ParaView fields every {every} ms: {n} outputs of about {:.3} MB, {:.3} GB in all \
+             (fields/, fields.pvd)",
+            each / 1e6,
+            total / 1e9
+        ))
+    }
+
+    /// Refuse a field output cadence whose files would be too many or too
+    /// large in all ([`MAX_FIELD_OUTPUTS`], [`MAX_FIELD_BYTES`]), with the
+    /// estimate in the message.
+    fn check_field_budget(&self) -> Result<(), SimError> {
+        let Some(every) = self.config.output.fields_every_ms else {
+            return Ok(());
+        };
+        let (n, each, total) = self.field_estimate();
         if n > MAX_FIELD_OUTPUTS || total > MAX_FIELD_BYTES {
             return Err(crate::config::config_error(
                 "output.fields_every_ms",

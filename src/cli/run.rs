@@ -96,6 +96,9 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
     for line in sim.describe_bodies() {
         log!("  {line}");
     }
+    if let Some(line) = sim.describe_fields() {
+        log!("  {line}");
+    }
     let (steps, wall) = sim.estimate();
     log!(
         "  {steps:.0} steps; estimated wall time on one thread of a 2-core Xeon: about {}",
