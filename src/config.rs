@@ -290,9 +290,6 @@ pub struct IbSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct OutputSection {
-    /// Interval between membrane / outline snapshots in `shapes.csv` (ms); default: every output step.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shapes_every_ms: Option<f64>,
     /// Interval between ParaView field outputs (ms): the flow, the membranes
     /// and the particle outlines as VTK XML files in `fields/`, listed in
     /// `fields.pvd` (see `io::vtk`); left out, none are written. In
@@ -300,6 +297,9 @@ pub struct OutputSection {
     /// `io::vtk::MAX_FIELD_BYTES` in all.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fields_every_ms: Option<f64>,
+    /// Interval between membrane / outline snapshots in `shapes.csv` (ms); default: every output step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shapes_every_ms: Option<f64>,
 }
 
 /// One `[[cell]]`: a red blood cell (spring membrane, immersed boundary).

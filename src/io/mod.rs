@@ -13,14 +13,14 @@
 //!   file), and a folder holding another run's outputs refused unless the
 //!   caller clears it.
 
-pub mod vtk;
-
 pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
 use std::fs::{File, OpenOptions};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+pub mod vtk;
 
 /// Errors of the output layer.
 #[derive(Debug, thiserror::Error)]
