@@ -113,25 +113,26 @@ pub fn ensure_dir(dir: &Path) -> Result<(), IoError> {
     })
 }
 
-/// The files a run writes into its folder (besides the folder [`vtk::FIELDS_DIR`]).
-pub const RUN_FILES: [&str; 6] = [
+/// The files a run writes into its folder (and, with field outputs,
+/// [`vtk::PVD_FILE`] and the files in [`vtk::FIELDS_DIR`]: [`field_outputs`]).
+pub const RUN_FILES: [&str; 5] = [
     "config.toml",
     "summary.json",
     "history.csv",
     "shapes.csv",
     "profile.csv",
-    vtk::PVD_FILE,
 ];
 
-/// The field files (`.vti`, `.vtp`) in `dir/fields/`.
-fn field_files(dir: &Path) -> Vec<PathBuf> {
-    let Ok(entries) = std::fs::read_dir(dir.join(vtk::FIELDS_DIR)) else {
-        return vec![];
-    };
-    entries
+/// The field outputs of a run in `dir`: `fields.pvd` and the `.vti`,
+/// `.vtp` files in `fields/`.
+pub fn field_outputs(dir: &Path) -> Vec<PathBuf> {
+    let pvd = Some(dir.join(vtk::PVD_FILE)).filter(|p| p.exists());
+    let files = std::fs::read_dir(dir.join(vtk::FIELDS_DIR))
+        .into_iter()
+        .flatten()
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "vti" || x == "vtp"))
-        .collect()
+        .filter(|p| p.extension().is_some_and(|x| x == "vti" || x == "vtp"));
+    pvd.into_iter().chain(files).collect()
 }
 
 /// Name of the lock file of a claimed output folder.
@@ -198,9 +199,9 @@ impl OutputDir {
             .copied()
             .filter(|f| path.join(f).exists())
             .collect();
-        let fields = field_files(path);
+        let fields = field_outputs(path);
         if !fields.is_empty() {
-            found.push("fields/");
+            found.push("field files (fields.pvd, fields/)");
         }
         if !found.is_empty() {
             if !force {
@@ -211,7 +212,7 @@ impl OutputDir {
             }
             let files = found
                 .into_iter()
-                .filter(|f| !f.ends_with('/'))
+                .filter(|f| RUN_FILES.contains(f))
                 .map(|f| path.join(f));
             for f in files.chain(fields) {
                 std::fs::remove_file(&f).map_err(|source| IoError::Write { path: f, source })?;
@@ -503,10 +504,18 @@ mod tests {
         // folder with them when nothing else is in it.
         std::fs::create_dir(p.join("fields")).unwrap();
         std::fs::write(p.join("fields/flow_000000.vti"), "x").unwrap();
+        std::fs::write(p.join("fields/notes.txt"), "mine").unwrap();
         assert!(matches!(
             OutputDir::claim(&p, false),
-            Err(IoError::NotEmpty { found, .. }) if found == "fields/"
+            Err(IoError::NotEmpty { found, .. }) if found == "field files (fields.pvd, fields/)"
         ));
+        std::fs::write(p.join("fields.pvd"), "x").unwrap();
+        drop(OutputDir::claim(&p, true).unwrap());
+        assert!(!p.join("fields.pvd").exists() && !p.join("fields/flow_000000.vti").exists());
+        // Not a run's file: kept, and its folder with it.
+        assert!(p.join("fields/notes.txt").exists());
+        std::fs::remove_file(p.join("fields/notes.txt")).unwrap();
+        std::fs::write(p.join("fields/cell0_000000.vtp"), "x").unwrap();
         drop(OutputDir::claim(&p, true).unwrap());
         assert!(!p.join("fields").exists());
         // A stale lock of a process that does not exist is taken over.
