@@ -113,8 +113,7 @@ pub fn ensure_dir(dir: &Path) -> Result<(), IoError> {
     })
 }
 
-/// The files a run writes into its folder (and, with field outputs,
-/// [`vtk::PVD_FILE`] and the files in [`vtk::FIELDS_DIR`]: [`field_outputs`]).
+/// The files a run writes into its folder.
 pub const RUN_FILES: [&str; 5] = [
     "config.toml",
     "summary.json",
@@ -123,8 +122,8 @@ pub const RUN_FILES: [&str; 5] = [
     "profile.csv",
 ];
 
-/// The field outputs of a run in `dir`: `fields.pvd` and the `.vti`,
-/// `.vtp` files in `fields/`.
+/// The field outputs of a run in `dir` (besides [`RUN_FILES`]):
+/// [`vtk::PVD_FILE`] and the `.vti`, `.vtp` files in [`vtk::FIELDS_DIR`].
 pub fn field_outputs(dir: &Path) -> Vec<PathBuf> {
     let pvd = Some(dir.join(vtk::PVD_FILE)).filter(|p| p.exists());
     let files = std::fs::read_dir(dir.join(vtk::FIELDS_DIR))
