@@ -108,8 +108,8 @@ pub struct BodyOutline<'a> {
 }
 
 /// Where the field outputs stand: how many were written and when the next
-/// is due. Part of the run state (a checkpoint keeps it).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// is due. Part of the run state (a checkpoint keeps it: it serialises).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FieldSchedule {
     /// Field outputs written so far (the next file index).
     pub written: u64,
