@@ -33,6 +33,7 @@ output_every_ms = 0.01
 {extra_time}
 [output]
 checkpoint_every_ms = 0.05
+fields_every_ms = 0.02
 {body}
 "#
     )
@@ -92,6 +93,8 @@ struct Outputs {
     history: String,
     shapes: String,
     profile: String,
+    /// `fields.pvd` and every file of `fields/`, by name.
+    fields: Vec<(String, Vec<u8>)>,
     state: serde_json::Value,
 }
 
@@ -106,8 +109,26 @@ fn outputs(dir: &Path) -> Outputs {
         history: read("history.csv"),
         shapes: read("shapes.csv"),
         profile: read("profile.csv"),
+        fields: field_files(dir),
         state: s,
     }
+}
+
+/// The ParaView outputs: `fields.pvd` and `fields/*`, sorted by name.
+fn field_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v = vec![];
+    if let Ok(b) = std::fs::read(dir.join("fields.pvd")) {
+        v.push(("fields.pvd".to_string(), b));
+    }
+    if let Ok(rd) = std::fs::read_dir(dir.join("fields")) {
+        let mut names: Vec<PathBuf> = rd.map(|e| e.unwrap().path()).collect();
+        names.sort();
+        for p in names {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            v.push((name, std::fs::read(&p).unwrap()));
+        }
+    }
+    v
 }
 
 /// The differences, briefly, for a failure message.
@@ -131,6 +152,21 @@ fn diff(a: &Outputs, b: &Outputs) -> String {
                 y.lines().count()
             ));
         }
+    }
+    if a.fields != b.fields {
+        let names = |o: &Outputs| o.fields.iter().map(|f| f.0.clone()).collect::<Vec<_>>();
+        let differ: Vec<&String> = a
+            .fields
+            .iter()
+            .zip(&b.fields)
+            .filter(|(x, y)| x != y)
+            .map(|(x, _)| &x.0)
+            .collect();
+        out.push(format!(
+            "field files differ: {differ:?} (names {:?} vs {:?})",
+            names(a),
+            names(b)
+        ));
     }
     if a.state != b.state {
         out.push(format!("summary: {} vs {}", a.state, b.state));

@@ -63,6 +63,10 @@ pub(super) fn recorder(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Result<
         }
         e => e.into(),
     })?;
+    let mut rec = rec;
+    if let Some(f) = l.payload.fields {
+        rec.resume_fields(f.written)?;
+    }
     if h + s > 0 {
         log!(
             "  cut {h} bytes of history.csv and {s} of shapes.csv written after the checkpoint \

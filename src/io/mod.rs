@@ -7,6 +7,8 @@
 //!   output time in whole rows and synced every few seconds of wall time
 //!   ([`Recorder`]): a killed run leaves parseable files that lack at most the
 //!   last output interval;
+//! * the ParaView field files (`fields/`, `fields.pvd`), each written
+//!   whole with [`atomic_write`] ([`vtk`]);
 //! * the output folder claimed by one run at a time ([`OutputDir`]: a lock
 //!   file), and a folder holding another run's outputs refused unless the
 //!   caller clears it.
@@ -20,6 +22,8 @@ use std::fs::{File, OpenOptions};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+
+pub mod vtk;
 
 /// Errors of the output layer.
 #[derive(Debug, thiserror::Error)]
@@ -131,6 +135,18 @@ pub const RUN_FILES: [&str; 7] = [
     checkpoint::PREVIOUS_FILE,
 ];
 
+/// The field outputs of a run in `dir` (besides [`RUN_FILES`]):
+/// [`vtk::PVD_FILE`] and the `.vti`, `.vtp` files in [`vtk::FIELDS_DIR`].
+pub fn field_outputs(dir: &Path) -> Vec<PathBuf> {
+    let pvd = Some(dir.join(vtk::PVD_FILE)).filter(|p| p.exists());
+    let files = std::fs::read_dir(dir.join(vtk::FIELDS_DIR))
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "vti" || x == "vtp"));
+    pvd.into_iter().chain(files).collect()
+}
+
 /// Name of the lock file of a claimed output folder.
 pub const LOCK_FILE: &str = ".rbcflow.lock";
 
@@ -150,11 +166,15 @@ impl OutputDir {
     /// by a process that no longer exists (Linux: no `/proc/PID`) is taken over.
     pub fn claim(path: &Path, force: bool) -> Result<Self, IoError> {
         let dir = Self::lock(path)?;
-        let found: Vec<&str> = RUN_FILES
+        let mut found: Vec<&str> = RUN_FILES
             .iter()
             .copied()
             .filter(|f| path.join(f).exists())
             .collect();
+        let fields = field_outputs(path);
+        if !fields.is_empty() {
+            found.push("field files (fields.pvd, fields/)");
+        }
         if !found.is_empty() {
             if !force {
                 return Err(IoError::NotEmpty {
@@ -162,12 +182,15 @@ impl OutputDir {
                     found: found.join(", "),
                 });
             }
-            for f in found {
-                std::fs::remove_file(path.join(f)).map_err(|source| IoError::Write {
-                    path: path.join(f),
-                    source,
-                })?;
+            let files = found
+                .into_iter()
+                .filter(|f| RUN_FILES.contains(f))
+                .map(|f| path.join(f));
+            for f in files.chain(fields) {
+                std::fs::remove_file(&f).map_err(|source| IoError::Write { path: f, source })?;
             }
+            // The folder goes too if nothing else is in it.
+            let _ = std::fs::remove_dir(path.join(vtk::FIELDS_DIR));
         }
         Ok(dir)
     }
@@ -367,6 +390,8 @@ impl Appender {
 /// end.
 pub struct Recorder {
     files: Option<[Appender; 2]>,
+    dir: PathBuf,
+    fields: Option<vtk::FieldWriter>,
     last_sync: std::time::Instant,
     /// Wall seconds between syncs to disk.
     pub sync_every: f64,
@@ -386,6 +411,8 @@ impl Recorder {
         };
         Ok(Self {
             files,
+            dir: dir.to_path_buf(),
+            fields: None,
             last_sync: std::time::Instant::now(),
             sync_every: 5.0,
         })
@@ -413,6 +440,23 @@ impl Recorder {
                 format!("{:.6}", p[1] * 1e6),
             ]);
         }
+    }
+
+    /// The writer of the ParaView field files of this run folder, made
+    /// (with `fields/`) on first use.
+    pub fn fields(&mut self) -> Result<&mut vtk::FieldWriter, IoError> {
+        if self.fields.is_none() {
+            self.fields = Some(vtk::FieldWriter::new(&self.dir)?);
+        }
+        Ok(self.fields.as_mut().expect("just made"))
+    }
+
+    /// Go on with the field files already in this run folder, `written`
+    /// outputs of which belong to the state resumed from
+    /// ([`vtk::FieldWriter::resume`]).
+    pub fn resume_fields(&mut self, written: u64) -> Result<(), IoError> {
+        self.fields = Some(vtk::FieldWriter::resume(&self.dir, written)?);
+        Ok(())
     }
 
     /// Append what was recorded; sync to disk if `sync_every` has passed (or `force`).
@@ -490,6 +534,24 @@ mod tests {
         let again = OutputDir::claim(&p, true).unwrap();
         assert!(!p.join("summary.json").exists() && p.join("notes.txt").exists());
         drop(again);
+        // Field files count as a run's outputs; forced, they go, and their
+        // folder with them when nothing else is in it.
+        std::fs::create_dir(p.join("fields")).unwrap();
+        std::fs::write(p.join("fields/flow_000000.vti"), "x").unwrap();
+        std::fs::write(p.join("fields/notes.txt"), "mine").unwrap();
+        assert!(matches!(
+            OutputDir::claim(&p, false),
+            Err(IoError::NotEmpty { found, .. }) if found == "field files (fields.pvd, fields/)"
+        ));
+        std::fs::write(p.join("fields.pvd"), "x").unwrap();
+        drop(OutputDir::claim(&p, true).unwrap());
+        assert!(!p.join("fields.pvd").exists() && !p.join("fields/flow_000000.vti").exists());
+        // Not a run's file: kept, and its folder with it.
+        assert!(p.join("fields/notes.txt").exists());
+        std::fs::remove_file(p.join("fields/notes.txt")).unwrap();
+        std::fs::write(p.join("fields/cell0_000000.vtp"), "x").unwrap();
+        drop(OutputDir::claim(&p, true).unwrap());
+        assert!(!p.join("fields").exists());
         // A stale lock of a process that does not exist is taken over.
         std::fs::write(p.join(LOCK_FILE), "pid 4294967294").unwrap();
         assert!(OutputDir::claim(&p, false).is_ok());

@@ -64,6 +64,8 @@ impl Recorder {
         };
         let rec = Self {
             files,
+            dir: dir.to_path_buf(),
+            fields: None,
             last_sync: std::time::Instant::now(),
             sync_every: 5.0,
         };

@@ -32,6 +32,7 @@ use crate::io::Recorder;
 use crate::io::checkpoint::{
     CheckpointError, LoadedCheckpoint, config_hash, encode, read_checkpoint, write_checkpoint,
 };
+use crate::io::vtk::FieldSchedule;
 use crate::membrane::cell::CellSnapshot;
 use crate::rigid::particle::ParticleSnapshot;
 use crate::setup::{DtLimit, LimitKind};
@@ -73,6 +74,8 @@ pub struct SimSnapshot {
     pub min_wall_gap: f64,
     /// The loop's counters.
     pub lp: LoopState,
+    /// Where the field outputs stand (`output.fields_every_ms`).
+    pub fields: Option<FieldSchedule>,
     /// Byte lengths of `history.csv` and `shapes.csv` (none without bodies).
     pub outputs: Option<[u64; 2]>,
     /// The fluid.
@@ -255,6 +258,7 @@ impl Simulation {
             dt: self.dt(),
             min_wall_gap: self.min_wall_gap,
             lp: *lp,
+            fields: self.field_schedule,
             outputs,
             fluid: self.state.snapshot(),
             cells: self.cells.iter().map(|c| c.snapshot()).collect(),
@@ -306,6 +310,10 @@ impl Simulation {
         for (p, ps) in self.particles.iter_mut().zip(&s.particles) {
             p.restore(ps);
         }
+        if s.fields.is_some() != self.field_schedule.is_some() {
+            return Err("the checkpoint's field outputs do not fit output.fields_every_ms".into());
+        }
+        self.field_schedule = s.fields;
         self.time = s.time;
         self.min_wall_gap = s.min_wall_gap;
         self.dt_limits = limits;
