@@ -348,3 +348,81 @@ fn mutated_configs_exit_0_or_2() {
     // Measured: 15 accepted, 185 refused (most values are nasty on purpose).
     assert!(twos > 100 && zeros >= 8, "a mix of good and bad input");
 }
+
+/// The automatic explicit dt is refused for a cell stiffer than the
+/// estimate covers (exit 2, the key named, before any work); the default
+/// (trapezoidal) coupling runs it.
+#[test]
+fn stiff_cells_are_refused_for_the_automatic_explicit_dt() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write(d.path(), "c.toml", LONG_CELL);
+    let out = d.path().join("out");
+    let o = run(&[
+        "run",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "time.membrane_coupling=explicit",
+        "--set",
+        "cell.0.bending_multiple=3000",
+        "--set",
+        "time.end_ms=0.02",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cell.0.bending_multiple") && stderr(&o).contains("2000"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.join("history.csv").exists(), "no work done");
+    let o = run(&[
+        "run",
+        &cfg,
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "cell.0.bending_multiple=1e6",
+        "--set",
+        "time.end_ms=0.2",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(summary(&out)["status"], "completed");
+}
+
+/// A resolved config reruns as is, also with `time.safety = 1` and the
+/// explicit coupling (its stability estimate is probed at the same dt
+/// either way): the same history, byte for byte.
+#[test]
+fn a_resolved_config_at_safety_one_reruns_as_is() {
+    let d = tempfile::tempdir().unwrap();
+    let cfg = write(d.path(), "c.toml", LONG_CELL);
+    let (a, b) = (d.path().join("a"), d.path().join("b"));
+    let o = run(&[
+        "run",
+        &cfg,
+        "--out",
+        a.to_str().unwrap(),
+        "--set",
+        "time.membrane_coupling=explicit",
+        "--set",
+        "time.safety=1.0",
+        "--set",
+        "time.end_ms=0.01",
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let resolved = a.join("config.toml");
+    let o = run(&[
+        "run",
+        resolved.to_str().unwrap(),
+        "--out",
+        b.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let read = |p: &Path| std::fs::read(p.join("history.csv")).unwrap();
+    assert_eq!(read(&a), read(&b));
+}

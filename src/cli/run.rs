@@ -124,6 +124,14 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         log!("  {line}");
     }
     let (steps, wall) = sim.estimate();
+    let last_ms = steps * s_to_ms(sim.dt());
+    if last_ms > sim.config.time.end_ms * (1.0 + 1e-9) {
+        log!(
+            "  note: dt does not divide time.end_ms = {} ms: the run ends at the first step past \
+             it, t = {last_ms:.6} ms",
+            sim.config.time.end_ms
+        );
+    }
     log!(
         "  {steps:.0} steps; estimated wall time on one thread of a 2-core Xeon: about {}",
         humantime::format_duration(std::time::Duration::from_secs_f64(wall.round().max(1.0)))

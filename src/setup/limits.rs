@@ -91,7 +91,7 @@ pub fn dt_limits(
     grid: &Grid,
     cells: &[Cell],
     particles: &[Particle],
-) -> Vec<DtLimit> {
+) -> Result<Vec<DtLimit>, ConfigError> {
     let (rho, mu) = (config.fluid.density_kg_m3, config.fluid.viscosity_pa_s);
     let mut limits = vec![DtLimit::new(
         LimitKind::Stability,
@@ -124,9 +124,17 @@ pub fn dt_limits(
         ));
     }
     let start = (config.time.safety * derived.dt_advective).min(DT_CEILING);
-    let probe = config.time.dt_ms.map_or(start, ms_to_s);
+    // The explicit estimate is a fixed point iterated from a probe dt, and
+    // where it lands depends on the probe (measured: 9.19e-5 ms from the
+    // automatic start, 8.36e-5 ms from that dt itself). Always the same
+    // probe, so a given dt is checked against the very limit an automatic
+    // run chooses from: a resolved config (safety 1 included) reruns as is.
+    let probe = start;
     let semi = config.time.membrane_coupling.is_implicit();
-    for c in cells {
+    for (i, c) in cells.iter().enumerate() {
+        if !semi && config.time.dt_ms.is_none() {
+            check_explicit_stiffness(i, config.cells[i].bending_multiple)?;
+        }
         // A non-finite estimate (forces overflowing at extreme inputs) binds as 0.
         let lim = Some(explicit_stable_dt(grid, rho, mu, c, probe))
             .filter(|l| l.is_finite() && *l > 0.0)
@@ -139,7 +147,33 @@ pub fn dt_limits(
         };
         limits.push(DtLimit::new(kind, what, lim, true));
     }
-    limits
+    Ok(limits)
+}
+
+/// Largest `bending_multiple` for which the automatic explicit dt is known
+/// to be stable. The explicit estimate linearises the membrane at its start
+/// and misses what makes stiff bending unstable: measured in a 25 x 10 um
+/// channel at 3.2 cells/um, the automatic dt ran at 1000 and 2000 and blew
+/// up at 3000 (estimate 2.55e-5 ms, stable at 1e-5 ms), 1e5 and 1e6 (the
+/// estimate barely moves: 2.0e-5 ms). The trapezoidal coupling runs all of
+/// them at the advective dt.
+pub const EXPLICIT_MAX_BENDING_MULTIPLE: f64 = 2000.0;
+
+/// Refuse the automatic explicit dt for a cell stiffer than
+/// [`EXPLICIT_MAX_BENDING_MULTIPLE`].
+fn check_explicit_stiffness(i: usize, bending_multiple: f64) -> Result<(), ConfigError> {
+    if bending_multiple > EXPLICIT_MAX_BENDING_MULTIPLE {
+        return Err(config_error(
+            format!("cell.{i}.bending_multiple"),
+            format!(
+                "= {bending_multiple}: with time.membrane_coupling = \"explicit\" and an automatic \
+                 dt, allowed up to {EXPLICIT_MAX_BENDING_MULTIPLE} (the explicit stability estimate \
+                 misses stiff bending); use the default \"trapezoidal\" coupling, or give \
+                 time.dt_ms (a run that blows up stops and keeps its outputs)"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The time step (s): the given `time.dt_ms`, checked against the stability

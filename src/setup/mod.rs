@@ -104,7 +104,7 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
     if config.fluid.frame == Frame::Comoving {
         config.fluid.frame_velocity_m_s = Some(frame_velocity);
     }
-    let limits = dt_limits(&config, &derived, &grid, &cells, &particles);
+    let limits = dt_limits(&config, &derived, &grid, &cells, &particles)?;
     let dt = match (exact_dt, config.time.dt_ms) {
         // The run was accepted at this dt (its stability estimates may
         // differ at another probe step: they are the checkpoint's to report).
