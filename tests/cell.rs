@@ -403,3 +403,64 @@ fn fast_assembly_equals_the_scalar_one() {
         assert!(same, "assemble_fast differs at {center:?}");
     }
 }
+
+/// A cell pulled out of its resting shape in fluid at rest relaxes back:
+/// the rest shape stretched 8 % along its long axis and squeezed to keep the
+/// area, the default (trapezoidal) coupling at the automatic dt (in fluid at
+/// rest 5x the explicit estimate, `setup::QUIESCENT_IMPLICIT_MULTIPLE`: the
+/// ceiling it had before blew this case up). The outline returns to the
+/// rest outline's axes, the membrane energy to the rest shape's and stays,
+/// and the fluid it set moving comes back to rest. Measured at 0.4 ms: axes
+/// +8.7e-5 / -8.3e-5 of rest (from +8 % / -7.4 %), energy 0.5066 of the
+/// start's (the rest shape's own, changing 1e-4 per 0.05 ms), |u| 6.1e-4 of
+/// its peak. Bounds about 3x.
+#[test]
+fn a_perturbed_cell_relaxes_to_its_rest_shape_and_the_fluid_to_rest() {
+    let mut cfg = small_case("");
+    cfg.fluid.max_velocity_m_s = None;
+    cfg.fluid.pressure_gradient_pa_m = Some(0.0);
+    let mut sim = Simulation::new(cfg).expect("sim");
+    let rest = sim.cells[0].nodes.clone();
+    let (long0, short0) = geometry::axis_lengths(&rest);
+    let c = geometry::centroid(&rest);
+    let t = std::f64::consts::FRAC_PI_4; // the cell's 45 deg
+    let (ca, sa) = (t.cos(), t.sin());
+    let s = 1.08;
+    sim.cells[0].nodes = rest
+        .iter()
+        .map(|p| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            let (a, b) = (ca * dx + sa * dy, -sa * dx + ca * dy);
+            let (a, b) = (a * s, b / s);
+            [c[0] + ca * a - sa * b, c[1] + sa * a + ca * b]
+        })
+        .collect();
+    let total = |s: &Simulation| {
+        let e = &s.cells[0].energies;
+        e.stretch + e.bending + e.area
+    };
+    sim.step().expect("step");
+    let e0 = total(&sim);
+    let mut peak = 0.0f64;
+    run_to(&mut sim, 0.35e-3, |s| {
+        peak = peak.max(s.state.u.max_abs().max(s.state.v.max_abs()));
+    });
+    let e_before = total(&sim);
+    run_to(&mut sim, 0.4e-3, |_| {});
+    let u = sim.state.u.max_abs().max(sim.state.v.max_abs());
+    let (l, sh) = geometry::axis_lengths(&sim.cells[0].nodes);
+    let (dl, ds) = (l / long0 - 1.0, sh / short0 - 1.0);
+    let e = total(&sim);
+    eprintln!(
+        "relaxed: axes {dl:+.2e} {ds:+.2e}, energy {:.4} of start (change {:.1e}), |u| {:.2e} of peak",
+        e / e0,
+        (e - e_before).abs() / e,
+        u / peak
+    );
+    assert!(dl.abs() < 3e-4 && ds.abs() < 3e-4, "axes {dl:e} {ds:e}");
+    assert!(
+        e / e0 < 0.52 && (e - e_before).abs() / e < 5e-4,
+        "energy {e:e} of {e0:e}"
+    );
+    assert!(u / peak < 2e-3, "|u| {:e} of its peak", u / peak);
+}

@@ -146,9 +146,29 @@ pub fn dt_limits(
             LimitKind::Stability
         };
         limits.push(DtLimit::new(kind, what, lim, true));
+        if semi && !derived.dt_advective.is_finite() {
+            // No flow, so no advective limit: the implicit step would take
+            // the ceiling (5e-5 s here), far beyond the membrane's own
+            // relaxation; measured (tests/cell.rs, a cell stretched 8 % in
+            // fluid at rest, explicit estimate 9.2e-8 s): the trapezoidal
+            // step relaxes it at 5e-7 s and 1e-7 s and blows up at 2e-6 s.
+            limits.push(DtLimit::new(
+                LimitKind::Accuracy,
+                format!(
+                    "implicit membrane coupling in fluid at rest ({}): {QUIESCENT_IMPLICIT_MULTIPLE} x the explicit estimate",
+                    c.name
+                ),
+                QUIESCENT_IMPLICIT_MULTIPLE * lim,
+                true,
+            ));
+        }
     }
     Ok(limits)
 }
+
+/// The implicit couplings' step in a flow at rest, in multiples of the
+/// explicit stability estimate (see [`dt_limits`]).
+pub const QUIESCENT_IMPLICIT_MULTIPLE: f64 = 5.0;
 
 /// Largest `bending_multiple` for which the automatic explicit dt is known
 /// to be stable. The explicit estimate linearises the membrane at its start
