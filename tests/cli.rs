@@ -183,6 +183,24 @@ fn presets_are_listed_and_printable() {
     let o = rbcflow(&["presets", "rbc-center-s0.481-kb100"]);
     let cfg = String::from_utf8_lossy(&o.stdout);
     assert!(cfg.contains("bending_multiple = 100.0"), "{cfg}");
+    // Every listed preset prints a config that parses back to the very
+    // preset (the printed TOML loses nothing), and the list is complete.
+    let names = rbcflow::presets::names();
+    let listed: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .collect();
+    assert_eq!(listed, names, "the list is the library's");
+    for name in &names {
+        let o = rbcflow(&["presets", name]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        let printed = String::from_utf8_lossy(&o.stdout);
+        let parsed = rbcflow::config::Config::from_toml_with_overrides(&printed, &[])
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(parsed, rbcflow::presets::get(name).unwrap(), "{name}");
+    }
+    let o = rbcflow(&["presets", "no-such-preset"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
 #[test]
@@ -202,7 +220,23 @@ fn bench_json_has_the_fields() {
     ] {
         assert!(v.get(key).is_some(), "bench lacks {key}");
     }
-    assert!(v["ratio_to_floor"].as_f64().unwrap() > 0.0);
+    // The fields are what was asked.
+    assert_eq!((v["nx"].as_u64(), v["ny"].as_u64()), (Some(64), Some(16)));
+    assert_eq!(
+        (v["steps"].as_u64(), v["reps"].as_u64()),
+        (Some(3), Some(3))
+    );
+    let (ms, floor, ratio) = (
+        v["ms_per_step"].as_f64().unwrap(),
+        v["fft_floor_ms"].as_f64().unwrap(),
+        v["ratio_to_floor"].as_f64().unwrap(),
+    );
+    // The ratio is the median of per-repetition ratios (each step against
+    // the floor timed right after it), not the ratio of the medians.
+    assert!(
+        ms > 0.0 && floor > 0.0 && ratio.is_finite() && ratio > 0.0,
+        "{v}"
+    );
 }
 
 #[test]
