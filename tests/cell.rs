@@ -237,7 +237,9 @@ fn semi_implicit_agrees_with_explicit() {
 #[test]
 fn the_explicit_stability_estimate_is_sharp() {
     // Beyond the estimated limit the explicit coupling blows up quickly;
-    // below it, it does not.
+    // below it, it does not. Measured (400 steps): stable at 0.9, 0.95, 1.0
+    // and 1.05x the estimate, blown up at 1.1, 1.2, 1.3, 1.4x: the true limit
+    // is 1.05-1.1x the estimate. Asserted: stable at 0.95x, unstable at 1.2x.
     let mut cfg = small_case("");
     cfg.time.membrane_coupling = MembraneCoupling::Explicit;
     let sim = Simulation::new(cfg.clone()).expect("sim");
@@ -248,7 +250,7 @@ fn the_explicit_stability_estimate_is_sharp() {
         .expect("limit")
         .seconds;
     let mut runs = vec![];
-    for factor in [0.8, 1.6] {
+    for factor in [0.95, 1.2] {
         let mut c = cfg.clone();
         c.time.dt_ms = Some(limit * factor * 1e3);
         c.time.skip_stability_check = true;
@@ -265,7 +267,7 @@ fn the_explicit_stability_estimate_is_sharp() {
     assert_eq!(
         runs,
         vec![true, false],
-        "stable at 0.8x, unstable at 1.6x the estimate"
+        "stable at 0.95x, unstable at 1.2x the estimate"
     );
 }
 
