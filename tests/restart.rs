@@ -368,6 +368,9 @@ fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) -> String {
         stopped_at < 1.0,
         "{signal}: the run ended first ({stopped_at} ms)"
     );
+    // What a kill between an atomic write and its rename leaves (it happens
+    // at random in the run above): resume must clear it.
+    std::fs::write(out.join("fields/.flow_000016.vti.4242.7.tmp"), b"partial").unwrap();
     let o = resume(&out, "1", &[]);
     assert_ok(&o, "resume");
     let (a, b) = (reference(), outputs(&out));

@@ -111,6 +111,23 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
     result.map_err(wrap)
 }
 
+/// Remove the temporary files [`atomic_write`] leaves in `dir` when its
+/// process is killed between writing and renaming (`.NAME.PID.N.tmp`);
+/// returns how many. Only for a folder this run holds the lock of.
+pub fn remove_stale_temps(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    entries
+        .filter_map(Result::ok)
+        .filter(|e| {
+            let n = e.file_name().to_string_lossy().into_owned();
+            n.starts_with('.') && n.ends_with(".tmp") && n.matches('.').count() >= 4
+        })
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
+}
+
 /// fsync a folder (its entries: a rename is durable after this).
 fn sync_dir(dir: &Path) -> std::io::Result<()> {
     File::open(dir)?.sync_all()

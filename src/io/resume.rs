@@ -54,6 +54,9 @@ impl Recorder {
     /// Also the bytes cut from each (rows a killed run wrote after its
     /// last checkpoint).
     pub fn resume(dir: &Path, lengths: Option<[u64; 2]>) -> Result<(Self, [u64; 2]), IoError> {
+        // A killed run may have left its atomic writes' temporaries.
+        super::remove_stale_temps(dir);
+        super::remove_stale_temps(&dir.join(super::vtk::FIELDS_DIR));
         let (files, cut) = match lengths {
             Some([h, s]) => {
                 let (h, ch) = Appender::reopen(dir.join("history.csv"), h)?;
@@ -83,6 +86,27 @@ impl Recorder {
 mod tests {
     use super::super::{HistoryRow, SHAPES_HEADER};
     use super::*;
+
+    /// The temporaries of a killed writer go on resume; nothing else does.
+    #[test]
+    fn stale_temporaries_are_removed_and_nothing_else() {
+        let d = tempfile::tempdir().unwrap();
+        for f in [
+            ".history.csv.123.4.tmp",
+            ".flow_000016.vti.99.52.tmp",
+            "keep.csv",
+            ".hidden",
+        ] {
+            std::fs::write(d.path().join(f), b"x").unwrap();
+        }
+        assert_eq!(super::super::remove_stale_temps(d.path()), 2);
+        let mut left: Vec<String> = std::fs::read_dir(d.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        left.sort();
+        assert_eq!(left, [".hidden", "keep.csv"]);
+    }
 
     /// A resumed recorder cuts the files back to the recorded lengths and
     /// appends after them; a file shorter than recorded is refused.
