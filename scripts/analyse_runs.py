@@ -178,18 +178,23 @@ def plot(dirs, prefix, wrap=False):
 
 
 def main():
-    args = sys.argv[1:]
-    prefix = None
-    wrap = "--turns" in args
-    args = [a for a in args if a != "--turns"]
-    if "--plot" in args:
-        i = args.index("--plot")
-        prefix = args[i + 1]
-        args = args[:i] + args[i + 2 :]
-    rows = [summarise(d) for d in args]
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="Reads each OUT_DIR's history.csv and shapes.csv.",
+    )
+    ap.add_argument("dirs", nargs="+", metavar="OUT_DIR", help="run folders")
+    ap.add_argument("--plot", metavar="PREFIX", help="write PREFIX-history.png and PREFIX-shapes.png")
+    ap.add_argument("--turns", action="store_true", help="plot turns instead of the inclination")
+    a = ap.parse_args()
+    missing = [d for d in a.dirs if not os.path.isfile(os.path.join(d, "history.csv"))]
+    if missing:
+        ap.error("no history.csv in: " + ", ".join(missing))
+    rows = [summarise(d) for d in a.dirs]
     table(rows)
-    if prefix:
-        plot(args, prefix, wrap)
+    if a.plot:
+        plot(a.dirs, a.plot, a.turns)
 
 
 if __name__ == "__main__":

@@ -37,7 +37,13 @@ def read(path):
             if row.get("body") != body:
                 continue
             t.append(float(row["time_ms"]))
-            a.append(float(row["angle_deg"]))
+            x = float(row["angle_deg"])
+            # A cell's inclination is written in (-90, 90]: make it
+            # continuous modulo 180 deg, so that a cell swinging through
+            # the vertical is not read as jumping (no effect otherwise).
+            if a:
+                x += 180.0 * round((a[-1] - x) / 180.0)
+            a.append(x)
     return t, a
 
 
