@@ -174,7 +174,7 @@ impl Simulation {
     /// Steps to `time.end_ms` and a rough wall-time estimate (s) for them
     /// ([`crate::setup::estimate_wall_seconds`]).
     pub fn estimate(&self) -> (f64, f64) {
-        let steps = (ms_to_s(self.config.time.end_ms) / self.dt()).ceil();
+        let steps = total_steps(self.config.time.end_ms, self.dt()) as f64;
         let semi: Vec<usize> = self
             .cells
             .iter()
@@ -497,8 +497,7 @@ impl Simulation {
         mut checkpoints: Option<&mut Checkpointer>,
     ) -> Result<(RunStatus, Option<String>), SimError> {
         let dt = self.dt();
-        let end = ms_to_s(self.config.time.end_ms);
-        let total_steps = (end / dt - 1e-9).ceil() as u64;
+        let total_steps = total_steps(self.config.time.end_ms, dt);
         let out_every = ms_to_s(self.config.time.output_every_ms);
         let shapes_every = self
             .config
@@ -581,6 +580,12 @@ impl Simulation {
         checkpoint!(write);
         Ok((RunStatus::Completed, None))
     }
+}
+
+/// Steps of a run to `end_ms` at `dt` (s): the loop's own count (the first
+/// step at or past the end, a rounding shortfall of 1e-9 steps forgiven).
+fn total_steps(end_ms: f64, dt: f64) -> u64 {
+    (ms_to_s(end_ms) / dt - 1e-9).ceil() as u64
 }
 
 fn add_into(a: &mut [f64], b: &[f64]) {

@@ -24,7 +24,7 @@
 //! at the step where a signal stopped the run, and at the end, always after
 //! the rows are flushed (and synced), so the files and the checkpoint agree.
 
-use super::{SimError, Simulation};
+use super::{SimError, Simulation, total_steps};
 use crate::config::{Config, ms_to_s, s_to_ms};
 use crate::coupling::CellCouplingState;
 use crate::fluid::FluidSnapshot;
@@ -234,11 +234,6 @@ pub fn load(dir: &Path, config: &Config) -> Result<LoadedCheckpoint<SimSnapshot>
         s.drop_final_row();
     }
     Ok(l)
-}
-
-/// Steps of a run to `end_ms` at `dt` (s): the loop's own count.
-fn total_steps(end_ms: f64, dt: f64) -> u64 {
-    (ms_to_s(end_ms) / dt - 1e-9).ceil() as u64
 }
 
 impl Simulation {

@@ -11,7 +11,7 @@ impl Simulation {
             return 0;
         };
         let end = self.config.time.end_ms;
-        let steps = (ms_to_s(end) / self.dt() - 1e-9).ceil();
+        let steps = total_steps(end, self.dt()) as f64;
         let k = (end / every * (1.0 + 1e-9)).floor();
         let last = if k * every < end * (1.0 - 1e-9) {
             1.0
