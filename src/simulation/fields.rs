@@ -4,8 +4,9 @@
 use super::*;
 /// The ParaView field outputs (`output.fields_every_ms`, [`crate::io::vtk`]).
 impl Simulation {
-    /// The field output times of a run (`output.fields_every_ms`): t = 0,
-    /// every interval (at most one per step), and the end if it is not one.
+    /// The field output times of a run (`output.fields_every_ms`): t = 0
+    /// and every interval, at most one per step ([`Simulation::fields_due`];
+    /// none at an end between two field times).
     fn field_output_count(&self) -> u64 {
         let Some(every) = self.config.output.fields_every_ms else {
             return 0;
@@ -13,12 +14,7 @@ impl Simulation {
         let end = self.config.time.end_ms;
         let steps = total_steps(end, self.dt()) as f64;
         let k = (end / every * (1.0 + 1e-9)).floor();
-        let last = if k * every < end * (1.0 - 1e-9) {
-            1.0
-        } else {
-            0.0
-        };
-        (k + 1.0 + last).min(steps + 1.0) as u64
+        (k + 1.0).min(steps + 1.0) as u64
     }
 
     /// The number of field outputs, the estimated bytes of one, and of all
