@@ -52,6 +52,19 @@ pub struct AssemblyScratch {
     dfast: Vec<Option<(usize, usize, usize)>>,
 }
 
+impl AssemblyScratch {
+    /// The kernel stencils of `nodes` (m), u then v component of each, in
+    /// the order of the mobility's rows.
+    fn fill_stencils(&mut self, g: &Grid, kind: KernelKind, nodes: &[[f64; 2]]) {
+        self.stencils.clear();
+        for p in nodes {
+            for c in 0..2 {
+                self.stencils.push(stencil(g, kind, *p, comp(c)));
+            }
+        }
+    }
+}
+
 /// Extra tabulated columns on each side, so that the 4 kernel columns of a
 /// stencil never leave the table (values are stored periodically wrapped).
 const PAD: usize = 4;
@@ -168,12 +181,7 @@ impl GreenMobility {
         let g = &self.grid;
         let inv_h2 = 1.0 / (g.h * g.h);
         let nx = g.nx as i64;
-        scratch.stencils.clear();
-        for p in nodes {
-            for c in 0..2 {
-                scratch.stencils.push(stencil(g, kind, *p, comp(c)));
-            }
-        }
+        scratch.fill_stencils(g, kind, nodes);
         let sts = &scratch.stencils;
         let (offsets, rows, data) = (&self.offsets, self.rows, &self.data);
         let width = 2 * self.w + 1 + 2 * PAD;
@@ -264,12 +272,7 @@ impl GreenMobility {
         let g = &self.grid;
         let rows = self.rows;
         let width = 2 * self.w + 1 + 2 * PAD;
-        scratch.stencils.clear();
-        for p in nodes {
-            for c in 0..2 {
-                scratch.stencils.push(stencil(g, kind, *p, comp(c)));
-            }
-        }
+        scratch.fill_stencils(g, kind, nodes);
         scratch.drows.clear();
         scratch.dfast.clear();
         for (k, d) in scratch.stencils.iter().enumerate() {
