@@ -84,7 +84,7 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         .enumerate()
         .map(|(i, c)| build_cell(i, c, &grid, kernel))
         .collect::<Result<Vec<_>, _>>()?;
-    let particles = config
+    let mut particles = config
         .particles
         .iter()
         .enumerate()
@@ -143,7 +143,6 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
     };
     let solver = FluidSolver::new(&grid, params);
     let mut state = FluidState::at_rest(&grid);
-    let mut particles = particles;
     if frame_velocity != 0.0 {
         // At rest in the lab: the fluid and the particles move at -U in the frame.
         state.u.data.fill(-frame_velocity);
