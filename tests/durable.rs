@@ -3,9 +3,11 @@
 //! output quietly, names from the config stay inside the output root, and
 //! `summary.json` says which code produced it.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rbcflow"))
@@ -67,35 +69,11 @@ fn interrupted_run(signal: &str) -> (tempfile::TempDir, Option<i32>) {
     let d = tempfile::tempdir().unwrap();
     let cfg = write(d.path(), "c.toml", LONG_CELL);
     let out = d.path().join("out");
-    let mut child = bin()
-        .args([
-            "run",
-            &cfg,
-            "--out",
-            out.to_str().unwrap(),
-            "--threads",
-            "1",
-        ])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t = Instant::now();
-    loop {
-        let rows = std::fs::read_to_string(out.join("history.csv"))
-            .map(|s| s.lines().count())
-            .unwrap_or(0);
-        if rows >= 4 {
-            break;
-        }
-        assert!(t.elapsed() < Duration::from_secs(120), "no history rows");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let status = Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let code = child.wait().unwrap().code();
+    let child = common::spawn_run(&cfg, &out);
+    common::wait_until(Duration::from_millis(50), || {
+        common::history_lines(&out) >= 4
+    });
+    let code = common::signal_and_wait(child, signal);
     (d, code)
 }
 

@@ -6,10 +6,12 @@
 //! truncated or foreign checkpoint is refused (exit 2, the problem named),
 //! the previous checkpoint serving when only the newest is damaged.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rbcflow"))
@@ -306,39 +308,15 @@ fn interrupted_run(
     let d = tempfile::tempdir().unwrap();
     let cfg = write_config(d.path(), &signal_case(every));
     let out = d.path().join("out");
-    let mut child = bin()
-        .args([
-            "run",
-            &cfg,
-            "--out",
-            out.to_str().unwrap(),
-            "--threads",
-            "1",
-        ])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let t = Instant::now();
-    loop {
-        let n = std::fs::read_to_string(out.join("history.csv"))
-            .map(|s| s.lines().count())
-            .unwrap_or(0);
-        if n >= rows && out.join("checkpoint.prev.bin").exists() {
-            break;
-        }
-        assert!(t.elapsed() < Duration::from_secs(120), "no history rows");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    let child = common::spawn_run(&cfg, &out);
+    common::wait_until(Duration::from_millis(5), || {
+        common::history_lines(&out) >= rows && out.join("checkpoint.prev.bin").exists()
+    });
     if signal == "-TERM" {
         // The folder is locked while its run lives: a resume is refused.
         assert_refused(&resume(&out, "1", &[]), "in use by another run");
     }
-    let status = Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let code = child.wait().unwrap().code();
+    let code = common::signal_and_wait(child, signal);
     (d, out, code)
 }
 
