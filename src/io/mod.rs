@@ -15,6 +15,7 @@
 
 pub mod checkpoint;
 mod resume;
+pub mod run_data;
 
 pub use crate::diagnostics::HistoryRow;
 use serde::Serialize;
@@ -23,6 +24,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
+pub mod plots;
 pub mod vtk;
 
 /// Errors of the output layer.

@@ -1,6 +1,9 @@
 //! Per-body diagnostics: the rows of `history.csv` and the outlines of
 //! `shapes.csv`, in output units (um, ms, degrees); `io` writes them.
 
+pub mod classify;
+pub mod series;
+
 use crate::membrane::cell::Cell;
 use crate::membrane::geometry;
 use crate::rigid::Particle;

@@ -1,0 +1,128 @@
+//! Regimes: what a run's history and outlines show, as a typed outcome with
+//! its numbers (the classification `rbcflow classify`, the report and the
+//! sweep tables use).
+
+use super::series::{BodyKind, BodySeries};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// What is known about the run besides the body's series.
+#[derive(Debug, Clone, Default)]
+pub struct ClassifyContext {
+    /// Channel height (um).
+    pub channel_height_um: f64,
+    /// Grid spacing (um).
+    pub h_um: f64,
+    /// The body is held at its height (`motion = "horizontal"`).
+    pub horizontal: bool,
+    /// Run-level health read from `summary.json`.
+    pub health: Health,
+}
+
+/// How trustworthy the run is.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Health {
+    /// `summary.json` status (`completed`, `diverged`, `running`, ...).
+    pub status: String,
+    /// Largest |area / initial area - 1| (percent) over the history.
+    pub area_drift_percent: f64,
+    /// Smallest gap between the body and a wall (um), from the outlines
+    /// (or `summary.json` where it gives one).
+    pub min_wall_gap_um: Option<f64>,
+    /// `relative_divergence` of the final field.
+    pub relative_divergence: Option<f64>,
+}
+
+/// The regime a body ends in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// Cell: settled on the centreline, symmetric cup.
+    Parachute,
+    /// Cell: settled off the centreline (or tilted), asymmetric,
+    /// tank-treading.
+    Slipper,
+    /// Cell: sustained oscillation of the height across the centreline.
+    Snaking,
+    /// Cell: on the centreline, the inclination oscillates with the shape
+    /// (vacillating-breathing), sustained.
+    VacillatingBreathing,
+    /// Cell: the inclination's oscillation decays (not yet settled).
+    DampedOscillation,
+    /// Particle: oscillation of the height about the centreline.
+    CentrelineOscillation,
+    /// Particle: left the centreline oscillation for the wall side.
+    Breakaway,
+    /// Particle: keeps turning over.
+    Tumbling,
+    /// Particle: settled at a height, not turning.
+    Equilibrium,
+    /// Particle held at its height: the angle settled.
+    ConstrainedSettled,
+    /// Particle held at its height: still turning.
+    ConstrainedTumbling,
+    /// Neither settled nor a recognisable periodic state yet.
+    Unsettled,
+    /// The run stopped before its end (diverged or interrupted).
+    Incomplete,
+}
+
+impl Outcome {
+    /// The label used in tables (`parachute`, `damped-oscillation`, ...).
+    pub fn label(self) -> &'static str {
+        match self {
+            Outcome::Parachute => "parachute",
+            Outcome::Slipper => "slipper",
+            Outcome::Snaking => "snaking",
+            Outcome::VacillatingBreathing => "vacillating-breathing",
+            Outcome::DampedOscillation => "damped-oscillation",
+            Outcome::CentrelineOscillation => "centreline-oscillation",
+            Outcome::Breakaway => "breakaway",
+            Outcome::Tumbling => "tumbling",
+            Outcome::Equilibrium => "equilibrium",
+            Outcome::ConstrainedSettled => "constrained-settled",
+            Outcome::ConstrainedTumbling => "constrained-tumbling",
+            Outcome::Unsettled => "unsettled",
+            Outcome::Incomplete => "incomplete",
+        }
+    }
+}
+
+/// A body's classified outcome with the numbers behind it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Classification {
+    /// Body name.
+    pub body: String,
+    /// The regime.
+    pub outcome: Outcome,
+    /// Settled (height and angle steady over the last window).
+    pub settled: bool,
+    /// The numbers, by name with units: `final_height_um`,
+    /// `final_angle_deg`, `decay_factor`, `period_ms`, `growth_um_per_ms`,
+    /// `breakaway_ms`, `turns`, ... (only those that apply).
+    pub metrics: BTreeMap<String, f64>,
+    /// Run health.
+    pub health: Health,
+    /// One line for people.
+    pub description: String,
+}
+
+/// Classify one body's series.
+pub fn classify(series: &BodySeries, ctx: &ClassifyContext) -> Classification {
+    let mut metrics = BTreeMap::new();
+    if let (Some(&y), Some(&a)) = (series.y_um.last(), series.angle_deg.last()) {
+        metrics.insert("final_height_um".to_string(), y);
+        metrics.insert("final_angle_deg".to_string(), a);
+    }
+    let outcome = match series.kind {
+        BodyKind::Cell | BodyKind::Particle => Outcome::Unsettled,
+    };
+    Classification {
+        body: series.name.clone(),
+        outcome,
+        settled: false,
+        metrics,
+        health: ctx.health.clone(),
+        description: String::new(),
+    }
+}
