@@ -126,3 +126,29 @@ pub fn classify(series: &BodySeries, ctx: &ClassifyContext) -> Classification {
         description: String::new(),
     }
 }
+
+/// How a measured outcome compares with the paper's statement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Verdict {
+    /// Same regime and, where the paper gives them, the same numbers; converged.
+    Agrees,
+    /// Same regime, some numbers or features differ (or only partly converged).
+    Partly,
+    /// Another regime, converged.
+    Disagrees,
+    /// The deciding number moves between time-step levels more than the claim allows.
+    NotConverged,
+}
+
+impl Verdict {
+    /// The label used in tables (`agrees`, `partly`, `disagrees`, `not converged`).
+    pub fn label(self) -> &'static str {
+        match self {
+            Verdict::Agrees => "agrees",
+            Verdict::Partly => "partly",
+            Verdict::Disagrees => "disagrees",
+            Verdict::NotConverged => "not converged",
+        }
+    }
+}
