@@ -34,6 +34,7 @@ macro_rules! log {
     }};
 }
 
+mod classify;
 mod couplings;
 mod resume;
 mod run;
@@ -103,6 +104,16 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the measures as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Classify the outcome of finished runs from their outputs (history.csv,
+    /// shapes.csv, summary.json): regime, its numbers, health.
+    Classify {
+        /// Run folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Print a JSON array (one object per body).
         #[arg(long)]
         json: bool,
     },
@@ -228,6 +239,7 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             json,
             ..
         } => bench(nx, ny, steps, reps, &threads, json),
+        Command::Classify { dirs, json } => classify::classify_cmd(&dirs, json),
         Command::RestShape {
             swelling_ratio,
             bending_multiple,

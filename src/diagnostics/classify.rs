@@ -2,9 +2,10 @@
 //! its numbers (the classification `rbcflow classify`, the report and the
 //! sweep tables use).
 
-use super::series::{BodyKind, BodySeries};
 use serde::Serialize;
 use std::collections::BTreeMap;
+
+pub use super::rules::classify;
 
 /// What is known about the run besides the body's series.
 #[derive(Debug, Clone, Default)]
@@ -49,6 +50,9 @@ pub enum Outcome {
     VacillatingBreathing,
     /// Cell: the inclination's oscillation decays (not yet settled).
     DampedOscillation,
+    /// Cell: the inclination and height oscillate without decaying (a long
+    /// body's periodic oscillation, no marked change of shape).
+    SustainedOscillation,
     /// Particle: oscillation of the height about the centreline.
     CentrelineOscillation,
     /// Particle: left the centreline oscillation for the wall side.
@@ -76,6 +80,7 @@ impl Outcome {
             Outcome::Snaking => "snaking",
             Outcome::VacillatingBreathing => "vacillating-breathing",
             Outcome::DampedOscillation => "damped-oscillation",
+            Outcome::SustainedOscillation => "sustained-oscillation",
             Outcome::CentrelineOscillation => "centreline-oscillation",
             Outcome::Breakaway => "breakaway",
             Outcome::Tumbling => "tumbling",
@@ -105,26 +110,6 @@ pub struct Classification {
     pub health: Health,
     /// One line for people.
     pub description: String,
-}
-
-/// Classify one body's series.
-pub fn classify(series: &BodySeries, ctx: &ClassifyContext) -> Classification {
-    let mut metrics = BTreeMap::new();
-    if let (Some(&y), Some(&a)) = (series.y_um.last(), series.angle_deg.last()) {
-        metrics.insert("final_height_um".to_string(), y);
-        metrics.insert("final_angle_deg".to_string(), a);
-    }
-    let outcome = match series.kind {
-        BodyKind::Cell | BodyKind::Particle => Outcome::Unsettled,
-    };
-    Classification {
-        body: series.name.clone(),
-        outcome,
-        settled: false,
-        metrics,
-        health: ctx.health.clone(),
-        description: String::new(),
-    }
 }
 
 /// How a measured outcome compares with the paper's statement.

@@ -2,6 +2,9 @@
 //! `shapes.csv`, in output units (um, ms, degrees); `io` writes them.
 
 pub mod classify;
+pub mod oscillation;
+pub mod outline;
+mod rules;
 pub mod series;
 
 use crate::membrane::cell::Cell;

@@ -1,0 +1,238 @@
+//! Oscillations in a sampled series: extrema, half-amplitudes, decay factor
+//! per half-cycle, period and envelope growth rate (the logic of
+//! `scripts/decay_factor.py`, which the section-3.1 tables were made with).
+
+/// One extremum: +1 maximum, -1 minimum, at time `t` with value `v`
+/// (refined by the parabola through the sample and its two neighbours).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Extremum {
+    /// +1 maximum, -1 minimum.
+    pub kind: i8,
+    /// Time (series units).
+    pub t: f64,
+    /// Value (series units).
+    pub v: f64,
+}
+
+/// Alternating extrema of `v(t)` for `t0 <= t <= t1`: interior samples
+/// strictly above (below) the previous and not below (above) the next,
+/// refined by a parabola; of two successive maxima the larger is kept, of
+/// two minima the smaller. Non-finite samples are skipped.
+pub fn extrema(t: &[f64], v: &[f64], t0: f64, t1: f64) -> Vec<Extremum> {
+    let mut out: Vec<Extremum> = Vec::new();
+    let n = t.len().min(v.len());
+    for i in 1..n.saturating_sub(1) {
+        if !(t0..=t1).contains(&t[i]) {
+            continue;
+        }
+        let (a, b, c) = (v[i - 1], v[i], v[i + 1]);
+        if !(a.is_finite() && b.is_finite() && c.is_finite()) {
+            continue;
+        }
+        let kind = if b > a && b >= c {
+            1
+        } else if b < a && b <= c {
+            -1
+        } else {
+            continue;
+        };
+        let den = a - 2.0 * b + c;
+        let (tv, vv) = if den != 0.0 {
+            let s = (0.5 * (a - c) / den).clamp(-1.0, 1.0);
+            (t[i] + s * (t[i + 1] - t[i]), b - 0.25 * (a - c) * s)
+        } else {
+            (t[i], b)
+        };
+        push_alternating(&mut out, Extremum { kind, t: tv, v: vv });
+    }
+    out
+}
+
+fn push_alternating(out: &mut Vec<Extremum>, e: Extremum) {
+    if let Some(last) = out.last_mut()
+        && last.kind == e.kind
+    {
+        if (e.kind == 1 && e.v > last.v) || (e.kind == -1 && e.v < last.v) {
+            *last = e;
+        }
+        return;
+    }
+    out.push(e);
+}
+
+/// Drop wiggles: while the smallest swing between successive extrema is
+/// below `frac` of the median swing, remove that pair (a ripple on a slope,
+/// not a turn) and re-merge non-alternating neighbours.
+pub fn drop_wiggles(mut ex: Vec<Extremum>, frac: f64) -> Vec<Extremum> {
+    while ex.len() > 2 {
+        let swings: Vec<f64> = ex.windows(2).map(|w| (w[1].v - w[0].v).abs()).collect();
+        let mut sorted = swings.clone();
+        sorted.sort_by(f64::total_cmp);
+        let med = sorted[sorted.len() / 2];
+        let (k, &smallest) = swings
+            .iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .expect("at least two extrema");
+        if smallest >= frac * med {
+            break;
+        }
+        ex.drain(k..k + 2);
+        let mut merged = Vec::with_capacity(ex.len());
+        for e in ex {
+            push_alternating(&mut merged, e);
+        }
+        ex = merged;
+    }
+    ex
+}
+
+/// What an oscillation over a window did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OscillationFit {
+    /// Extrema found (after dropping wiggles).
+    pub extrema: usize,
+    /// Geometric mean of successive half-amplitude ratios per half-cycle,
+    /// `(A_last / A_first)^(1/(K-1))` (`None` with fewer than 3 extrema).
+    pub factor: Option<f64>,
+    /// Period: twice the mean spacing of the extrema (`None` with < 2).
+    pub period: Option<f64>,
+    /// First half-amplitude `|v_1 - v_0| / 2`.
+    pub first_half_amplitude: f64,
+    /// Last half-amplitude.
+    pub last_half_amplitude: f64,
+    /// Envelope growth rate: least-squares slope of ln(half-amplitude)
+    /// against the midpoint time of each pair (per unit of t; `None` with
+    /// fewer than 3 half-amplitudes).
+    pub growth_rate: Option<f64>,
+}
+
+/// Fit the oscillation of `v(t)` over `[t0, t1]` (wiggles below 10 % of
+/// the median swing dropped).
+pub fn fit(t: &[f64], v: &[f64], t0: f64, t1: f64) -> OscillationFit {
+    let ex = drop_wiggles(extrema(t, v, t0, t1), 0.1);
+    let amps: Vec<(f64, f64)> = ex
+        .windows(2)
+        .map(|w| (0.5 * (w[0].t + w[1].t), 0.5 * (w[1].v - w[0].v).abs()))
+        .collect();
+    let mut f = OscillationFit {
+        extrema: ex.len(),
+        ..Default::default()
+    };
+    if ex.len() >= 2 {
+        f.period = Some(2.0 * (ex[ex.len() - 1].t - ex[0].t) / (ex.len() - 1) as f64);
+    }
+    if let (Some(a0), Some(a1)) = (amps.first(), amps.last()) {
+        f.first_half_amplitude = a0.1;
+        f.last_half_amplitude = a1.1;
+        if amps.len() >= 2 && a0.1 > 0.0 && a1.1 > 0.0 {
+            f.factor = Some((a1.1 / a0.1).powf(1.0 / (amps.len() - 1) as f64));
+        }
+    }
+    let pts: Vec<(f64, f64)> = amps
+        .iter()
+        .filter(|a| a.1 > 0.0)
+        .map(|&(tm, a)| (tm, a.ln()))
+        .collect();
+    if pts.len() >= 3 {
+        let n = pts.len() as f64;
+        let mt = pts.iter().map(|p| p.0).sum::<f64>() / n;
+        let ml = pts.iter().map(|p| p.1).sum::<f64>() / n;
+        let sxx: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
+        let sxy: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - ml)).sum();
+        if sxx > 0.0 {
+            f.growth_rate = Some(sxy / sxx);
+        }
+    }
+    f
+}
+
+/// Mean, min and max of the finite values (NaN triple when there are none).
+pub fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
+    let (mut s, mut n, mut lo, mut hi) = (0.0, 0usize, f64::INFINITY, f64::NEG_INFINITY);
+    for &x in v.iter().filter(|x| x.is_finite()) {
+        s += x;
+        n += 1;
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if n == 0 {
+        (f64::NAN, f64::NAN, f64::NAN)
+    } else {
+        (s / n as f64, lo, hi)
+    }
+}
+
+/// Trapezoidal integral of `v(t)` over the samples given.
+pub fn integrate(t: &[f64], v: &[f64]) -> f64 {
+    t.windows(2)
+        .zip(v.windows(2))
+        .map(|(tw, vw)| 0.5 * (vw[0] + vw[1]) * (tw[1] - tw[0]))
+        .filter(|x| x.is_finite())
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn damped(factor_per_half: f64, period: f64, n: usize, dt: f64) -> (Vec<f64>, Vec<f64>) {
+        // A cos(2 pi t / P) with A decaying by `factor` per half-period.
+        let lambda = factor_per_half.ln() / (0.5 * period);
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        let v = t
+            .iter()
+            .map(|&t| {
+                5.0 + 3.0 * (lambda * t).exp() * (2.0 * std::f64::consts::PI * t / period).cos()
+            })
+            .collect();
+        (t, v)
+    }
+
+    #[test]
+    fn decay_factor_and_period_of_a_damped_cosine() {
+        let (t, v) = damped(0.95, 2.5, 4000, 0.01);
+        let f = fit(&t, &v, 1.0, 39.0);
+        // Sampling at P/250 with the parabola refinement: measured
+        // |factor - 0.95| = 1e-4, |period - 2.5| < 1e-3; bounds 10x that.
+        assert!((f.factor.unwrap() - 0.95).abs() < 1e-3, "{f:?}");
+        assert!((f.period.unwrap() - 2.5).abs() < 1e-2, "{f:?}");
+        let rate = 0.95f64.ln() / 1.25;
+        assert!(
+            (f.growth_rate.unwrap() - rate).abs() < 0.02 * rate.abs(),
+            "{f:?}"
+        );
+    }
+
+    #[test]
+    fn growing_oscillation_has_a_positive_rate() {
+        let (t, v) = damped(1.03, 4.0, 3000, 0.02);
+        let f = fit(&t, &v, 0.0, 60.0);
+        assert!(
+            f.factor.unwrap() > 1.02 && f.growth_rate.unwrap() > 0.0,
+            "{f:?}"
+        );
+    }
+
+    #[test]
+    fn wiggles_on_a_slope_are_not_turns() {
+        // A ramp with a tiny ripple: no oscillation, at most two extrema left.
+        let t: Vec<f64> = (0..2000).map(|i| i as f64 * 0.01).collect();
+        let v: Vec<f64> = t
+            .iter()
+            .map(|&t| t + 1e-3 * (40.0 * t).sin() + if t > 10.0 { 20.0 - 2.0 * t } else { 0.0 })
+            .collect();
+        let f = fit(&t, &v, 0.0, 20.0);
+        assert!(f.extrema <= 3, "{f:?}");
+    }
+
+    #[test]
+    fn odd_input_gives_no_fit_and_no_panic() {
+        let f = fit(&[], &[], 0.0, 1.0);
+        assert_eq!(f.extrema, 0);
+        let f = fit(&[0.0, 1.0, 2.0], &[f64::NAN, 1.0, f64::NAN], 0.0, 2.0);
+        assert!(f.factor.is_none());
+        let (m, lo, hi) = mean_min_max(&[f64::NAN]);
+        assert!(m.is_nan() && lo.is_nan() && hi.is_nan());
+    }
+}

@@ -1,0 +1,215 @@
+//! The classification on synthetic histories whose regime is known by
+//! construction.
+
+use super::*;
+use crate::diagnostics::classify::Health;
+use crate::diagnostics::series::Snapshot;
+use std::f64::consts::PI;
+
+fn ctx(horizontal: bool) -> ClassifyContext {
+    ClassifyContext {
+        channel_height_um: 10.0,
+        h_um: 0.15625,
+        horizontal,
+        health: Health {
+            status: "completed".into(),
+            ..Default::default()
+        },
+    }
+}
+
+/// A series sampled every 0.01 ms to `end` ms from y(t), angle(t), omega(t).
+fn series(
+    name: &str,
+    end: f64,
+    y: impl Fn(f64) -> f64,
+    a: impl Fn(f64) -> f64,
+    w: impl Fn(f64) -> f64,
+) -> BodySeries {
+    let mut s = BodySeries::new(name);
+    let n = (end / 0.01).round() as usize;
+    for i in 0..=n {
+        let t = i as f64 * 0.01;
+        s.time_ms.push(t);
+        s.x_um.push(5.0 + 60.0 * t);
+        s.y_um.push(y(t));
+        s.angle_deg.push(a(t));
+        s.area_um2.push(20.0);
+        s.vx_m_s.push(0.06);
+        s.vy_m_s.push(0.0);
+        s.omega_rad_s.push(w(t));
+    }
+    s
+}
+
+fn ellipse(cx: f64, cy: f64, a: f64, b: f64, tilt: f64, bulge: f64) -> Vec<[f64; 2]> {
+    // `bulge` > 0 fattens the upper half: an up-down asymmetric outline.
+    (0..76)
+        .map(|k| {
+            let s = 2.0 * PI * k as f64 / 76.0;
+            let (x, mut y) = (a * s.cos(), b * s.sin());
+            if y > 0.0 {
+                y *= 1.0 + bulge;
+            }
+            [
+                cx + x * tilt.cos() - y * tilt.sin(),
+                cy + x * tilt.sin() + y * tilt.cos(),
+            ]
+        })
+        .collect()
+}
+
+fn with_shapes(mut s: BodySeries, f: impl Fn(f64) -> Vec<[f64; 2]>) -> BodySeries {
+    let end = s.end_ms();
+    let mut t = 0.0;
+    while t <= end + 1e-9 {
+        s.shapes.push(Snapshot {
+            time_ms: t,
+            nodes_um: f(t),
+        });
+        t += 1.0;
+    }
+    s
+}
+
+#[test]
+fn a_symmetric_cup_on_the_centreline_is_a_parachute() {
+    let s = series(
+        "cell0",
+        30.0,
+        |t| 5.0 + 0.3 * (-t).exp(),
+        |t| 90.0 - 45.0 * (-t).exp(),
+        |_| 0.0,
+    );
+    let s = with_shapes(s, |_| ellipse(0.0, 5.0, 2.0, 2.9, 0.0, 0.0));
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Parachute, "{c:?}");
+    assert!(c.settled);
+}
+
+#[test]
+fn an_asymmetric_tank_treading_cell_off_the_centreline_is_a_slipper() {
+    let s = series("cell0", 30.0, |_| 5.3, |_| 38.0, |_| -60.0);
+    let s = with_shapes(s, |_| ellipse(0.0, 5.3, 3.8, 1.1, 0.66, 0.4));
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Slipper, "{c:?}");
+    // 60 rad/s over 10 ms: 0.0955 turns.
+    assert!(
+        (c.metrics["turns_last_10ms"] + 0.6 / (2.0 * PI)).abs() < 1e-3,
+        "{c:?}"
+    );
+}
+
+#[test]
+fn a_decaying_inclination_is_a_damped_oscillation_with_its_factor() {
+    // Factor 0.98 per half-cycle of 2.5 ms, still 20 deg at the end.
+    let lam = 0.98f64.ln() / 1.25;
+    let s = series(
+        "cell0",
+        60.0,
+        |t| 5.0 + 0.1 * (2.0 * PI * t / 2.5).sin(),
+        |t| 38.0 + 60.0 * (lam * t).exp() * (2.0 * PI * t / 2.5).cos(),
+        |_| 0.0,
+    );
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::DampedOscillation, "{c:?}");
+    assert!((c.metrics["decay_factor"] - 0.98).abs() < 2e-3, "{c:?}");
+    assert!((c.metrics["period_ms"] - 2.5).abs() < 0.02, "{c:?}");
+}
+
+#[test]
+fn a_body_along_the_flow_crossing_the_centreline_is_snaking() {
+    let s = series(
+        "cell0",
+        40.0,
+        |t| 5.0 + 0.4 * (2.0 * PI * t / 3.5).sin(),
+        |t| 25.0 * (2.0 * PI * t / 3.5).cos(),
+        |_| 0.0,
+    );
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Snaking, "{c:?}");
+}
+
+#[test]
+fn a_tilted_steady_oscillation_is_sustained() {
+    let s = series(
+        "cell0",
+        80.0,
+        |t| 10.0 + 0.25 * (2.0 * PI * t / 12.3).sin(),
+        |t| 32.0 + 10.0 * (2.0 * PI * t / 12.3).cos(),
+        |_| 0.0,
+    );
+    let mut c = ctx(false);
+    c.channel_height_um = 20.0;
+    let c = classify(&s, &c);
+    assert_eq!(c.outcome, Outcome::SustainedOscillation, "{c:?}");
+}
+
+#[test]
+fn a_particle_whose_oscillation_grows_breaks_away_and_tumbles() {
+    // Growth 0.02 / ms from 0.05 um: |y - 5| passes 0.5 um at
+    // ln(10) / 0.02 = 115 ms (within a period), then it sits at 3.6 um
+    // turning at 0.25 turns per ms.
+    let y = |t: f64| {
+        if t < 130.0 {
+            5.0 + 0.05 * (0.02 * t).exp() * (2.0 * PI * t / 8.0).sin()
+        } else {
+            3.6
+        }
+    };
+    let a = |t: f64| {
+        if t < 130.0 {
+            45.0
+        } else {
+            45.0 - 90.0 * (t - 130.0)
+        }
+    };
+    let s = series("particle0", 300.0, y, a, |_| 0.0);
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
+    let b = c.metrics["breakaway_ms"];
+    assert!((100.0..=130.0).contains(&b), "{c:?}");
+    assert!(
+        (c.metrics["height_growth_rate_per_ms"] - 0.02).abs() < 0.004,
+        "{c:?}"
+    );
+    assert!(
+        (c.metrics["tumble_rate_turns_per_ms"] - 0.25).abs() < 1e-3,
+        "{c:?}"
+    );
+    assert!(
+        (c.metrics["equilibrium_height_um"] - 3.6).abs() < 1e-9,
+        "{c:?}"
+    );
+}
+
+#[test]
+fn a_held_particle_whose_angle_stops_is_constrained_settled() {
+    let s = series(
+        "particle0",
+        200.0,
+        |_| 5.0,
+        |t| 4.0 + 41.0 * (-t / 20.0).exp(),
+        |_| 0.0,
+    );
+    let c = classify(&s, &ctx(true));
+    assert_eq!(c.outcome, Outcome::ConstrainedSettled, "{c:?}");
+    assert!((c.metrics["settled_angle_deg"] - 4.0).abs() < 0.01, "{c:?}");
+}
+
+#[test]
+fn an_unfinished_run_is_incomplete_and_a_wall_contact_is_flagged() {
+    let s = series("cell0", 10.0, |_| 5.0, |_| 90.0, |_| 0.0);
+    let mut c = ctx(false);
+    c.health.status = "diverged".into();
+    c.health.min_wall_gap_um = Some(0.1);
+    let r = classify(&s, &c);
+    assert_eq!(r.outcome, Outcome::Incomplete);
+    assert!(
+        r.description.contains("within 0.10 um of a wall"),
+        "{}",
+        r.description
+    );
+    let empty = BodySeries::new("cell0");
+    assert_eq!(classify(&empty, &ctx(false)).outcome, Outcome::Incomplete);
+}
