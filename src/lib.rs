@@ -28,6 +28,7 @@ pub mod io;
 pub mod linalg;
 pub mod membrane;
 pub mod presets;
+pub mod reproduce;
 pub mod rest_ib;
 pub mod rigid;
 pub mod setup;

@@ -1,0 +1,343 @@
+//! From the classified runs of one case at dt, dt/2 (and dt/4) to a
+//! convergence statement and a verdict on the paper's claim.
+
+use super::cases::PaperCase;
+use crate::diagnostics::classify::{Classification, Outcome, Verdict};
+use serde::Serialize;
+
+/// One level's run of a case.
+#[derive(Debug, Clone, Serialize)]
+pub struct LevelRun {
+    /// Time-step divisor: 1 (dt), 2 (dt/2), 4 (dt/4).
+    pub divisor: u32,
+    /// Time step (ms).
+    pub dt_ms: f64,
+    /// Simulated time reached (ms).
+    pub end_ms: f64,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+    /// The first body's classification.
+    pub classification: Classification,
+}
+
+/// How much a deciding number may move between levels for the claim to
+/// stand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Tolerance {
+    /// |difference| below this (the metric's units).
+    Absolute(f64),
+    /// |difference| below this fraction of |value|.
+    Relative(f64),
+    /// For a decay factor f: the damping 1 - f moves by less than this
+    /// fraction of |1 - f| (at least 0.001 absolute: factors within 0.001
+    /// of 1 are "sustained" either way).
+    Damping(f64),
+}
+
+impl Tolerance {
+    fn holds(self, a: f64, b: f64) -> bool {
+        let d = (a - b).abs();
+        match self {
+            Tolerance::Absolute(t) => d < t,
+            Tolerance::Relative(r) => d < r * b.abs().max(a.abs()),
+            Tolerance::Damping(r) => d < (r * (1.0 - b).abs()).max(1e-3),
+        }
+    }
+}
+
+/// The numbers that decide an outcome, with what the claim allows.
+pub fn deciding_metrics(o: Outcome) -> &'static [(&'static str, Tolerance)] {
+    use Tolerance::*;
+    match o {
+        Outcome::Parachute => &[("height_mean_um", Absolute(0.05))],
+        Outcome::Slipper => &[
+            ("height_mean_um", Absolute(0.05)),
+            ("angle_mean_deg", Absolute(1.0)),
+        ],
+        Outcome::DampedOscillation
+        | Outcome::SustainedOscillation
+        | Outcome::VacillatingBreathing
+        | Outcome::Snaking => &[
+            ("decay_factor", Damping(0.25)),
+            ("period_ms", Relative(0.02)),
+        ],
+        Outcome::CentrelineOscillation => &[("height_growth_rate_per_ms", Relative(0.25))],
+        Outcome::Breakaway => &[("breakaway_ms", Relative(0.1))],
+        Outcome::Tumbling => &[
+            ("equilibrium_height_um", Absolute(0.1)),
+            ("tumble_rate_turns_per_ms", Relative(0.05)),
+        ],
+        Outcome::Equilibrium => &[("equilibrium_height_um", Absolute(0.05))],
+        Outcome::ConstrainedSettled => &[("settled_angle_deg", Absolute(1.0))],
+        Outcome::ConstrainedTumbling => &[("tumble_rate_turns_per_ms", Relative(0.05))],
+        Outcome::Unsettled | Outcome::Incomplete => &[],
+    }
+}
+
+/// One deciding number across the levels.
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricConvergence {
+    /// Metric name.
+    pub metric: String,
+    /// (divisor, value) per level that has it.
+    pub values: Vec<(u32, f64)>,
+    /// Observed order from three levels: log2(|m1 - m2| / |m2 - m4|).
+    pub observed_order: Option<f64>,
+    /// Richardson extrapolation: with three levels at the observed order
+    /// (where it is between 0.5 and 4), with two at first order.
+    pub extrapolated: Option<f64>,
+    /// The last two levels agree within the tolerance.
+    pub converged: Option<bool>,
+}
+
+/// The assessment of one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct Assessment {
+    /// Outcome at dt (the first level).
+    pub outcome: Outcome,
+    /// The same outcome at every level.
+    pub same_outcome: bool,
+    /// Per deciding number.
+    pub metrics: Vec<MetricConvergence>,
+    /// The verdict.
+    pub verdict: Verdict,
+    /// The convergence statement, for people.
+    pub convergence: String,
+    /// Why the verdict is what it is.
+    pub reason: String,
+}
+
+fn metric_convergence(name: &str, tol: Tolerance, runs: &[LevelRun]) -> MetricConvergence {
+    let values: Vec<(u32, f64)> = runs
+        .iter()
+        .filter_map(|r| r.classification.metrics.get(name).map(|&v| (r.divisor, v)))
+        .collect();
+    let mut m = MetricConvergence {
+        metric: name.to_string(),
+        values: values.clone(),
+        observed_order: None,
+        extrapolated: None,
+        converged: None,
+    };
+    let n = values.len();
+    if n >= 2 {
+        let (a, b) = (values[n - 2].1, values[n - 1].1);
+        m.converged = Some(tol.holds(a, b));
+        m.extrapolated = Some(b + (b - a));
+    }
+    if n >= 3 {
+        let (v1, v2, v4) = (values[n - 3].1, values[n - 2].1, values[n - 1].1);
+        let (d1, d2) = ((v1 - v2).abs(), (v2 - v4).abs());
+        if d1 > 0.0 && d2 > 0.0 {
+            let p = (d1 / d2).log2();
+            m.observed_order = Some(p);
+            if (0.5..=4.0).contains(&p) {
+                m.extrapolated = Some(v4 + (v4 - v2) / (2f64.powf(p) - 1.0));
+            }
+        }
+    }
+    m
+}
+
+/// Assess a case from its runs (ordered by divisor, the first at dt).
+pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
+    let Some(first) = runs.first() else {
+        return Assessment {
+            outcome: Outcome::Incomplete,
+            same_outcome: false,
+            metrics: vec![],
+            verdict: Verdict::NotConverged,
+            convergence: "not run".into(),
+            reason: "no run".into(),
+        };
+    };
+    let outcome = first.classification.outcome;
+    let same_outcome = runs.iter().all(|r| r.classification.outcome == outcome);
+    let metrics: Vec<MetricConvergence> = deciding_metrics(outcome)
+        .iter()
+        .map(|&(name, tol)| metric_convergence(name, tol, runs))
+        .collect();
+    let regime = if case.agrees.contains(&outcome) {
+        Verdict::Agrees
+    } else if case.partly.contains(&outcome) {
+        Verdict::Partly
+    } else {
+        Verdict::Disagrees
+    };
+    let mut reason = format!("{} ({})", outcome.label(), regime.label());
+    let wall = first.classification.description.contains("of a wall (<");
+    let incomplete = runs
+        .iter()
+        .any(|r| r.classification.outcome == Outcome::Incomplete);
+    let moved: Vec<&str> = metrics
+        .iter()
+        .filter(|m| m.converged == Some(false))
+        .map(|m| m.metric.as_str())
+        .collect();
+    let convergence = if runs.len() < 2 {
+        "dt only: convergence not checked (run with --levels 2)".to_string()
+    } else {
+        let mut parts: Vec<String> = metrics
+            .iter()
+            .map(|m| {
+                let vals: Vec<String> = m
+                    .values
+                    .iter()
+                    .map(|(d, v)| format!("dt/{d}: {v:.5}"))
+                    .collect();
+                let mut s = format!("{} {}", m.metric, vals.join(", "));
+                if let Some(p) = m.observed_order {
+                    s.push_str(&format!(", order {p:.2}"));
+                }
+                if let Some(x) = m.extrapolated {
+                    s.push_str(&format!(", extrapolated {x:.5}"));
+                }
+                s.push_str(match m.converged {
+                    Some(true) => " (converged)",
+                    Some(false) => " (NOT converged)",
+                    None => " (missing at a level)",
+                });
+                s
+            })
+            .collect();
+        if !same_outcome {
+            let o: Vec<String> = runs
+                .iter()
+                .map(|r| format!("dt/{}: {}", r.divisor, r.classification.outcome.label()))
+                .collect();
+            parts.insert(
+                0,
+                format!("outcome differs between levels ({})", o.join(", ")),
+            );
+        }
+        if parts.is_empty() {
+            "same outcome at every level".to_string()
+        } else {
+            parts.join("; ")
+        }
+    };
+    let verdict = if incomplete {
+        reason.push_str("; a run is incomplete");
+        Verdict::NotConverged
+    } else if runs.len() >= 2 && (!same_outcome || !moved.is_empty()) {
+        if !same_outcome {
+            reason.push_str("; the outcome changes with dt");
+        }
+        if !moved.is_empty() {
+            reason.push_str(&format!("; {} move(s) with dt", moved.join(", ")));
+        }
+        Verdict::NotConverged
+    } else if wall && regime == Verdict::Agrees {
+        reason.push_str("; but a wall decides it (gap < 2h)");
+        Verdict::Partly
+    } else {
+        regime
+    };
+    Assessment {
+        outcome,
+        same_outcome,
+        metrics,
+        verdict,
+        convergence,
+        reason,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diagnostics::classify::Health;
+    use crate::reproduce::cases::{WideDrive, paper_cases};
+    use std::collections::BTreeMap;
+
+    fn run(divisor: u32, outcome: Outcome, metrics: &[(&str, f64)]) -> LevelRun {
+        LevelRun {
+            divisor,
+            dt_ms: 1.6667e-3 / divisor as f64,
+            end_ms: 100.0,
+            wall_s: 1.0,
+            classification: Classification {
+                body: "cell0".into(),
+                outcome,
+                settled: false,
+                metrics: metrics
+                    .iter()
+                    .map(|&(k, v)| (k.to_string(), v))
+                    .collect::<BTreeMap<_, _>>(),
+                health: Health::default(),
+                description: String::new(),
+            },
+        }
+    }
+
+    fn case(name: &str) -> PaperCase {
+        paper_cases(&[WideDrive::SameMaxVelocity])
+            .into_iter()
+            .find(|c| c.name == name)
+            .unwrap()
+    }
+
+    #[test]
+    fn a_second_order_metric_gives_order_two_and_its_limit() {
+        // f(dt) = 0.99 - 0.004 (dt/dt0)^2: 0.986, 0.989, 0.98975 -> 0.99.
+        let c = case("rbc-center-s0.481-kb100");
+        let runs = [
+            run(
+                1,
+                Outcome::DampedOscillation,
+                &[("decay_factor", 0.986), ("period_ms", 2.49)],
+            ),
+            run(
+                2,
+                Outcome::DampedOscillation,
+                &[("decay_factor", 0.989), ("period_ms", 2.49)],
+            ),
+            run(
+                4,
+                Outcome::DampedOscillation,
+                &[("decay_factor", 0.98975), ("period_ms", 2.49)],
+            ),
+        ];
+        let a = assess(&c, &runs);
+        let m = &a.metrics[0];
+        assert!((m.observed_order.unwrap() - 2.0).abs() < 1e-9);
+        assert!((m.extrapolated.unwrap() - 0.99).abs() < 1e-12);
+        assert_eq!(a.verdict, Verdict::Agrees, "{a:?}");
+    }
+
+    #[test]
+    fn a_damping_that_moves_is_not_converged_and_a_single_level_is_unchecked() {
+        // The section-3.1 numbers: 1 - factor 0.88 % at dt, 1.37 % at dt/2.
+        let c = case("rbc-center-s0.481-kb100");
+        let runs = [
+            run(
+                1,
+                Outcome::DampedOscillation,
+                &[("decay_factor", 0.9912), ("period_ms", 2.49)],
+            ),
+            run(
+                2,
+                Outcome::DampedOscillation,
+                &[("decay_factor", 0.9863), ("period_ms", 2.49)],
+            ),
+        ];
+        let a = assess(&c, &runs);
+        assert_eq!(a.verdict, Verdict::NotConverged, "{a:?}");
+        assert!(a.convergence.contains("NOT converged"));
+        let a = assess(&c, &runs[..1]);
+        assert_eq!(a.verdict, Verdict::Agrees);
+        assert!(a.convergence.contains("not checked"));
+    }
+
+    #[test]
+    fn another_regime_is_a_disagreement_and_a_changing_one_not_converged() {
+        let c = case("rbc-center-s0.481-kb1");
+        let runs = [run(1, Outcome::Snaking, &[]), run(2, Outcome::Snaking, &[])];
+        assert_eq!(assess(&c, &runs).verdict, Verdict::Disagrees);
+        let runs = [
+            run(1, Outcome::Parachute, &[("height_mean_um", 5.0)]),
+            run(2, Outcome::Slipper, &[]),
+        ];
+        assert_eq!(assess(&c, &runs).verdict, Verdict::NotConverged);
+    }
+}
