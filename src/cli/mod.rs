@@ -36,6 +36,8 @@ macro_rules! log {
 
 mod classify;
 mod couplings;
+mod jobs;
+mod reproduce;
 mod resume;
 mod run;
 use couplings::bench_couplings;
@@ -116,6 +118,36 @@ enum Command {
         /// Print a JSON array (one object per body).
         #[arg(long)]
         json: bool,
+    },
+    /// Reproduce the paper's section 3: run its cases (resumable, N at a
+    /// time, at dt and optionally dt/2, dt/4), classify, judge, report.
+    Reproduce {
+        /// Output folder.
+        #[arg(long, default_value = "reproduction")]
+        out: PathBuf,
+        /// Runs at a time (one thread each).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Only the cases matching these patterns (comma-separated; `*`
+        /// wildcard; a plain word matches any name containing it).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
+        /// 1: dt; 2: dt and dt/2; 3: dt, dt/2 and dt/4.
+        #[arg(long, default_value_t = 1)]
+        levels: u32,
+        /// The scaled-down pipeline (4.8 cells/um, 0.5-1 ms), for CI.
+        #[arg(long)]
+        quick: bool,
+        /// The 20 um channel: "umax" (same u_max, the paper's figure files
+        /// say umax075), "gradient" (same pressure gradient) or "both".
+        #[arg(long, default_value = "umax")]
+        wide_drive: String,
+        /// List the runs with their estimated cost, run nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Make the results and report from the runs there, run nothing.
+        #[arg(long)]
+        report_only: bool,
     },
     /// Time the fluid step against the FFT transform floor.
     Bench {
@@ -239,6 +271,39 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             json,
             ..
         } => bench(nx, ny, steps, reps, &threads, json),
+        Command::Reproduce {
+            out,
+            jobs,
+            only,
+            levels,
+            quick,
+            wide_drive,
+            dry_run,
+            report_only,
+        } => {
+            use crate::reproduce::cases::WideDrive;
+            let wide_drive = match wide_drive.as_str() {
+                "umax" => vec![WideDrive::SameMaxVelocity],
+                "gradient" => vec![WideDrive::SamePressureGradient],
+                "both" => vec![WideDrive::SameMaxVelocity, WideDrive::SamePressureGradient],
+                other => {
+                    return Err(CliError::Input(format!(
+                        "`--wide-drive` = {other:?}: allowed \"umax\", \"gradient\" or \"both\""
+                    ))
+                    .into());
+                }
+            };
+            reproduce::reproduce(reproduce::ReproduceRequest {
+                out,
+                jobs,
+                only,
+                levels,
+                quick,
+                wide_drive,
+                dry_run,
+                report_only,
+            })
+        }
         Command::Classify { dirs, json } => classify::classify_cmd(&dirs, json),
         Command::RestShape {
             swelling_ratio,

@@ -3,4 +3,5 @@
 //! runs them is `rbcflow reproduce` (`cli::reproduce`).
 
 pub mod cases;
+pub mod outputs;
 pub mod verdict;

@@ -219,6 +219,10 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
     let verdict = if incomplete {
         reason.push_str("; a run is incomplete");
         Verdict::NotConverged
+    } else if outcome == Outcome::Unsettled && regime == Verdict::Disagrees {
+        // Not another regime: no regime yet.
+        reason.push_str("; not settled in the simulated time (run longer)");
+        Verdict::NotConverged
     } else if runs.len() >= 2 && (!same_outcome || !moved.is_empty()) {
         if !same_outcome {
             reason.push_str("; the outcome changes with dt");

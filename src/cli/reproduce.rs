@@ -1,0 +1,410 @@
+//! `rbcflow reproduce`: the paper's section-3 cases at one to three
+//! time-step levels, N runs at a time, each resumable; then the
+//! classification, convergence, verdicts and the report.
+//!
+//! Layout of `--out DIR` (default `reproduction/`):
+//! `inputs/<case>-dt<d>.toml` (each run's config), `runs/<case>/dt<d>/`
+//! (the run folders), `logs/<case>-dt<d>.log`, `results.json`,
+//! `tables.md`, `report.html`, `figures/`.
+
+use super::CliError;
+use super::jobs::{Job, JobResult, run_jobs};
+use crate::config::Config;
+use crate::io::atomic_write;
+use crate::io::checkpoint::CHECKPOINT_FILE;
+use crate::reproduce::cases::{PaperCase, WideDrive, paper_cases};
+use crate::reproduce::outputs::{CaseResult, collect_case, write_outputs};
+use crate::simulation::Simulation;
+use anyhow::{Context, Result};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What `rbcflow reproduce` was asked to do.
+#[derive(Debug, Clone)]
+pub struct ReproduceRequest {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Runs at a time.
+    pub jobs: usize,
+    /// Case-name patterns (`*` wildcard; a plain word matches as a part).
+    pub only: Vec<String>,
+    /// 1: dt; 2: also dt/2; 3: also dt/4.
+    pub levels: u32,
+    /// The scaled-down pipeline (4.8 cells/um, 0.5–1 ms).
+    pub quick: bool,
+    /// How the 20 um channel is driven.
+    pub wide_drive: Vec<WideDrive>,
+    /// List the runs and their cost, run nothing.
+    pub dry_run: bool,
+    /// Make the report from what is there, run nothing.
+    pub report_only: bool,
+}
+
+/// One run of the plan: a case at a level.
+#[derive(Debug, Clone)]
+pub(super) struct PlannedRun {
+    /// Index into the case list.
+    pub case: usize,
+    /// dt divisor (1, 2, 4).
+    pub divisor: u32,
+    /// Time step (ms).
+    pub dt_ms: f64,
+    /// Run folder.
+    pub dir: PathBuf,
+    /// Its config file.
+    pub input: PathBuf,
+    /// Estimated wall time to `run_ms` on one thread (s).
+    pub estimate_s: f64,
+}
+
+/// `*`-glob match; a pattern without `*` matches any name containing it.
+fn matches(pattern: &str, name: &str) -> bool {
+    if !pattern.contains('*') {
+        return name.contains(pattern);
+    }
+    let parts: Vec<&str> = pattern.split('*').collect();
+    let mut rest = name;
+    for (i, p) in parts.iter().enumerate() {
+        if i == 0 {
+            let Some(r) = rest.strip_prefix(p) else {
+                return false;
+            };
+            rest = r;
+        } else if i == parts.len() - 1 {
+            return rest.ends_with(p);
+        } else {
+            let Some(k) = rest.find(p) else { return false };
+            rest = &rest[k + p.len()..];
+        }
+    }
+    rest.is_empty()
+}
+
+/// The cases to run: the paper's, filtered, scaled down for `--quick`.
+pub(super) fn select_cases(req: &ReproduceRequest) -> Result<Vec<PaperCase>> {
+    let mut cases = paper_cases(&req.wide_drive);
+    if !req.only.is_empty() {
+        cases.retain(|c| req.only.iter().any(|p| matches(p, &c.name)));
+        if cases.is_empty() {
+            return Err(CliError::Input(format!(
+                "`--only` {}: no case matches (see `rbcflow presets` for the names)",
+                req.only.join(",")
+            ))
+            .into());
+        }
+    }
+    if req.quick {
+        for c in &mut cases {
+            // Three quarters of the paper's resolution (the off-centre
+            // particle needs 2h of clearance at its start), 0.5 ms for cells and 1 ms for
+            // particles: every stage of the pipeline, none of the physics'
+            // time scales (the outcomes are "unsettled" and the like).
+            c.config.channel.cells_per_um = 4.8;
+            let ms = if c.group.is_particle() { 1.0 } else { 0.5 };
+            c.run_ms = ms;
+            c.max_ms = ms;
+            c.config.output.shapes_every_ms = Some(0.25);
+        }
+    }
+    Ok(cases)
+}
+
+fn run_dir(out: &Path, case: &PaperCase, divisor: u32) -> PathBuf {
+    out.join("runs")
+        .join(&case.name)
+        .join(format!("dt{divisor}"))
+}
+
+/// Resolve dt of each case (building it once) and lay out the runs.
+pub(super) fn plan(req: &ReproduceRequest, cases: &[PaperCase]) -> Result<Vec<PlannedRun>> {
+    let mut runs = Vec::new();
+    for (k, c) in cases.iter().enumerate() {
+        let mut cfg = c.config.clone();
+        cfg.time.end_ms = c.run_ms;
+        let sim = Simulation::new(cfg).with_context(|| format!("case {}", c.name))?;
+        let dt_ms = crate::config::s_to_ms(sim.dt());
+        let (_, wall) = sim.estimate();
+        for level in 0..req.levels {
+            let divisor = 1u32 << level;
+            runs.push(PlannedRun {
+                case: k,
+                divisor,
+                dt_ms: dt_ms / divisor as f64,
+                dir: run_dir(&req.out, c, divisor),
+                input: req
+                    .out
+                    .join("inputs")
+                    .join(format!("{}-dt{divisor}.toml", c.name)),
+                estimate_s: wall * divisor as f64,
+            });
+        }
+    }
+    Ok(runs)
+}
+
+/// Where a run folder stands.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum RunState {
+    /// Nothing usable: start it.
+    Fresh,
+    /// A checkpoint at `reached_ms` (completed or not).
+    Resumable { reached_ms: f64, completed: bool },
+    /// The run diverged: its outputs are the result (rerunning repeats it).
+    Diverged,
+}
+
+pub(super) fn run_state(dir: &Path) -> RunState {
+    if !dir.join(CHECKPOINT_FILE).exists() && !dir.join("checkpoint.prev.bin").exists() {
+        return RunState::Fresh;
+    }
+    let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or(serde_json::Value::Null);
+    if summary.get("status").and_then(|v| v.as_str()) == Some("diverged") {
+        return RunState::Diverged;
+    }
+    RunState::Resumable {
+        reached_ms: summary
+            .get("time_ms")
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0),
+        completed: summary.get("status").and_then(|v| v.as_str()) == Some("completed"),
+    }
+}
+
+/// The job that brings `r` to `end_ms`, or `None` when it is there.
+fn job_for(
+    req: &ReproduceRequest,
+    cases: &[PaperCase],
+    r: &PlannedRun,
+    end_ms: f64,
+) -> Result<Option<Job>> {
+    let c = &cases[r.case];
+    let label = format!("{} dt/{}", c.name, r.divisor);
+    let log = req
+        .out
+        .join("logs")
+        .join(format!("{}-dt{}.log", c.name, r.divisor));
+    let end = format!("time.end_ms={end_ms}");
+    let args: Vec<String> = match run_state(&r.dir) {
+        RunState::Diverged => return Ok(None),
+        RunState::Resumable {
+            reached_ms,
+            completed,
+        } => {
+            if completed && reached_ms >= end_ms * (1.0 - 1e-9) {
+                return Ok(None);
+            }
+            [
+                "run",
+                "--resume",
+                &r.dir.to_string_lossy(),
+                "--threads",
+                "1",
+                "--set",
+                &end,
+            ]
+            .map(String::from)
+            .to_vec()
+        }
+        RunState::Fresh => {
+            let mut cfg: Config = c.config.clone();
+            cfg.time.dt_ms = Some(r.dt_ms);
+            cfg.time.end_ms = end_ms;
+            atomic_write(&r.input, cfg.to_toml().as_bytes())?;
+            std::fs::create_dir_all(&r.dir)?;
+            [
+                "run",
+                &r.input.to_string_lossy(),
+                "--out",
+                &r.dir.to_string_lossy(),
+                "--threads",
+                "1",
+                "--force",
+            ]
+            .map(String::from)
+            .to_vec()
+        }
+    };
+    Ok(Some(Job { label, args, log }))
+}
+
+/// The end a case must reach: its `run_ms`, or `max_ms` once its dt run
+/// has finished unsettled (neither settled nor a recognised oscillation).
+fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
+    let c = &cases[k];
+    let first = runs.iter().find(|r| r.case == k && r.divisor == 1);
+    if let Some(r) = first
+        && let RunState::Resumable {
+            reached_ms,
+            completed: true,
+        } = run_state(&r.dir)
+        && reached_ms < c.max_ms * (1.0 - 1e-9)
+        && let Ok((_, cl)) = crate::io::run_data::classify_run(&r.dir)
+        && cl
+            .first()
+            .is_some_and(|x| x.outcome == crate::diagnostics::classify::Outcome::Unsettled)
+    {
+        return c.max_ms;
+    }
+    first
+        .and_then(|r| match run_state(&r.dir) {
+            RunState::Resumable {
+                reached_ms,
+                completed: true,
+            } => Some(reached_ms.max(c.run_ms)),
+            _ => None,
+        })
+        .unwrap_or(c.run_ms)
+}
+
+/// Run the request; returns the exit code.
+pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
+    if !(1..=3).contains(&req.levels) {
+        return Err(
+            CliError::Input(format!("`--levels` = {}: allowed 1, 2 or 3", req.levels)).into(),
+        );
+    }
+    if !(1..=256).contains(&req.jobs) {
+        return Err(
+            CliError::Input(format!("`--jobs` = {}: allowed range [1, 256]", req.jobs)).into(),
+        );
+    }
+    let cases = select_cases(&req)?;
+    let runs = plan(&req, &cases)?;
+    if req.dry_run {
+        let mut total = 0.0;
+        for r in &runs {
+            let c = &cases[r.case];
+            total += r.estimate_s;
+            outln!(
+                "{:44} dt/{} = {:.4e} ms  to {} ms (up to {} ms)  about {}",
+                c.name,
+                r.divisor,
+                r.dt_ms,
+                c.run_ms,
+                c.max_ms,
+                humantime::format_duration(std::time::Duration::from_secs(
+                    r.estimate_s.round() as u64
+                ))
+            );
+        }
+        outln!(
+            "{} runs; about {} on one thread, {} with --jobs {}",
+            runs.len(),
+            humantime::format_duration(std::time::Duration::from_secs(total.round() as u64)),
+            humantime::format_duration(std::time::Duration::from_secs(
+                (total / req.jobs as f64).round() as u64
+            )),
+            req.jobs
+        );
+        return Ok(0);
+    }
+    for d in ["inputs", "logs", "runs"] {
+        std::fs::create_dir_all(req.out.join(d))
+            .with_context(|| format!("cannot create {}", req.out.display()))?;
+    }
+    let started = Instant::now();
+    let mut code = None;
+    let mut failed: Vec<String> = Vec::new();
+    if !req.report_only {
+        let mut jobs = Vec::new();
+        for r in &runs {
+            let t = target_of(&cases, &runs, r.case);
+            if let Some(j) = job_for(&req, &cases, r, t)? {
+                jobs.push(j);
+            }
+        }
+        log!(
+            "reproduce: {} cases, {} runs, {} to do, {} at a time",
+            cases.len(),
+            runs.len(),
+            jobs.len(),
+            req.jobs
+        );
+        let by_label: BTreeMap<String, usize> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (format!("{} dt/{}", cases[r.case].name, r.divisor), i))
+            .collect();
+        let (results, interrupted) = run_jobs(jobs, req.jobs, |res: &JobResult| {
+            let Some(&i) = by_label.get(&res.job.label) else {
+                return vec![];
+            };
+            if res.code != Some(0) {
+                return vec![];
+            }
+            // A finished run may raise its case's target (dt run unsettled)
+            // or have been started before the target rose: bring every run
+            // of the case to the target.
+            let k = runs[i].case;
+            let t = target_of(&cases, &runs, k);
+            runs.iter()
+                .filter(|r| r.case == k)
+                .filter(|r| {
+                    matches!(
+                        run_state(&r.dir),
+                        RunState::Resumable {
+                            completed: true,
+                            ..
+                        }
+                    )
+                })
+                .filter_map(|r| job_for(&req, &cases, r, t).ok().flatten())
+                .collect()
+        })?;
+        code = interrupted;
+        failed = results
+            .iter()
+            .filter(|r| r.code != Some(0))
+            .map(|r| format!("{} (exit {:?})", r.job.label, r.code))
+            .collect();
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let results: Vec<CaseResult> = cases
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let levels: Vec<(u32, f64, PathBuf)> = runs
+                .iter()
+                .filter(|r| r.case == k)
+                .map(|r| (r.divisor, r.dt_ms, r.dir.clone()))
+                .collect();
+            collect_case(c, &levels)
+        })
+        .collect();
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let written = write_outputs(&req.out, &results, wall, &command)?;
+    for p in written {
+        log!("  wrote {}", p.display());
+    }
+    if let Some(c) = code {
+        log!("reproduce: interrupted; rerun the same command to finish (finished runs are kept)");
+        return Ok(c);
+    }
+    if !failed.is_empty() {
+        log!(
+            "reproduce: {} run(s) did not finish: {}",
+            failed.len(),
+            failed.join(", ")
+        );
+        return Ok(1);
+    }
+    Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::matches;
+
+    #[test]
+    fn patterns_match_parts_and_globs() {
+        assert!(matches("kb100", "rbc-center-s0.481-kb100"));
+        assert!(matches("rbc-*-kb10", "rbc-offcenter-s0.9-kb10"));
+        assert!(!matches("rbc-*-kb10", "rbc-offcenter-s0.9-kb100"));
+        assert!(matches("particle-*", "particle-wide-elliptic"));
+        assert!(!matches("particle-*", "rbc-wide-s0.9-kb100"));
+    }
+}
