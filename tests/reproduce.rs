@@ -1,0 +1,102 @@
+//! `rbcflow reproduce --quick` end to end: every case at two dt levels,
+//! the classification and verdicts, the results and tables; a rerun does
+//! nothing; `rbcflow classify` agrees with the results file.
+
+use std::path::Path;
+use std::process::Command;
+
+fn rbcflow(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rbcflow"))
+        .args(args)
+        .output()
+        .expect("rbcflow runs")
+}
+
+fn results(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("repro");
+    let o = out.to_str().unwrap();
+    let r = rbcflow(&[
+        "reproduce",
+        "--quick",
+        "--levels",
+        "2",
+        "--jobs",
+        "2",
+        "--out",
+        o,
+    ]);
+    let log = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(0), "{log}");
+    let res = results(&out);
+    let cases = res["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 26);
+    for c in cases {
+        let levels = c["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), 2, "{}", c["name"]);
+        assert_eq!(levels[0]["divisor"], 1);
+        assert_eq!(levels[1]["divisor"], 2);
+        // dt/2 is half of dt to rounding.
+        let (d1, d2) = (
+            levels[0]["dt_ms"].as_f64().unwrap(),
+            levels[1]["dt_ms"].as_f64().unwrap(),
+        );
+        assert!((d1 / d2 - 2.0).abs() < 1e-12, "{}", c["name"]);
+        let v = c["assessment"]["verdict"].as_str().unwrap();
+        assert!(
+            ["agrees", "partly", "disagrees", "not-converged"].contains(&v),
+            "{v}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    assert!(md.contains("### Cell on the centreline") && md.contains("rbc-wide-s0.9-kb100"));
+    // A rerun finds every run finished.
+    let r = rbcflow(&[
+        "reproduce",
+        "--quick",
+        "--levels",
+        "2",
+        "--jobs",
+        "2",
+        "--out",
+        o,
+    ]);
+    let log = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(0), "{log}");
+    assert!(log.contains("52 runs, 0 to do"), "{log}");
+    // classify on a run folder gives the outcome results.json holds.
+    let case = &cases[0];
+    let name = case["name"].as_str().unwrap();
+    let run = out.join("runs").join(name).join("dt1");
+    let r = rbcflow(&["classify", "--json", run.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(0));
+    let cl: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(
+        cl[0]["outcome"],
+        case["levels"][0]["classification"]["outcome"]
+    );
+}
+
+#[test]
+fn bad_reproduce_options_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().join("x");
+    for (args, key) in [
+        (vec!["--levels", "4"], "--levels"),
+        (vec!["--jobs", "0"], "--jobs"),
+        (vec!["--only", "no-such-case"], "--only"),
+        (vec!["--wide-drive", "fast"], "--wide-drive"),
+    ] {
+        let mut a = vec!["reproduce", "--quick", "--out", o.to_str().unwrap()];
+        a.extend(args);
+        let r = rbcflow(&a);
+        assert_eq!(r.status.code(), Some(2), "{a:?}");
+        assert!(String::from_utf8_lossy(&r.stderr).contains(key), "{a:?}");
+        assert!(!o.join("runs").exists(), "{a:?} made runs");
+    }
+}
