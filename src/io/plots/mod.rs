@@ -49,3 +49,9 @@ impl Format {
 pub fn path_for(stem: &Path, format: Format) -> PathBuf {
     stem.with_extension(format.extension())
 }
+
+pub mod common;
+pub mod histories;
+pub mod snapshots;
+
+pub use common::{Plot, PlotError, to_png, to_svg, write_plot};
