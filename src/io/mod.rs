@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 pub mod plots;
+pub mod report;
 pub mod vtk;
 
 /// Errors of the output layer.
