@@ -65,6 +65,60 @@ impl SnapshotRow {
             shapes: choose(&series.shapes, times),
         }
     }
+
+    /// A row of a rigid particle's outlines (see [`rigid_snapshots`])
+    /// chosen by `times`.
+    pub fn from_rigid(
+        label: &str,
+        series: &BodySeries,
+        body_outline_um: &[[f64; 2]],
+        channel_height_um: f64,
+        times: &Times,
+    ) -> Self {
+        Self {
+            label: label.to_string(),
+            channel_height_um,
+            shapes: choose(&rigid_snapshots(series, body_outline_um), times),
+        }
+    }
+}
+
+/// A rigid particle's outlines, one per history row: `body_outline_um`
+/// (the outline in the body frame, µm, about the mass centre, at angle 0;
+/// its point 0 is drawn as the marked node) turned by the row's angle
+/// (degrees, counter-clockwise) and moved to its centre `(x_um, y_um)`.
+/// A particle's run writes no `shapes.csv`; this gives its snapshots.
+/// Rows with a non-finite centre or angle are left out.
+pub fn rigid_snapshots(series: &BodySeries, body_outline_um: &[[f64; 2]]) -> Vec<Snapshot> {
+    let n = series
+        .time_ms
+        .len()
+        .min(series.x_um.len())
+        .min(series.y_um.len())
+        .min(series.angle_deg.len());
+    (0..n)
+        .filter(|&i| {
+            [
+                series.time_ms[i],
+                series.x_um[i],
+                series.y_um[i],
+                series.angle_deg[i],
+            ]
+            .iter()
+            .all(|v| v.is_finite())
+        })
+        .map(|i| {
+            let (s, c) = series.angle_deg[i].to_radians().sin_cos();
+            let (x, y) = (series.x_um[i], series.y_um[i]);
+            Snapshot {
+                time_ms: series.time_ms[i],
+                nodes_um: body_outline_um
+                    .iter()
+                    .map(|p| [x + c * p[0] - s * p[1], y + s * p[0] + c * p[1]])
+                    .collect(),
+            }
+        })
+        .collect()
 }
 
 /// The outlines of `shapes` chosen by `times` (nearest in time; outlines
@@ -239,10 +293,14 @@ impl SnapshotStrip {
         s.max(0.05)
     }
 
-    fn row_height(row: &SnapshotRow, scale: f64, lab: bool) -> f64 {
-        let times = if lab { 2.0 * TIME_H } else { TIME_H };
-        ROW_TITLE_H + times + row.channel_height_um.max(0.0) * scale + XAXIS_H
+    fn row_height(row: &SnapshotRow, scale: f64) -> f64 {
+        ROW_TITLE_H + 2.0 * TIME_H + row.channel_height_um.max(0.0) * scale + XAXIS_H
     }
+}
+
+/// Width (px) of a 12 px label (DejaVu Sans: about 0.6 em a character).
+fn label_px(label: &str) -> f64 {
+    label.chars().count() as f64 * 7.2
 }
 
 fn fmt_time(t: f64) -> String {
@@ -255,10 +313,7 @@ impl Plot for SnapshotStrip {
     fn size(&self) -> (u32, u32) {
         let plans = self.plans();
         let scale = self.scale(&plans);
-        let h: f64 = plans
-            .iter()
-            .map(|p| Self::row_height(p.row, scale, p.lab))
-            .sum();
+        let h: f64 = plans.iter().map(|p| Self::row_height(p.row, scale)).sum();
         (self.width_px, (TITLE_H + h.max(40.0)).ceil() as u32)
     }
 
@@ -283,8 +338,8 @@ impl Plot for SnapshotStrip {
         let mut top = TITLE_H;
         for plan in &plans {
             let h_um = plan.row.channel_height_um;
-            let row_h = Self::row_height(plan.row, scale, plan.lab);
-            let time_h = if plan.lab { 2.0 * TIME_H } else { TIME_H };
+            let row_h = Self::row_height(plan.row, scale);
+            let time_h = 2.0 * TIME_H;
             area.draw(&Text::new(
                 plan.row.label.clone(),
                 (10, top as i32 + 2),
@@ -293,6 +348,23 @@ impl Plot for SnapshotStrip {
             .or_draw()?;
             let plot_top = top + ROW_TITLE_H + time_h;
             let plot_h = h_um * scale;
+            // One label style per row: the longest that fits every panel.
+            let room = plan.panels[0].0.1 - plan.panels[0].0.0;
+            let widest = plan
+                .panels
+                .iter()
+                .flat_map(|(_, sh)| sh.iter().map(|s| fmt_time(s.time_ms).len()))
+                .max()
+                .unwrap_or(0) as f64;
+            let style = if plan.lab {
+                0
+            } else if (widest + 7.0) * 7.2 < room * scale + GAP {
+                2
+            } else if (widest + 3.0) * 7.2 < room * scale + GAP {
+                1
+            } else {
+                0
+            };
             let mut x_px = LEFT;
             for (k, (range, shapes)) in plan.panels.iter().enumerate() {
                 let w_px = (range.1 - range.0) * scale;
@@ -310,13 +382,15 @@ impl Plot for SnapshotStrip {
                 let mut lift = false;
                 for s in shapes {
                     let px = x_px + (s.cx - range.0) * scale;
-                    let label = if plan.lab {
-                        fmt_time(s.time_ms)
-                    } else {
-                        format!("t = {} ms", fmt_time(s.time_ms))
+                    let t = fmt_time(s.time_ms);
+                    let label = match style {
+                        0 => t,
+                        1 => format!("{t} ms"),
+                        _ => format!("t = {t} ms"),
                     };
-                    let half = label.len() as f64 * 3.6;
-                    lift = plan.lab && px - half < last_px && !lift;
+                    let half = label_px(&label) / 2.0;
+                    // A label that would touch the one before goes one line up.
+                    lift = px - half < last_px && !lift;
                     let y = plot_top - TIME_H * if lift { 2.0 } else { 1.0 };
                     area.draw(&Text::new(
                         label,
@@ -426,81 +500,4 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::io::plots::common::{to_png, to_svg};
-
-    fn ellipse(t: f64, cx: f64) -> Snapshot {
-        let nodes = (0..40)
-            .map(|k| {
-                let a = k as f64 * std::f64::consts::TAU / 40.0 + t;
-                [cx + 3.5 * a.cos(), 5.0 + 1.2 * a.sin()]
-            })
-            .collect();
-        Snapshot {
-            time_ms: t,
-            nodes_um: nodes,
-        }
-    }
-
-    fn series(spacing: f64, n: usize) -> BodySeries {
-        let mut s = BodySeries::new("cell0");
-        s.shapes = (0..n)
-            .map(|i| ellipse(i as f64, 5.0 + spacing * i as f64))
-            .collect();
-        s
-    }
-
-    #[test]
-    fn choose_even_and_explicit() {
-        let s = series(10.0, 11);
-        let c = choose(&s.shapes, &Times::Even(3));
-        let t: Vec<f64> = c.iter().map(|s| s.time_ms).collect();
-        assert_eq!(t, vec![0.0, 5.0, 10.0]);
-        let c = choose(&s.shapes, &Times::Explicit(vec![2.2, 2.4, 9.0, f64::NAN]));
-        let t: Vec<f64> = c.iter().map(|s| s.time_ms).collect();
-        assert_eq!(t, vec![2.0, 9.0]);
-        assert!(choose(&[], &Times::Even(4)).is_empty());
-    }
-
-    #[test]
-    fn true_aspect_and_layouts() {
-        // Close outlines: one lab-frame panel; far apart: one panel each.
-        let near = SnapshotRow::from_series("near", &series(8.0, 5), 10.0, &Times::Even(5));
-        let far = SnapshotRow::from_series("far", &series(300.0, 5), 10.0, &Times::Even(5));
-        let strip = SnapshotStrip::new("test", vec![near, far]);
-        let plans = strip.plans();
-        assert!(plans[0].lab);
-        assert_eq!(plans[0].panels.len(), 1);
-        assert!(!plans[1].lab);
-        assert_eq!(plans[1].panels.len(), 5);
-        let widths: Vec<f64> = plans[1].panels.iter().map(|(r, _)| r.1 - r.0).collect();
-        assert!(widths.iter().all(|w| (w - widths[0]).abs() < 1e-9));
-        let svg = to_svg(&strip).unwrap();
-        assert!(svg.starts_with("<svg") || svg.contains("<svg"));
-        assert!(svg.contains("y (µm)"));
-        assert!(svg.contains("x (µm"));
-        // 10 outlines, each a closed polyline, plus walls and centrelines.
-        assert!(svg.matches("<polyline").count() >= 10);
-        assert!(svg.matches("<circle").count() >= 10);
-        let png = to_png(&strip).unwrap();
-        let img = image::load_from_memory(&png).unwrap();
-        assert_eq!((img.width(), img.height()), strip.size());
-    }
-
-    #[test]
-    fn odd_data_never_panics() {
-        let empty = SnapshotStrip::new("e", vec![]);
-        assert!(matches!(to_svg(&empty), Err(PlotError::NoData(_))));
-        let mut s = series(5.0, 2);
-        s.shapes[0].nodes_um = vec![[f64::NAN, 1.0]];
-        s.shapes[1].nodes_um = vec![[3.0, 4.0]];
-        let row = SnapshotRow::from_series("one node", &s, 10.0, &Times::Even(3));
-        let one = SnapshotStrip::new("single", vec![row.clone()]);
-        assert!(to_svg(&one).is_ok());
-        assert!(to_png(&one).is_ok());
-        let mut bad = row;
-        bad.channel_height_um = f64::NAN;
-        assert!(to_svg(&SnapshotStrip::new("bad", vec![bad])).is_err());
-    }
-}
+mod tests;
