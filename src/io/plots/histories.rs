@@ -198,6 +198,40 @@ pub fn history_figure(
     }
 }
 
+/// One `quantity` in several titled panels (e.g. the paper's figure 6: a
+/// panel per bending constant, a line per swelling ratio), `columns` panels
+/// a row. Lines of one label share a colour in every panel, so a legend
+/// entry such as `s* = 0.481` means the same in each.
+pub fn panels_figure(
+    title: &str,
+    panels: &[(&str, &[HistoryCase<'_>])],
+    quantity: Quantity,
+    window_ms: Option<(f64, f64)>,
+    columns: usize,
+) -> LineFigure {
+    let columns = columns.max(1);
+    LineFigure {
+        title: title.to_string(),
+        panels: panels
+            .iter()
+            .map(|(t, cases)| Panel {
+                title: t.to_string(),
+                ..Panel::from_cases(quantity, cases, window_ms)
+            })
+            .collect(),
+        columns,
+        panel_px: (
+            if columns == 1 {
+                900
+            } else {
+                1100 / columns as u32
+            }
+            .max(300),
+            330,
+        ),
+    }
+}
+
 const TITLE_H: u32 = 32;
 const LEGEND_FONT: f64 = 14.0;
 

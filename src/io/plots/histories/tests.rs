@@ -117,3 +117,47 @@ fn odd_data_never_panics() {
     tiny.panel_px = (10, 10);
     assert!(to_png(&tiny).is_err());
 }
+
+#[test]
+fn panels_share_colours_by_label() {
+    let (a, b, c) = (
+        series(100, 0.1, 0.0),
+        series(100, 0.1, 1.0),
+        series(50, 0.2, 2.0),
+    );
+    let left = [
+        HistoryCase {
+            label: "s* = 0.481",
+            series: &a,
+        },
+        HistoryCase {
+            label: "s* = 0.9",
+            series: &b,
+        },
+    ];
+    let right = [HistoryCase {
+        label: "s* = 0.9",
+        series: &c,
+    }];
+    let f = panels_figure(
+        "two panels",
+        &[("10 k_b", &left), ("100 k_b", &right)],
+        Quantity::Angle,
+        None,
+        2,
+    );
+    assert_eq!(
+        f.labels(),
+        vec!["s* = 0.481".to_string(), "s* = 0.9".to_string()]
+    );
+    assert_eq!(f.size().0, 2 * 550);
+    let svg = to_svg(&f).unwrap();
+    assert!(svg.contains("10 k_b") && svg.contains("100 k_b"));
+    // s* = 0.9's colour (palette 1) in both panels and the legend.
+    let orange = "#FF7F0E";
+    assert!(
+        svg.matches(orange).count() >= 3,
+        "{}",
+        svg.matches(orange).count()
+    );
+}
