@@ -260,6 +260,20 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
         .unwrap_or(c.run_ms)
 }
 
+/// The wall time of all `reproduce` calls on `out` (kept in
+/// `out/wall_seconds.txt`), this one's `wall` added, unless it only
+/// reported.
+fn accumulate_wall(out: &Path, wall: f64) -> f64 {
+    let path = out.join("wall_seconds.txt");
+    let before: f64 = std::fs::read_to_string(&path)
+        .ok()
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or(0.0);
+    let total = before + wall;
+    let _ = atomic_write(&path, format!("{total:.1}\n").as_bytes());
+    total
+}
+
 /// Run the request; returns the exit code.
 pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
     if !(1..=3).contains(&req.levels) {
@@ -302,7 +316,7 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
         );
         return Ok(0);
     }
-    for d in ["inputs", "logs", "runs"] {
+    for d in ["inputs", "logs", "runs", "figures"] {
         std::fs::create_dir_all(req.out.join(d))
             .with_context(|| format!("cannot create {}", req.out.display()))?;
     }
@@ -376,7 +390,11 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
         })
         .collect();
     let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let written = write_outputs(&req.out, &results, wall, &command)?;
+    let total_wall = accumulate_wall(&req.out, if req.report_only { 0.0 } else { wall });
+    let mut written = write_outputs(&req.out, &results, total_wall, &command)?;
+    written.extend(crate::reproduce::report::write(
+        &req.out, &cases, &results, total_wall, &command,
+    )?);
     for p in written {
         log!("  wrote {}", p.display());
     }

@@ -11,6 +11,9 @@ use std::collections::BTreeMap;
 /// window), or 1.2 periods where the oscillation is slower, at most half
 /// the run.
 const END_WINDOW_MS: f64 = 5.0;
+/// A run shorter than this cannot show a settled state (ms): the end
+/// window must be a full one, after as long again.
+const MIN_SETTLED_RUN_MS: f64 = 2.0 * END_WINDOW_MS;
 /// Settled: the height moves less than this over the end window (um); the
 /// section-3.1 tables' criterion (output noise is 1e-6 um).
 const SETTLED_HEIGHT_UM: f64 = 0.01;
@@ -100,9 +103,20 @@ pub fn classify(s: &BodySeries, ctx: &ClassifyContext) -> Classification {
             "fewer than 3 output rows".to_string(),
         )
     } else {
-        match s.kind {
+        let r = match s.kind {
             BodyKind::Cell => cell(s, ctx, &mut m),
             BodyKind::Particle => particle(s, ctx, &mut m),
+        };
+        let span = s.end_ms() - s.time_ms[0];
+        if span < MIN_SETTLED_RUN_MS {
+            // The numbers stay; no regime can be told from so short a run.
+            (
+                Outcome::Unsettled,
+                false,
+                format!("run too short to judge ({span:.1} ms < {MIN_SETTLED_RUN_MS} ms)"),
+            )
+        } else {
+            r
         }
     };
     let incomplete = !matches!(ctx.health.status.as_str(), "completed" | "unknown");

@@ -213,3 +213,12 @@ fn an_unfinished_run_is_incomplete_and_a_wall_contact_is_flagged() {
     let empty = BodySeries::new("cell0");
     assert_eq!(classify(&empty, &ctx(false)).outcome, Outcome::Incomplete);
 }
+
+#[test]
+fn a_run_too_short_to_show_a_settled_state_is_unsettled() {
+    // Steady from the start, but only 5 ms long.
+    let s = series("particle0", 5.0, |_| 5.0, |_| 30.0, |_| 0.0);
+    let c = classify(&s, &ctx(true));
+    assert_eq!(c.outcome, Outcome::Unsettled, "{c:?}");
+    assert!(c.description.contains("too short"));
+}

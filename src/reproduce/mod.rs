@@ -4,4 +4,5 @@
 
 pub mod cases;
 pub mod outputs;
+pub mod report;
 pub mod verdict;
