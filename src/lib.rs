@@ -15,6 +15,7 @@
 //! * [`simulation`] (the time loop), [`io`] (output files), [`rest_ib`] (the
 //!   resting shape by deflation in the fluid), [`presets`] (the paper's
 //!   cases);
+//! * [`sweep`] (parameter sweeps: specs, points, Slurm, tables);
 //! * [`cli`] (subcommands, exit codes), then the binary.
 
 pub mod cli;
@@ -32,5 +33,6 @@ pub mod rest_ib;
 pub mod rigid;
 pub mod setup;
 pub mod simulation;
+pub mod sweep;
 #[cfg(test)]
 mod testutil;

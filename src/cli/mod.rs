@@ -1,6 +1,7 @@
-//! The command line: `run`, `presets`, `bench`, ... Exit codes: 0 done,
-//! 2 bad input (nothing was run), 3 the run diverged (outputs kept),
-//! 130 interrupted (outputs kept), 1 any other failure.
+//! The command line: `run`, `sweep`, `presets`, `bench`, ... Exit codes: 0
+//! done, 2 bad input (nothing was run), 3 the run diverged (outputs kept),
+//! 130 / 143 interrupted by SIGINT / SIGTERM (outputs kept), 1 any other
+//! failure (for `sweep`: a point failed or diverged).
 
 use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
@@ -37,6 +38,8 @@ macro_rules! log {
 mod couplings;
 mod resume;
 mod run;
+mod sweep;
+mod sweep_out;
 use couplings::bench_couplings;
 
 /// rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.
@@ -76,6 +79,9 @@ enum Command {
         #[arg(long, value_name = "DIR", conflicts_with_all = ["config", "preset", "out", "check", "force"])]
         resume: Option<PathBuf>,
     },
+    /// Run a parameter sweep: the points of SPEC.toml, each a run in
+    /// OUT/points/<name>/ (resumable: a rerun runs only what is missing).
+    Sweep(sweep::SweepArgs),
     /// List the built-in cases.
     Presets {
         /// Print this preset's full config instead.
@@ -194,6 +200,7 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             resume,
             command_line,
         }),
+        Command::Sweep(args) => sweep::sweep(args, command_line),
         Command::Presets { name } => {
             match name {
                 Some(n) => {

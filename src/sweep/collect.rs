@@ -1,0 +1,1 @@
+//! `rbcflow sweep --collect`: the points' classifications as one table.

@@ -1,0 +1,1 @@
+//! `rbcflow sweep --slurm`: the sweep as a Slurm array job script.
