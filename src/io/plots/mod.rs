@@ -49,3 +49,4 @@ impl Format {
 pub fn path_for(stem: &Path, format: Format) -> PathBuf {
     stem.with_extension(format.extension())
 }
+pub mod regime_map;
