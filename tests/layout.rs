@@ -61,6 +61,18 @@ const ALLOWED: &[(&str, &[&str])] = &[
             "presets",
         ],
     ),
+    (
+        "sweep",
+        &[
+            "config",
+            "membrane",
+            "coupling",
+            "setup",
+            "simulation",
+            "io",
+            "presets",
+        ],
+    ),
 ];
 
 fn src() -> PathBuf {

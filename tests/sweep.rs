@@ -257,6 +257,7 @@ fn a_bad_key_exits_2_naming_it_before_anything_runs() {
             stderr(&r)
         );
         assert!(!out.join("points").exists(), "nothing ran");
+        assert!(!out.join("points.json").exists(), "nothing written");
     }
     // A bad spec key too.
     std::fs::write(d.path().join("bad.toml"), "[sweep]\nname = \"t\"\nbase = \"couette\"\ncombine = \"zap\"\n[axes]\n\"time.end_ms\" = [1]\n").unwrap();

@@ -87,10 +87,10 @@ pub fn sweep(args: SweepArgs, command_line: Vec<String>) -> Result<i32> {
     if args.slurm {
         return super::sweep_out::slurm(&args, &spec, &base, &points, &layout);
     }
-    PointsFile::of(&spec, &points)
-        .write_checked(&layout)
-        .map_err(sweep_err)?;
     if let Some(id) = args.task {
+        PointsFile::of(&spec, &points)
+            .write_checked(&layout)
+            .map_err(sweep_err)?;
         return task(&spec, &base, &points, &layout, id, command_line);
     }
     local(&spec, &base, &points, &layout, args.jobs)
