@@ -253,6 +253,9 @@ fn local(
             .1
             .wall_seconds;
     }
+    PointsFile::of(spec, points)
+        .write_checked(layout)
+        .map_err(sweep_err)?;
     let done = found
         .iter()
         .filter(|s| **s == PointState::Completed)
