@@ -227,3 +227,62 @@ pub fn escape(s: &str) -> String {
         .replace('>', "&gt;")
         .replace('"', "&quot;")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn points_not_run_are_missing_rows_and_the_map_draws() {
+        let spec = SweepSpec::parse(
+            "[sweep]\nname = \"t\"\nbase = \"couette\"\n[axes]\n\"a.x\" = [0.1, 10]\n\
+             \"a.y\" = [\"p\", \"q\"]\n\"a.z\" = [true]\n",
+        )
+        .unwrap();
+        let points = spec.points().unwrap();
+        let d = tempfile::tempdir().unwrap();
+        let t = collect(&spec, &points, &Layout::new(d.path()));
+        assert_eq!(t.rows.len(), 4);
+        assert!(
+            t.rows
+                .iter()
+                .all(|r| r.status == "missing" && r.map_label() == "missing")
+        );
+        let csv = t.csv();
+        let mut lines = csv.lines();
+        assert_eq!(
+            lines.next().unwrap(),
+            "index,name,a.x,a.y,a.z,body,status,wall_seconds,outcome,settled,\
+             area_drift_percent,min_wall_gap_um"
+        );
+        assert_eq!(
+            lines.next().unwrap(),
+            "0,\"x=0.1,y=p,z=true\",0.1,p,true,,missing,,,,,"
+        );
+        let j = t.json();
+        assert_eq!(j["rows"][3]["a.y"], "q");
+        assert!(j["rows"][3]["outcome"].is_null());
+        assert!(t.html().contains("<td>x=10,y=q,z=true</td>"));
+        use crate::io::plots::{Format, regime_map};
+        let axis = |k: usize| regime_map::MapAxis {
+            label: spec.axes[k].key.clone(),
+            values: spec.axes[k].values.clone(),
+        };
+        let pts: Vec<regime_map::MapPoint> = t
+            .rows
+            .iter()
+            .map(|r| regime_map::MapPoint {
+                x: r.values[0].clone(),
+                y: Some(r.values[1].clone()),
+                label: r.map_label(),
+            })
+            .collect();
+        let stem = d.path().join("map");
+        let svg =
+            regime_map::draw(&stem, "t", &axis(0), Some(&axis(1)), &pts, Format::Svg).unwrap();
+        let text = std::fs::read_to_string(svg).unwrap();
+        assert!(text.contains("<svg") && text.contains("missing"));
+        let png = regime_map::draw(&stem, "t", &axis(0), None, &pts, Format::Png).unwrap();
+        assert!(std::fs::read(png).unwrap().starts_with(b"\x89PNG"));
+    }
+}
