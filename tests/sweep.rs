@@ -295,3 +295,42 @@ fn a_failing_point_does_not_stop_the_others() {
     assert_eq!(st[1]["result"], "failed");
     assert_eq!(st[1]["exit_code"], 2);
 }
+
+#[test]
+fn slurm_writes_the_array_script_and_a_missing_sbatch_is_named() {
+    let d = tempfile::tempdir().unwrap();
+    let s = spec(d.path(), 0.05, "cell.0.bending_multiple");
+    let out = d.path().join("out");
+    let o = out.to_str().unwrap();
+    let r = rbcflow(&["sweep", &s, "--out", o, "--slurm", "--max-concurrent", "2"]);
+    assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+    let script = std::fs::read_to_string(out.join("sweep.sbatch")).unwrap();
+    for line in [
+        "#SBATCH --array=0-3%2\n",
+        "#SBATCH --cpus-per-task=1\n",
+        "#SBATCH --signal=B:TERM@120\n",
+        "#SBATCH --requeue\n",
+    ] {
+        assert!(script.contains(line), "{line}: {script}");
+    }
+    assert!(
+        script.contains(&format!("--out '{o}' --task \"$SLURM_ARRAY_TASK_ID\"")),
+        "{script}"
+    );
+    assert!(script.contains("\nexec '/"), "{script}");
+    assert!(out.join("slurm").is_dir() && out.join("points.json").exists());
+    let r = bin()
+        .args(["sweep", &s, "--out", o, "--slurm", "--submit"])
+        .env("PATH", d.path())
+        .output()
+        .unwrap();
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains("`sbatch` is not on PATH"),
+        "{}",
+        stderr(&r)
+    );
+    let r = rbcflow(&["sweep", &s, "--out", o, "--slurm", "--time-per-run", "1:00"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(stderr(&r).contains("--time-per-run"), "{}", stderr(&r));
+}
