@@ -29,7 +29,8 @@ pub struct SweepArgs {
     /// Points run at once (child processes, one thread each).
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
-    /// List the points with their cost estimates, run nothing.
+    /// List the points with their cost estimates (steps, wall time on one
+    /// thread, planned memory), run nothing.
     #[arg(long, conflicts_with_all = ["task", "collect", "slurm"])]
     pub dry_run: bool,
     /// Run point ID (0-based, as `--dry-run` lists them) in this process.
@@ -102,12 +103,13 @@ fn dry_run(spec: &SweepSpec, base: &str, points: &[Point]) -> Result<i32> {
     for p in points {
         let (_, cost) = check_point(spec, base, p).map_err(sweep_err)?;
         outln!(
-            "{:>5}  {}  [{}]  {:.0} steps  ~{}",
+            "{:>5}  {}  [{}]  {:.0} steps  ~{}  ~{:.0} MB",
             p.index,
             p.name,
             p.overrides().join(" "),
             cost.steps,
-            hms(cost.wall_seconds)
+            hms(cost.wall_seconds),
+            cost.bytes / 1e6
         );
         steps += cost.steps;
         wall += cost.wall_seconds;
