@@ -9,7 +9,7 @@ use super::CliError;
 use super::run::{RunRequest, run as run_one};
 use crate::io::{OutputDir, atomic_write, ensure_dir, write_json};
 use crate::sweep::{
-    Layout, Point, PointState, PointsFile, SweepError, SweepSpec, check_point, hms, point_state,
+    Layout, Point, PointState, PointsFile, SweepError, SweepSpec, check_points, hms, point_state,
 };
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -100,8 +100,9 @@ pub fn sweep(args: SweepArgs, command_line: Vec<String>) -> Result<i32> {
 /// `--dry-run`: every point checked and listed with its estimate.
 fn dry_run(spec: &SweepSpec, base: &str, points: &[Point]) -> Result<i32> {
     let (mut steps, mut wall, mut most) = (0.0, 0.0, 0.0f64);
-    for p in points {
-        let (_, cost) = check_point(spec, base, p).map_err(sweep_err)?;
+    let all: Vec<&Point> = points.iter().collect();
+    let costs = check_points(spec, base, &all).map_err(sweep_err)?;
+    for (p, cost) in points.iter().zip(costs) {
         outln!(
             "{:>5}  {}  [{}]  {:.0} steps  ~{}  ~{:.0} MB",
             p.index,
@@ -241,7 +242,6 @@ fn local(
         .map(|p| point_state(&layout.point_dir(&p.name)))
         .collect();
     // Check every point that will run before any runs (exit 2 naming the key).
-    let mut wall = 0.0;
     log!(
         "sweep {}: checking the points (each built as `run --check` does)",
         spec.name
@@ -249,12 +249,12 @@ fn local(
     let todo: Vec<usize> = (0..points.len())
         .filter(|&i| matches!(found[i], PointState::Fresh | PointState::Resume))
         .collect();
-    for &i in &todo {
-        wall += check_point(spec, base, &points[i])
-            .map_err(sweep_err)?
-            .1
-            .wall_seconds;
-    }
+    let to_check: Vec<&Point> = todo.iter().map(|&i| &points[i]).collect();
+    let wall: f64 = check_points(spec, base, &to_check)
+        .map_err(sweep_err)?
+        .iter()
+        .map(|c| c.wall_seconds)
+        .sum();
     PointsFile::of(spec, points)
         .write_checked(layout)
         .map_err(sweep_err)?;

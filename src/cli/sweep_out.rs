@@ -9,7 +9,7 @@ use crate::io::plots::regime_map::{self, MapAxis, MapPoint};
 use crate::io::{atomic_write, ensure_dir, write_json};
 use crate::sweep::collect::{Table, escape};
 use crate::sweep::slurm::{self, SlurmJob};
-use crate::sweep::{Layout, Point, PointsFile, SweepSpec, check_point, hms};
+use crate::sweep::{Layout, Point, PointsFile, SweepSpec, check_points, hms};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 
@@ -157,8 +157,8 @@ pub(super) fn slurm(
         return Err(CliError::Input("`--max-concurrent` must be at least 1".into()).into());
     }
     let (mut wall, mut bytes) = (0.0f64, 0.0f64);
-    for p in points {
-        let (_, cost) = check_point(spec, base, p).map_err(sweep_err)?;
+    let all: Vec<&Point> = points.iter().collect();
+    for cost in check_points(spec, base, &all).map_err(sweep_err)? {
         wall = wall.max(cost.wall_seconds);
         bytes = bytes.max(cost.bytes);
     }

@@ -280,3 +280,19 @@ pub fn hms(seconds: f64) -> String {
     let s = seconds.max(0.0).round() as u64;
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
+
+/// [`check_point`] for each of `points`, in parallel (rayon's pool: the
+/// check builds each point, about a second for a cell); the costs in the
+/// order given, or the error of the first point (in that order) that fails.
+pub fn check_points(
+    spec: &SweepSpec,
+    base_text: &str,
+    points: &[&Point],
+) -> Result<Vec<PointCost>, SweepError> {
+    use rayon::prelude::*;
+    let results: Vec<Result<PointCost, SweepError>> = points
+        .par_iter()
+        .map(|p| check_point(spec, base_text, p).map(|(_, c)| c))
+        .collect();
+    results.into_iter().collect()
+}
