@@ -52,6 +52,7 @@ pub fn path_for(stem: &Path, format: Format) -> PathBuf {
 
 pub mod common;
 pub mod histories;
+pub mod regime_map;
 pub mod snapshots;
 
 pub use common::{Plot, PlotError, to_png, to_svg, write_plot};
