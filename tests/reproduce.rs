@@ -56,7 +56,10 @@ fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
     let md = std::fs::read_to_string(out.join("tables.md")).unwrap();
     assert!(md.contains("### Cell on the centreline") && md.contains("rbc-wide-s0.9-kb100"));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.matches("<svg").count() >= 7, "a figure per group at least");
+    assert!(
+        html.matches("<svg").count() >= 7,
+        "a figure per group at least"
+    );
     for c in cases {
         assert!(html.contains(c["name"].as_str().unwrap()));
     }

@@ -1,5 +1,5 @@
-//! Child runs of this binary, N at a time: what `reproduce` (and sweeps)
-//! use to run cases in parallel on one machine. Each job is a separate
+//! Child runs of this binary, N at a time: what `reproduce` and `sweep` use
+//! to run cases in parallel on one machine. Each job is a separate
 //! `rbcflow` process (its own signals, checkpoints, outputs); SIGINT and
 //! SIGTERM to this process are forwarded to the children, which checkpoint
 //! and stop, and the runner returns the signal's exit code.
@@ -15,11 +15,11 @@ use std::time::{Duration, Instant};
 /// One child run.
 #[derive(Debug, Clone)]
 pub(super) struct Job {
-    /// Shown in progress lines.
-    pub label: String,
+    /// The caller's index of the job (a point, a planned run).
+    pub id: usize,
     /// Arguments after the binary (`run ...`).
     pub args: Vec<String>,
-    /// The child's stdout and stderr are appended here.
+    /// The child's stderr (its log) is appended here; stdout is dropped.
     pub log: PathBuf,
 }
 
@@ -28,19 +28,30 @@ pub(super) struct Job {
 pub(super) struct JobResult {
     /// The job.
     pub job: Job,
-    /// Exit code (`None`: killed by a signal it did not handle).
-    pub code: Option<i32>,
+    /// Exit code (128 + the signal when a signal it did not handle killed it).
+    pub code: i32,
     /// Wall time (s).
     pub wall_s: f64,
 }
 
-/// Run `jobs`, at most `parallel` at a time; `on_done` sees each result and
-/// may return more jobs (queued at the front). Returns the results and, when
-/// interrupted, the exit code to leave with (130 SIGINT, 143 SIGTERM).
+/// The exit code of a finished child (128 + the signal when killed by one).
+fn code_of(status: std::process::ExitStatus) -> i32 {
+    use std::os::unix::process::ExitStatusExt;
+    status
+        .code()
+        .or_else(|| status.signal().map(|s| 128 + s))
+        .unwrap_or(1)
+}
+
+/// Run `jobs`, at most `parallel` at a time. `on_start` sees each job as it
+/// starts; `on_done` sees each result and may return more jobs (queued at
+/// the front). Returns the results and, when interrupted, the exit code to
+/// leave with (130 SIGINT, 143 SIGTERM); queued jobs are then not started.
 pub(super) fn run_jobs(
     jobs: Vec<Job>,
     parallel: usize,
-    mut on_done: impl FnMut(&JobResult) -> Vec<Job>,
+    mut on_start: impl FnMut(&Job),
+    mut on_done: impl FnMut(&JobResult) -> Result<Vec<Job>>,
 ) -> Result<(Vec<JobResult>, Option<i32>)> {
     let exe = std::env::current_exe().context("cannot find this program's path")?;
     let signal = Arc::new(AtomicUsize::new(0));
@@ -58,8 +69,8 @@ pub(super) fn run_jobs(
             forwarded = true;
             queue.clear();
             for (child, _, _) in &running {
-                // SAFETY: kill(2) on a child's pid with a valid signal
-                // number; no memory is touched.
+                // SAFETY: kill(2) on the pid of a child not yet waited for,
+                // with a valid signal number; no memory is touched.
                 unsafe {
                     libc::kill(child.id() as libc::pid_t, sig as libc::c_int);
                 }
@@ -67,6 +78,9 @@ pub(super) fn run_jobs(
         }
         while sig == 0 && running.len() < parallel.max(1) {
             let Some(job) = queue.pop_front() else { break };
+            if let Some(dir) = job.log.parent() {
+                crate::io::ensure_dir(dir)?;
+            }
             let log = std::fs::OpenOptions::new()
                 .create(true)
                 .append(true)
@@ -75,42 +89,37 @@ pub(super) fn run_jobs(
             let child = Command::new(&exe)
                 .args(&job.args)
                 .stdin(Stdio::null())
-                .stdout(log.try_clone()?)
+                .stdout(Stdio::null())
                 .stderr(log)
                 .spawn()
                 .with_context(|| format!("cannot start {}", exe.display()))?;
-            log!("  start {}", job.label);
+            on_start(&job);
             running.push((child, job, Instant::now()));
         }
         if running.is_empty() {
             break;
         }
+        std::thread::sleep(Duration::from_millis(50));
         let mut k = 0;
         while k < running.len() {
-            if let Some(status) = running[k].0.try_wait()? {
-                let (_, job, t0) = running.swap_remove(k);
-                let r = JobResult {
-                    job,
-                    code: status.code(),
-                    wall_s: t0.elapsed().as_secs_f64(),
-                };
-                log!(
-                    "  done  {} (exit {}, {:.0} s)",
-                    r.job.label,
-                    r.code.map_or("signal".to_string(), |c| c.to_string()),
-                    r.wall_s
-                );
-                if !forwarded {
-                    for j in on_done(&r).into_iter().rev() {
-                        queue.push_front(j);
-                    }
-                }
-                results.push(r);
-            } else {
+            let Some(status) = running[k].0.try_wait()? else {
                 k += 1;
+                continue;
+            };
+            let (_, job, t0) = running.swap_remove(k);
+            let r = JobResult {
+                job,
+                code: code_of(status),
+                wall_s: t0.elapsed().as_secs_f64(),
+            };
+            let more = on_done(&r)?;
+            if !forwarded {
+                for j in more.into_iter().rev() {
+                    queue.push_front(j);
+                }
             }
+            results.push(r);
         }
-        std::thread::sleep(Duration::from_millis(100));
     }
     let code = match signal.load(Ordering::Relaxed) {
         0 => None,

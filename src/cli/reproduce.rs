@@ -16,7 +16,6 @@ use crate::reproduce::cases::{PaperCase, WideDrive, paper_cases};
 use crate::reproduce::outputs::{CaseResult, collect_case, write_outputs};
 use crate::simulation::Simulation;
 use anyhow::{Context, Result};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -178,11 +177,12 @@ pub(super) fn run_state(dir: &Path) -> RunState {
 fn job_for(
     req: &ReproduceRequest,
     cases: &[PaperCase],
-    r: &PlannedRun,
+    runs: &[PlannedRun],
+    id: usize,
     end_ms: f64,
 ) -> Result<Option<Job>> {
+    let r = &runs[id];
     let c = &cases[r.case];
-    let label = format!("{} dt/{}", c.name, r.divisor);
     let log = req
         .out
         .join("logs")
@@ -228,7 +228,7 @@ fn job_for(
             .to_vec()
         }
     };
-    Ok(Some(Job { label, args, log }))
+    Ok(Some(Job { id, args, log }))
 }
 
 /// The end a case must reach: its `run_ms`, or `max_ms` once its dt run
@@ -325,9 +325,9 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
     let mut failed: Vec<String> = Vec::new();
     if !req.report_only {
         let mut jobs = Vec::new();
-        for r in &runs {
+        for (i, r) in runs.iter().enumerate() {
             let t = target_of(&cases, &runs, r.case);
-            if let Some(j) = job_for(&req, &cases, r, t)? {
+            if let Some(j) = job_for(&req, &cases, &runs, i, t)? {
                 jobs.push(j);
             }
         }
@@ -338,42 +338,48 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
             jobs.len(),
             req.jobs
         );
-        let by_label: BTreeMap<String, usize> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, r)| (format!("{} dt/{}", cases[r.case].name, r.divisor), i))
-            .collect();
-        let (results, interrupted) = run_jobs(jobs, req.jobs, |res: &JobResult| {
-            let Some(&i) = by_label.get(&res.job.label) else {
-                return vec![];
-            };
-            if res.code != Some(0) {
-                return vec![];
-            }
-            // A finished run may raise its case's target (dt run unsettled)
-            // or have been started before the target rose: bring every run
-            // of the case to the target.
-            let k = runs[i].case;
-            let t = target_of(&cases, &runs, k);
-            runs.iter()
-                .filter(|r| r.case == k)
-                .filter(|r| {
-                    matches!(
-                        run_state(&r.dir),
-                        RunState::Resumable {
-                            completed: true,
-                            ..
-                        }
-                    )
-                })
-                .filter_map(|r| job_for(&req, &cases, r, t).ok().flatten())
-                .collect()
-        })?;
+        let label = |i: usize| format!("{} dt/{}", cases[runs[i].case].name, runs[i].divisor);
+        let (results, interrupted) = run_jobs(
+            jobs,
+            req.jobs,
+            |j| log!("  start {}", label(j.id)),
+            |res: &JobResult| {
+                log!(
+                    "  done  {} (exit {}, {:.0} s)",
+                    label(res.job.id),
+                    res.code,
+                    res.wall_s
+                );
+                if res.code != 0 {
+                    return Ok(vec![]);
+                }
+                // A finished run may raise its case's target (dt run
+                // unsettled) or have been started before the target rose:
+                // bring every finished run of the case to the target.
+                let k = runs[res.job.id].case;
+                let t = target_of(&cases, &runs, k);
+                let mut more = Vec::new();
+                for (i, r) in runs.iter().enumerate() {
+                    if r.case == k
+                        && matches!(
+                            run_state(&r.dir),
+                            RunState::Resumable {
+                                completed: true,
+                                ..
+                            }
+                        )
+                    {
+                        more.extend(job_for(&req, &cases, &runs, i, t)?);
+                    }
+                }
+                Ok(more)
+            },
+        )?;
         code = interrupted;
         failed = results
             .iter()
-            .filter(|r| r.code != Some(0))
-            .map(|r| format!("{} (exit {:?})", r.job.label, r.code))
+            .filter(|r| r.code != 0)
+            .map(|r| format!("{} (exit {})", label(r.job.id), r.code))
             .collect();
     }
     let wall = started.elapsed().as_secs_f64();

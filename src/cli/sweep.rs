@@ -6,17 +6,14 @@
 //! folder, so that running the sweep again finishes only what is missing.
 
 use super::CliError;
+use super::jobs::{Job, run_jobs};
 use super::run::{RunRequest, run as run_one};
 use crate::io::{OutputDir, atomic_write, ensure_dir, write_json};
 use crate::sweep::{
     Layout, Point, PointState, PointsFile, SweepError, SweepSpec, check_points, hms, point_state,
 };
-use anyhow::{Context, Result};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use anyhow::Result;
+use std::path::PathBuf;
 
 /// `rbcflow sweep`'s arguments.
 #[derive(clap::Args, Debug)]
@@ -202,22 +199,6 @@ struct PointResult {
     wall_seconds: Option<f64>,
 }
 
-/// A running child.
-struct Running {
-    child: Child,
-    point: usize,
-    start: Instant,
-}
-
-/// The exit code of a finished child (128 + the signal when killed by one).
-fn code_of(status: std::process::ExitStatus) -> i32 {
-    use std::os::unix::process::ExitStatusExt;
-    status
-        .code()
-        .or_else(|| status.signal().map(|s| 128 + s))
-        .unwrap_or(1)
-}
-
 /// Run the points that are not complete, `jobs` at once.
 fn local(
     spec: &SweepSpec,
@@ -297,63 +278,26 @@ fn local(
             log!("point {}/{n} {}: {}", p.index, p.name, state_word(s));
         }
     }
-    let stop = Arc::new(AtomicBool::new(false));
-    let term = Arc::new(AtomicBool::new(false));
-    for (signal, flag) in [
-        (signal_hook::consts::SIGINT, &stop),
-        (signal_hook::consts::SIGTERM, &stop),
-        (signal_hook::consts::SIGTERM, &term),
-    ] {
-        signal_hook::flag::register(signal, Arc::clone(flag))
-            .map_err(|e| anyhow::anyhow!("cannot install the signal handlers: {e}"))?;
-    }
-    let exe = std::env::current_exe().context("cannot find this binary to run the points")?;
-    let mut queue = todo.into_iter();
-    let mut running: Vec<Running> = Vec::new();
-    let mut forwarded = false;
-    loop {
-        let stopping = stop.load(Ordering::SeqCst);
-        if stopping && !forwarded {
-            forwarded = true;
-            let sig = if term.load(Ordering::SeqCst) {
-                libc::SIGTERM
-            } else {
-                libc::SIGINT
-            };
-            log!("sweep: stopping; the running points checkpoint and stop");
-            for r in &running {
-                // SAFETY: kill(2) on the pid of a child not yet waited for.
-                unsafe {
-                    libc::kill(r.child.id() as libc::pid_t, sig);
-                }
-            }
-        }
-        while !stopping && running.len() < jobs {
-            let Some(i) = queue.next() else { break };
-            let p = &points[i];
-            let child = spawn_point(&exe, spec, base, p, layout, found[i])?;
-            log!("point {}/{n} {}: {}", p.index, p.name, state_word(found[i]));
-            running.push(Running {
-                child,
-                point: i,
-                start: Instant::now(),
-            });
-        }
-        if running.is_empty() {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-        let mut k = 0;
-        while k < running.len() {
-            let Some(status) = running[k].child.try_wait()? else {
-                k += 1;
-                continue;
-            };
-            let r = running.swap_remove(k);
-            let code = code_of(status);
-            let secs = r.start.elapsed().as_secs_f64();
-            let p = &points[r.point];
-            let res = &mut results[r.point];
+    let jobs_list = todo
+        .into_iter()
+        .map(|i| point_job(spec, base, &points[i], layout, found[i]))
+        .collect::<Result<Vec<_>>>()?;
+    let (_, interrupted) = run_jobs(
+        jobs_list,
+        jobs,
+        |j| {
+            let p = &points[j.id];
+            log!(
+                "point {}/{n} {}: {}",
+                p.index,
+                p.name,
+                state_word(found[j.id])
+            );
+        },
+        |r| {
+            let (code, secs) = (r.code, r.wall_s);
+            let p = &points[r.job.id];
+            let res = &mut results[r.job.id];
             res.exit_code = Some(code);
             res.wall_seconds = Some(secs);
             res.result = match code {
@@ -372,7 +316,11 @@ fn local(
             };
             log!("point {}/{n} {}: {note}", p.index, p.name);
             write_json(&layout.status_json(), &results)?;
-        }
+            Ok(vec![])
+        },
+    )?;
+    if interrupted.is_some() {
+        log!("sweep: stopped; the running points checkpointed (rerun the same command to finish)");
     }
     write_json(&layout.status_json(), &results)?;
     let count = |w: &str| results.iter().filter(|r| r.result == w).count();
@@ -386,12 +334,8 @@ fn local(
         count("interrupted"),
         count("pending")
     );
-    Ok(if stop.load(Ordering::SeqCst) {
-        if term.load(Ordering::SeqCst) {
-            143
-        } else {
-            130
-        }
+    Ok(if let Some(code) = interrupted {
+        code
     } else if count("failed") + count("interrupted") > 0 {
         1
     } else {
@@ -399,42 +343,34 @@ fn local(
     })
 }
 
-/// Start one point: `run CONFIG --out DIR --threads 1 --force` (fresh) or
-/// `run --resume DIR --threads 1`, its log appended to `OUT/logs/<name>.log`.
-fn spawn_point(
-    exe: &Path,
+/// The job of one point: `run CONFIG --out DIR --threads 1 --force`
+/// (fresh; its config written now) or `run --resume DIR --threads 1`, its
+/// log appended to `OUT/logs/<name>.log`.
+fn point_job(
     spec: &SweepSpec,
     base: &str,
     p: &Point,
     layout: &Layout,
     state: PointState,
-) -> Result<Child> {
-    let dir = layout.point_dir(&p.name);
-    let log_path = layout.log_path(&p.name);
-    ensure_dir(log_path.parent().expect("logs/"))?;
-    let log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&log_path)
-        .with_context(|| format!("cannot open {}", log_path.display()))?;
-    let mut cmd = Command::new(exe);
-    match state {
-        PointState::Resume => {
-            cmd.arg("run").arg("--resume").arg(&dir);
-        }
+) -> Result<Job> {
+    let dir = layout.point_dir(&p.name).to_string_lossy().into_owned();
+    let mut args: Vec<String> = match state {
+        PointState::Resume => vec!["run".into(), "--resume".into(), dir],
         _ => {
             let cfg = write_point_config(spec, base, p, layout)?;
-            cmd.arg("run")
-                .arg(cfg)
-                .arg("--out")
-                .arg(&dir)
-                .arg("--force");
+            vec![
+                "run".into(),
+                cfg.to_string_lossy().into_owned(),
+                "--out".into(),
+                dir,
+                "--force".into(),
+            ]
         }
-    }
-    cmd.args(["--threads", "1"])
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(log);
-    cmd.spawn()
-        .with_context(|| format!("cannot start {}", exe.display()))
+    };
+    args.extend(["--threads".to_string(), "1".to_string()]);
+    Ok(Job {
+        id: p.index,
+        args,
+        log: layout.log_path(&p.name),
+    })
 }
