@@ -62,6 +62,10 @@ const ALLOWED: &[(&str, &[&str])] = &[
         ],
     ),
     (
+        "reproduce",
+        &["config", "diagnostics", "io", "presets", "rigid", "setup"],
+    ),
+    (
         "sweep",
         &[
             "config",
