@@ -13,25 +13,6 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rbcflow"))
 }
 
-/// A cell in a small channel, long enough to be interrupted.
-const LONG_CELL: &str = r#"
-[case]
-name = "durable"
-[channel]
-length_um = 25.0
-height_um = 10.0
-cells_per_um = 3.2
-[fluid]
-max_velocity_m_s = 0.075
-[time]
-end_ms = 100.0
-output_every_ms = 0.01
-[[cell]]
-center_um = [5.0, 5.0]
-angle_deg = 45.0
-bending_multiple = 100.0
-"#;
-
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -67,7 +48,11 @@ fn summary(dir: &Path) -> serde_json::Value {
 /// Start a long run, wait for a few history rows, send `signal`, wait.
 fn interrupted_run(signal: &str) -> (tempfile::TempDir, Option<i32>) {
     let d = tempfile::tempdir().unwrap();
-    let cfg = write(d.path(), "c.toml", LONG_CELL);
+    let cfg = write(
+        d.path(),
+        "c.toml",
+        &common::small_cell_case("durable", 100.0),
+    );
     let out = d.path().join("out");
     let child = common::spawn_run(&cfg, &out);
     common::wait_until(Duration::from_millis(50), || {
@@ -336,7 +321,11 @@ fn mutated_configs_exit_0_or_2() {
 #[test]
 fn stiff_cells_are_refused_for_the_automatic_explicit_dt() {
     let d = tempfile::tempdir().unwrap();
-    let cfg = write(d.path(), "c.toml", LONG_CELL);
+    let cfg = write(
+        d.path(),
+        "c.toml",
+        &common::small_cell_case("durable", 100.0),
+    );
     let out = d.path().join("out");
     let o = run(&[
         "run",
@@ -377,7 +366,11 @@ fn stiff_cells_are_refused_for_the_automatic_explicit_dt() {
 #[test]
 fn a_resolved_config_at_safety_one_reruns_as_is() {
     let d = tempfile::tempdir().unwrap();
-    let cfg = write(d.path(), "c.toml", LONG_CELL);
+    let cfg = write(
+        d.path(),
+        "c.toml",
+        &common::small_cell_case("durable", 100.0),
+    );
     let (a, b) = (d.path().join("a"), d.path().join("b"));
     let o = run(&[
         "run",

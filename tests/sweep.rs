@@ -3,6 +3,7 @@
 //! only what is missing; `--task` runs one point; a bad key exits 2 naming
 //! it; a failing point does not stop the others.
 
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -19,30 +20,14 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// The small channel of `tests/restart.rs` with one cell: well under a
-/// second a point.
-const BASE: &str = r#"
-[case]
-name = "sweep-test"
-[channel]
-length_um = 25.0
-height_um = 10.0
-cells_per_um = 3.2
-[fluid]
-max_velocity_m_s = 0.075
-[time]
-end_ms = 0.1
-output_every_ms = 0.01
-[[cell]]
-center_um = [5.0, 5.0]
-angle_deg = 45.0
-bending_multiple = 100.0
-"#;
-
 /// A spec of 2 x 2 points ending at `end_ms`, with `axis2` as the second
 /// axis's key; returns its path.
 fn spec(dir: &Path, end_ms: f64, axis2: &str) -> String {
-    std::fs::write(dir.join("base.toml"), BASE).unwrap();
+    std::fs::write(
+        dir.join("base.toml"),
+        common::small_cell_case("sweep-test", 0.1),
+    )
+    .unwrap();
     let text = format!(
         r#"
 [sweep]

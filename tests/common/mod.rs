@@ -1,5 +1,9 @@
-//! Helpers shared by the test files that interrupt runs of the binary
-//! (`durable.rs`, `restart.rs`): start a run, wait for its outputs, signal it.
+//! Helpers shared by the test files that run the binary (`durable.rs`,
+//! `restart.rs`, `sweep.rs`): start a run, wait for its outputs, signal it;
+//! the small cell case they run.
+
+// Each test file that includes this module uses a part of it.
+#![allow(dead_code)]
 
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -47,4 +51,29 @@ pub fn signal_and_wait(mut child: Child, signal: &str) -> Option<i32> {
         .unwrap();
     assert!(status.success());
     child.wait().unwrap().code()
+}
+
+/// The tests' small case: one 100 k_b cell of s* 0.481 at the centre of a
+/// 25 x 10 um channel at 3.2 cells/um (80 x 32 cells, fast), output every
+/// 0.01 ms, to `end_ms`.
+pub fn small_cell_case(name: &str, end_ms: f64) -> String {
+    format!(
+        r#"
+[case]
+name = "{name}"
+[channel]
+length_um = 25.0
+height_um = 10.0
+cells_per_um = 3.2
+[fluid]
+max_velocity_m_s = 0.075
+[time]
+end_ms = {end_ms}
+output_every_ms = 0.01
+[[cell]]
+center_um = [5.0, 5.0]
+angle_deg = 45.0
+bending_multiple = 100.0
+"#
+    )
 }
