@@ -32,6 +32,9 @@ pub struct Health {
     pub min_wall_gap_um: Option<f64>,
     /// `relative_divergence` of the final field.
     pub relative_divergence: Option<f64>,
+    /// The body came within 2h of a wall (wall forces decide there); set
+    /// by [`classify`] from `min_wall_gap_um` and the grid spacing.
+    pub wall_contact: bool,
 }
 
 /// The regime a body ends in.

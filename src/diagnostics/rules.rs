@@ -133,9 +133,11 @@ pub fn classify(s: &BodySeries, ctx: &ClassifyContext) -> Classification {
         (outcome, description)
     };
     let mut description = description;
+    let mut health = ctx.health.clone();
     if let Some(g) = ctx.health.min_wall_gap_um
         && g < 2.0 * ctx.h_um
     {
+        health.wall_contact = true;
         description.push_str(&format!(
             "; came within {g:.2} um of a wall (< 2h = {:.2} um: wall forces decide there)",
             2.0 * ctx.h_um
@@ -146,7 +148,7 @@ pub fn classify(s: &BodySeries, ctx: &ClassifyContext) -> Classification {
         outcome,
         settled,
         metrics: m.0,
-        health: ctx.health.clone(),
+        health,
         description,
     }
 }

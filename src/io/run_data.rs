@@ -112,6 +112,8 @@ impl RunData {
                     .summary
                     .get("relative_divergence")
                     .and_then(|v| v.as_f64()),
+                // Decided by the classification, which knows the rule.
+                wall_contact: false,
             },
         }
     }

@@ -165,7 +165,7 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         Verdict::Disagrees
     };
     let mut reason = format!("{} ({})", outcome.label(), regime.label());
-    let wall = first.classification.description.contains("of a wall (<");
+    let wall = first.classification.health.wall_contact;
     let incomplete = runs
         .iter()
         .any(|r| r.classification.outcome == Outcome::Incomplete);
