@@ -21,7 +21,7 @@ fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("repro");
     let o = out.to_str().unwrap();
-    let r = rbcflow(&[
+    let quick = [
         "reproduce",
         "--quick",
         "--levels",
@@ -30,7 +30,8 @@ fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
         "2",
         "--out",
         o,
-    ]);
+    ];
+    let r = rbcflow(&quick);
     let log = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(0), "{log}");
     let res = results(&out);
@@ -65,16 +66,7 @@ fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
     }
     assert!(out.join("figures").join("cellcentre-history.png").exists());
     // A rerun finds every run finished.
-    let r = rbcflow(&[
-        "reproduce",
-        "--quick",
-        "--levels",
-        "2",
-        "--jobs",
-        "2",
-        "--out",
-        o,
-    ]);
+    let r = rbcflow(&quick);
     let log = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(0), "{log}");
     assert!(log.contains("52 runs, 0 to do"), "{log}");

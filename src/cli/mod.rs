@@ -146,8 +146,8 @@ enum Command {
         quick: bool,
         /// The 20 um channel: "umax" (same u_max, the paper's figure files
         /// say umax075), "gradient" (same pressure gradient) or "both".
-        #[arg(long, default_value = "umax")]
-        wide_drive: String,
+        #[arg(long, value_enum, default_value_t = WideDriveArg::Umax)]
+        wide_drive: WideDriveArg,
         /// List the runs with their estimated cost, run nothing.
         #[arg(long)]
         dry_run: bool,
@@ -183,6 +183,17 @@ enum Command {
         #[arg(long)]
         couplings_ms: Option<f64>,
     },
+}
+
+/// `reproduce --wide-drive`: how the 20 um channel is driven.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum WideDriveArg {
+    /// The same u_max as the 10 um channel.
+    Umax,
+    /// The same pressure gradient.
+    Gradient,
+    /// Both.
+    Both,
 }
 
 /// An error that maps to an exit code.
@@ -289,15 +300,11 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             report_only,
         } => {
             use crate::reproduce::cases::WideDrive;
-            let wide_drive = match wide_drive.as_str() {
-                "umax" => vec![WideDrive::SameMaxVelocity],
-                "gradient" => vec![WideDrive::SamePressureGradient],
-                "both" => vec![WideDrive::SameMaxVelocity, WideDrive::SamePressureGradient],
-                other => {
-                    return Err(CliError::Input(format!(
-                        "`--wide-drive` = {other:?}: allowed \"umax\", \"gradient\" or \"both\""
-                    ))
-                    .into());
+            let wide_drive = match wide_drive {
+                WideDriveArg::Umax => vec![WideDrive::SameMaxVelocity],
+                WideDriveArg::Gradient => vec![WideDrive::SamePressureGradient],
+                WideDriveArg::Both => {
+                    vec![WideDrive::SameMaxVelocity, WideDrive::SamePressureGradient]
                 }
             };
             reproduce::reproduce(reproduce::ReproduceRequest {

@@ -10,8 +10,9 @@
 use super::CliError;
 use super::jobs::{Job, JobResult, run_jobs};
 use crate::config::Config;
+use crate::diagnostics::classify::Outcome;
 use crate::io::atomic_write;
-use crate::io::checkpoint::CHECKPOINT_FILE;
+use crate::io::checkpoint::{CHECKPOINT_FILE, PREVIOUS_FILE};
 use crate::reproduce::cases::{PaperCase, WideDrive, paper_cases};
 use crate::reproduce::outputs::{CaseResult, collect_case, write_outputs};
 use crate::simulation::Simulation;
@@ -154,7 +155,7 @@ pub(super) enum RunState {
 }
 
 pub(super) fn run_state(dir: &Path) -> RunState {
-    if !dir.join(CHECKPOINT_FILE).exists() && !dir.join("checkpoint.prev.bin").exists() {
+    if !dir.join(CHECKPOINT_FILE).exists() && !dir.join(PREVIOUS_FILE).exists() {
         return RunState::Fresh;
     }
     let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
@@ -235,29 +236,27 @@ fn job_for(
 /// has finished unsettled (neither settled nor a recognised oscillation).
 fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     let c = &cases[k];
-    let first = runs.iter().find(|r| r.case == k && r.divisor == 1);
-    if let Some(r) = first
-        && let RunState::Resumable {
-            reached_ms,
-            completed: true,
-        } = run_state(&r.dir)
-        && reached_ms < c.max_ms * (1.0 - 1e-9)
-        && let Ok((_, cl)) = crate::io::run_data::classify_run(&r.dir)
-        && cl
-            .first()
-            .is_some_and(|x| x.outcome == crate::diagnostics::classify::Outcome::Unsettled)
-    {
-        return c.max_ms;
+    let Some(r) = runs.iter().find(|r| r.case == k && r.divisor == 1) else {
+        return c.run_ms;
+    };
+    let RunState::Resumable {
+        reached_ms,
+        completed: true,
+    } = run_state(&r.dir)
+    else {
+        return c.run_ms;
+    };
+    let unsettled = || {
+        crate::io::run_data::classify_run(&r.dir)
+            .ok()
+            .and_then(|(_, cl)| cl.first().map(|x| x.outcome == Outcome::Unsettled))
+            .unwrap_or(false)
+    };
+    if reached_ms < c.max_ms * (1.0 - 1e-9) && unsettled() {
+        c.max_ms
+    } else {
+        reached_ms.max(c.run_ms)
     }
-    first
-        .and_then(|r| match run_state(&r.dir) {
-            RunState::Resumable {
-                reached_ms,
-                completed: true,
-            } => Some(reached_ms.max(c.run_ms)),
-            _ => None,
-        })
-        .unwrap_or(c.run_ms)
 }
 
 /// The wall time of all `reproduce` calls on `out` (kept in
@@ -324,10 +323,13 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
     let mut code = None;
     let mut failed: Vec<String> = Vec::new();
     if !req.report_only {
+        // One target per case (its dt run is read once, not once per level).
+        let targets: Vec<f64> = (0..cases.len())
+            .map(|k| target_of(&cases, &runs, k))
+            .collect();
         let mut jobs = Vec::new();
         for (i, r) in runs.iter().enumerate() {
-            let t = target_of(&cases, &runs, r.case);
-            if let Some(j) = job_for(&req, &cases, &runs, i, t)? {
+            if let Some(j) = job_for(&req, &cases, &runs, i, targets[r.case])? {
                 jobs.push(j);
             }
         }

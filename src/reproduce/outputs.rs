@@ -5,6 +5,7 @@
 use super::cases::PaperCase;
 use super::verdict::{Assessment, LevelRun, assess};
 use crate::diagnostics::classify::Verdict;
+use crate::diagnostics::series::BodySeries;
 use crate::io::run_data::{RunData, classify_run};
 use crate::io::{IoError, atomic_write};
 use serde::Serialize;
@@ -23,6 +24,12 @@ pub struct CaseResult {
     pub levels: Vec<LevelRun>,
     /// Run folders, by level (those found).
     pub dirs: Vec<PathBuf>,
+    /// The first body's series, by level (read once, for the figures).
+    #[serde(skip)]
+    pub series: Vec<BodySeries>,
+    /// Channel height (um) of the runs.
+    #[serde(skip)]
+    pub channel_height_um: f64,
     /// Convergence and verdict.
     pub assessment: Assessment,
     /// Wall time of all its runs (s).
@@ -54,10 +61,18 @@ fn level_run(divisor: u32, dt_ms: f64, dir: &Path) -> Option<(LevelRun, RunData)
 pub fn collect_case(case: &PaperCase, levels: &[(u32, f64, PathBuf)]) -> CaseResult {
     let mut found = Vec::new();
     let mut dirs = Vec::new();
+    let mut series = Vec::new();
+    let mut channel_height_um = case.config.channel.height_um;
     for (d, dt, dir) in levels {
-        if let Some((lr, _)) = level_run(*d, *dt, dir) {
+        // A run with a classification has a first body.
+        if let Some((lr, run)) = level_run(*d, *dt, dir) {
+            channel_height_um = run.channel_height_um();
+            let Some(body) = run.bodies.into_iter().next() else {
+                continue;
+            };
             found.push(lr);
             dirs.push(dir.clone());
+            series.push(body);
         }
     }
     let assessment = assess(case, &found);
@@ -68,6 +83,8 @@ pub fn collect_case(case: &PaperCase, levels: &[(u32, f64, PathBuf)]) -> CaseRes
         wall_s: found.iter().map(|l| l.wall_s).sum(),
         levels: found,
         dirs,
+        series,
+        channel_height_um,
         assessment,
     }
 }

@@ -13,7 +13,6 @@ use crate::io::plots::histories::{HistoryCase, Quantity, history_figure};
 use crate::io::plots::snapshots::{SnapshotRow, SnapshotStrip, Times};
 use crate::io::plots::{Format, Plot, PlotError, write_plot};
 use crate::io::report::{Figure, Report, ReportCase, ReportGroup, write_report};
-use crate::io::run_data::read_run;
 use std::path::{Path, PathBuf};
 
 /// Errors making the report.
@@ -73,7 +72,7 @@ fn figure(
 fn group_figures(
     out: &Path,
     group: Group,
-    cases: &[(&PaperCase, BodySeries, f64)],
+    cases: &[(&PaperCase, &BodySeries, f64)],
     written: &mut Vec<PathBuf>,
 ) -> Result<Vec<Figure>, ReportError> {
     if cases.is_empty() {
@@ -147,23 +146,17 @@ fn level_figure(
     is_particle: bool,
     written: &mut Vec<PathBuf>,
 ) -> Result<Option<Figure>, ReportError> {
-    if r.dirs.len() < 2 {
+    if r.series.len() < 2 {
         return Ok(None);
     }
-    let runs: Vec<(String, BodySeries)> = r
+    let labels: Vec<String> = r
         .levels
         .iter()
-        .zip(&r.dirs)
-        .filter_map(|(l, d)| {
-            let run = read_run(d).ok()?;
-            Some((
-                format!("dt/{} = {:.4e} ms", l.divisor, l.dt_ms),
-                run.bodies.into_iter().next()?,
-            ))
-        })
+        .map(|l| format!("dt/{} = {:.4e} ms", l.divisor, l.dt_ms))
         .collect();
-    let hist: Vec<HistoryCase> = runs
+    let hist: Vec<HistoryCase> = labels
         .iter()
+        .zip(&r.series)
         .map(|(l, s)| HistoryCase {
             label: l,
             series: s,
@@ -217,13 +210,9 @@ pub fn write(
         if members.is_empty() {
             continue;
         }
-        let series: Vec<(&PaperCase, BodySeries, f64)> = members
+        let series: Vec<(&PaperCase, &BodySeries, f64)> = members
             .iter()
-            .filter_map(|(c, r)| {
-                let run = read_run(r.dirs.first()?).ok()?;
-                let h = run.channel_height_um();
-                Some((*c, run.bodies.into_iter().next()?, h))
-            })
+            .filter_map(|(c, r)| Some((*c, r.series.first()?, r.channel_height_um)))
             .collect();
         let figures = group_figures(out, g, &series, &mut written)?;
         let mut rows = Vec::new();
