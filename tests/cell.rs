@@ -154,7 +154,10 @@ fn green_mobility_equals_direct_solves() {
             err = err.max((m[r * n2 + col] - out[r / 2][r % 2]).abs());
         }
     }
-    assert!(err < 1e-11 * scale, "max difference {err:e} of {scale:e}");
+    eprintln!("green vs direct: {:.2e} of the largest entry", err / scale);
+    // Measured 4.6e-16 of the largest entry (rounding of the FFT solves);
+    // bound about 3x.
+    assert!(err < 1.5e-15 * scale, "max difference {err:e} of {scale:e}");
 }
 
 /// In a periodic box the step mobility is symmetric to rounding; walls make

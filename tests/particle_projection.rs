@@ -258,10 +258,15 @@ fn explore_jeffery_vs_k() {
 
 #[test]
 fn ellipse_in_shear_tumbles_with_jeffery_period() {
+    // Measured T/T_J = 0.986 at b = 3 h and 0.9985 at 4 h (errors 1.4e-2,
+    // 1.5e-3); bounds 3x those, and the error must fall with h (it falls
+    // 9x here, more than an order would give: the 3 h ellipse is at the
+    // edge of resolution, so no order is claimed).
     let e1 = (ellipse_case(3.0) - 1.0).abs();
     let e2 = (ellipse_case(4.0) - 1.0).abs();
-    assert!(e1 < 0.05 && e2 < 0.05, "errors {e1} {e2}");
-    assert!(e2 < e1, "errors {e1} -> {e2}");
+    assert!(e1 < 0.042, "error at b = 3 h: {e1}");
+    assert!(e2 < 0.0045, "error at b = 4 h: {e2}");
+    assert!(e2 < 0.5 * e1, "errors {e1} -> {e2}");
 }
 
 #[test]

@@ -125,13 +125,25 @@ mod projector {
                     slc += e.chi * val.abs() * e.rx.hypot(e.ry);
                 }
                 assert!(spc > 0.0 && sp >= spc && sl > 0.0);
-                assert!(dpx.abs() < 1e-12 * spc, "dPx {dpx} vs {spc}");
-                assert!(dpy.abs() < 1e-12 * spc, "dPy {dpy} vs {spc}");
-                assert!(dl.abs() < 1e-12 * slc, "dL {dl} vs {slc}");
+                eprintln!(
+                    "momentum change / scale: {:.2e} {:.2e} {:.2e}; lambda: {:.2e} {:.2e} {:.2e}",
+                    dpx.abs() / spc,
+                    dpy.abs() / spc,
+                    dl.abs() / slc,
+                    res.lambda_force[0].abs() / (rho * H * H / dt * spc),
+                    res.lambda_force[1].abs() / (rho * H * H / dt * spc),
+                    res.lambda_torque.abs() / (rho * H * H / dt * slc)
+                );
+                // Measured at most 1.7e-16 of the chi-weighted scales (all
+                // nine placements, both shapes): rounding; bound 3x that.
+                let tol = 5e-16;
+                assert!(dpx.abs() < tol * spc, "dPx {dpx} vs {spc}");
+                assert!(dpy.abs() < tol * spc, "dPy {dpy} vs {spc}");
+                assert!(dl.abs() < tol * slc, "dL {dl} vs {slc}");
                 let k = rho * H * H / dt;
-                assert!(res.lambda_force[0].abs() < 1e-12 * k * spc);
-                assert!(res.lambda_force[1].abs() < 1e-12 * k * spc);
-                assert!(res.lambda_torque.abs() < 1e-12 * k * slc);
+                assert!(res.lambda_force[0].abs() < tol * k * spc);
+                assert!(res.lambda_force[1].abs() < tol * k * spc);
+                assert!(res.lambda_torque.abs() < tol * k * slc);
                 // The field did change.
                 let mut changed = 0;
                 for j in 0..g.ny {
@@ -187,15 +199,28 @@ mod projector {
                 let res = proj
                     .project(Motion::Free, &mut u, &mut v, 1000.0, 1e-6)
                     .unwrap();
-                assert!((res.velocity[0] - vel[0]).abs() < 1e-14);
-                assert!((res.velocity[1] - vel[1]).abs() < 1e-14);
-                assert!((res.omega - om).abs() < 1e-12 * om);
-                for k in 0..u.data.len() {
-                    assert!((u.data[k] - u0.data[k]).abs() < 1e-15);
-                }
-                for k in 0..v.data.len() {
-                    assert!((v.data[k] - v0.data[k]).abs() < 1e-15);
-                }
+                let du = u
+                    .data
+                    .iter()
+                    .zip(&u0.data)
+                    .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+                let dv = v
+                    .data
+                    .iter()
+                    .zip(&v0.data)
+                    .fold(0.0_f64, |a, (x, y)| a.max((x - y).abs()));
+                eprintln!(
+                    "rigid field: dV {:.2e} {:.2e} m/s, domega/omega {:.2e}, du {du:.2e} dv {dv:.2e}",
+                    (res.velocity[0] - vel[0]).abs(),
+                    (res.velocity[1] - vel[1]).abs(),
+                    (res.omega - om).abs() / om
+                );
+                // Measured: |dV| <= 1.7e-16 m/s, |domega|/omega <= 2.6e-15,
+                // field changes <= 2.9e-16 m/s (rounding); bounds 3x.
+                assert!((res.velocity[0] - vel[0]).abs() < 5e-16);
+                assert!((res.velocity[1] - vel[1]).abs() < 5e-16);
+                assert!((res.omega - om).abs() < 8e-15 * om);
+                assert!(du < 9e-16 && dv < 9e-16, "field changed by {du:e}, {dv:e}");
 
                 // Random field: where chi = 1 the result is exactly rigid.
                 let (mut u, mut v) = random_fields(&g, &mut rng, 0.1);
@@ -203,6 +228,7 @@ mod projector {
                     .project(Motion::Free, &mut u, &mut v, 1000.0, 1e-6)
                     .unwrap();
                 let mut full = 0;
+                let mut worst = 0.0_f64;
                 for e in proj.entries.iter().filter(|e| e.chi == 1.0) {
                     full += 1;
                     let want = rigid_at(res.velocity, res.omega, e.rx, e.ry);
@@ -211,8 +237,11 @@ mod projector {
                     } else {
                         (u.data[e.idx], want[0])
                     };
-                    assert!((got - w).abs() <= 1e-12 * w.abs().max(1e-3), "{got} vs {w}");
+                    worst = worst.max((got - w).abs() / w.abs().max(1e-3));
+                    // Measured at most 6.9e-15 (relative, floor 1e-3 m/s); bound 3x.
+                    assert!((got - w).abs() <= 2e-14 * w.abs().max(1e-3), "{got} vs {w}");
                 }
+                eprintln!("inside rigid: worst {worst:.2e} of {full} points");
                 assert!(full > 50);
             }
         }
