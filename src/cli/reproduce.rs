@@ -148,21 +148,31 @@ pub(super) fn plan(req: &ReproduceRequest, cases: &[PaperCase]) -> Result<Vec<Pl
 pub(super) enum RunState {
     /// Nothing usable: start it.
     Fresh,
-    /// A checkpoint at `reached_ms` (completed or not).
-    Resumable { reached_ms: f64, completed: bool },
+    /// Reached `reached_ms` (completed or not); `checkpoint`: it can be
+    /// resumed and extended (a finished run kept without its checkpoint,
+    /// as committed under `docs/reproduction`, counts as done but is rerun
+    /// from the start if its case's target rises).
+    Resumable {
+        reached_ms: f64,
+        completed: bool,
+        checkpoint: bool,
+    },
     /// The run diverged: its outputs are the result (rerunning repeats it).
     Diverged,
 }
 
 pub(super) fn run_state(dir: &Path) -> RunState {
-    if !dir.join(CHECKPOINT_FILE).exists() && !dir.join(PREVIOUS_FILE).exists() {
-        return RunState::Fresh;
-    }
+    let checkpoint = dir.join(CHECKPOINT_FILE).exists() || dir.join(PREVIOUS_FILE).exists();
     let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or(serde_json::Value::Null);
-    if summary.get("status").and_then(|v| v.as_str()) == Some("diverged") {
+    let status = summary.get("status").and_then(|v| v.as_str());
+    // Without a checkpoint only a finished run's outputs are worth keeping.
+    if !checkpoint && !matches!(status, Some("completed" | "diverged")) {
+        return RunState::Fresh;
+    }
+    if status == Some("diverged") {
         return RunState::Diverged;
     }
     RunState::Resumable {
@@ -170,7 +180,8 @@ pub(super) fn run_state(dir: &Path) -> RunState {
             .get("time_ms")
             .and_then(|v| v.as_f64())
             .unwrap_or(0.0),
-        completed: summary.get("status").and_then(|v| v.as_str()) == Some("completed"),
+        completed: status == Some("completed"),
+        checkpoint,
     }
 }
 
@@ -189,11 +200,24 @@ fn job_for(
         .join("logs")
         .join(format!("{}-dt{}.log", c.name, r.divisor));
     let end = format!("time.end_ms={end_ms}");
-    let args: Vec<String> = match run_state(&r.dir) {
+    let mut state = run_state(&r.dir);
+    if let RunState::Resumable {
+        reached_ms,
+        completed,
+        checkpoint: false,
+    } = state
+    {
+        if completed && reached_ms >= end_ms * (1.0 - 1e-9) {
+            return Ok(None);
+        }
+        state = RunState::Fresh;
+    }
+    let args: Vec<String> = match state {
         RunState::Diverged => return Ok(None),
         RunState::Resumable {
             reached_ms,
             completed,
+            ..
         } => {
             if completed && reached_ms >= end_ms * (1.0 - 1e-9) {
                 return Ok(None);
@@ -242,6 +266,7 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     let RunState::Resumable {
         reached_ms,
         completed: true,
+        ..
     } = run_state(&r.dir)
     else {
         return c.run_ms;
@@ -423,7 +448,45 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
 
 #[cfg(test)]
 mod tests {
-    use super::matches;
+    use super::{RunState, matches, run_state};
+    use crate::io::checkpoint::CHECKPOINT_FILE;
+
+    /// A finished run kept without its checkpoint (as committed) is done,
+    /// not rerun; an unfinished one without a checkpoint starts afresh.
+    #[test]
+    fn a_finished_run_without_its_checkpoint_counts_as_done() {
+        let dir = std::env::temp_dir().join(format!("rbcflow-run-state-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let summary = |status: &str| {
+            let text = format!("{{\"status\": \"{status}\", \"time_ms\": 50.0}}");
+            std::fs::write(dir.join("summary.json"), text).unwrap();
+        };
+        assert_eq!(run_state(&dir), RunState::Fresh);
+        summary("completed");
+        assert_eq!(
+            run_state(&dir),
+            RunState::Resumable {
+                reached_ms: 50.0,
+                completed: true,
+                checkpoint: false
+            }
+        );
+        summary("running");
+        assert_eq!(run_state(&dir), RunState::Fresh);
+        summary("diverged");
+        assert_eq!(run_state(&dir), RunState::Diverged);
+        summary("running");
+        std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
+        assert_eq!(
+            run_state(&dir),
+            RunState::Resumable {
+                reached_ms: 50.0,
+                completed: false,
+                checkpoint: true
+            }
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn patterns_match_parts_and_globs() {
