@@ -1,6 +1,7 @@
 //! Convergence of the coupled cell problem (issue 15): the centroid height
-//! and the inclination at a fixed time, at three time steps (semi-implicit)
-//! and at three grids (explicit), with the observed order asserted.
+//! and the inclination at a fixed time, at three time steps (semi-implicit,
+//! trapezoidal) and at three grids (with the nodes refined with h, the
+//! continuum moduli held), with the observed order or ratio asserted.
 //! Scaled down: a 25 x 10 um channel, 0.2 ms.
 
 use rbcflow::config::{Config, Frame, MembraneCoupling};
@@ -113,4 +114,58 @@ fn semi_implicit_grid_study() {
     for w in q.windows(2) {
         assert!((w[0][0] - w[1][0]).abs() < 0.01, "{q:?}");
     }
+}
+
+/// The coupled cell refined in space as a discretisation of one continuum
+/// membrane: `h`, and the node spacing with it (N = 38, 76, 152, 304 at
+/// 3.2, 6.4, 12.8, 25.6 cells/um: 1.5 h apart at every level, the paper's
+/// 76 at 6.4), with the continuum moduli held (bending rigidity
+/// `B = k_b l0 / 4`: `k_b ∝ N`; stretching modulus `k_l / l0`: `k_l ∝ 1/N`;
+/// the area penalty is global). Default coupling and frame, one dt
+/// (5e-7 s, whose own error here is about 1e-4 um), height and angle at
+/// 0.2 ms.
+fn scaled_case(cells_per_um: f64) -> Config {
+    let mut c = case(cells_per_um, MembraneCoupling::Trapezoidal, Some(5e-4));
+    let r = cells_per_um / 6.4;
+    let cell = &mut c.cells[0];
+    cell.nodes = (76.0 * r).round() as usize;
+    cell.k_l = rbcflow::config::paper::K_L / r;
+    cell.k_b = rbcflow::config::paper::K_B * r;
+    c
+}
+
+/// Grid convergence of the coupled cell at a fixed node spacing (above),
+/// 3.2, 6.4, 12.8 cells/um. Measured: heights 4.611929, 4.611459,
+/// 4.608739 um, angles 25.2214, 25.0798, 25.0037 deg; with 25.6 cells/um
+/// (the ignored study below) 4.606990 um, 24.9744 deg. The angle converges
+/// (level differences 0.142, 0.076, 0.029 deg: ratios 1.86, 2.60, orders
+/// 0.90 and 1.38, the IB method's first order); the height's differences
+/// (0.0005, 0.0027, 0.0017 um, against 0.11 um of motion) are not yet in
+/// the asymptotic range. Asserted: the angle's ratio > 1.4 (margin below
+/// 1.86) and every height difference < 0.008 um (3x the largest).
+#[test]
+fn coupled_cell_converges_in_h_at_fixed_node_spacing() {
+    let q = [3.2, 6.4, 12.8].map(|c| at_end(scaled_case(c)));
+    let ratio = (q[0][1] - q[1][1]).abs() / (q[1][1] - q[2][1]).abs();
+    eprintln!("trapezoidal in h at 1.5 h node spacing: {q:?}, angle ratio {ratio}");
+    assert!(ratio > 1.4, "angle ratio {ratio}: {q:?}");
+    for w in q.windows(2) {
+        assert!((w[0][0] - w[1][0]).abs() < 0.008, "height {q:?}");
+    }
+}
+
+/// The same with a fourth level, 25.6 cells/um (about 4 minutes).
+#[test]
+#[ignore]
+fn coupled_cell_grid_study_at_fixed_node_spacing() {
+    let q = [3.2, 6.4, 12.8, 25.6].map(|c| {
+        let t = std::time::Instant::now();
+        let r = at_end(scaled_case(c));
+        eprintln!("{c} cells/um: {r:?} ({:.0} s)", t.elapsed().as_secs_f64());
+        r
+    });
+    let p1 = orders([q[0], q[1], q[2]]);
+    let p2 = orders([q[1], q[2], q[3]]);
+    eprintln!("trapezoidal in h at 1.5 h node spacing: {q:?}, orders {p1:?} then {p2:?}");
+    assert!(p2[1] > 1.0, "angle order {}", p2[1]);
 }
