@@ -93,12 +93,11 @@ fn angle_at(t_end: f64, dt: f64, u0: f64, advection: bool) -> [f64; 2] {
 #[ignore]
 fn explore_constraint_dt_error_in_a_periodic_box() {
     let dt = 1.0 / 600.0 * 1e-3;
-    for adv in [false] {
-        let q: Vec<[f64; 2]> = [1.0, 2.0, 4.0]
-            .iter()
-            .map(|d| angle_at(1e-3, dt / d, 0.06, adv))
-            .collect();
-        let r = (q[0][0] - q[1][0]) / (q[1][0] - q[2][0]);
-        eprintln!("periodic box, advection {adv}: angle, y at 1 ms: {q:?}; ratio {r:.2}");
-    }
+    let q: Vec<[f64; 2]> = [1.0, 2.0, 4.0]
+        .iter()
+        .map(|d| angle_at(1e-3, dt / d, 0.06, false))
+        .collect();
+    let r = (q[0][0] - q[1][0]) / (q[1][0] - q[2][0]);
+    // Measured (session 6): 16.2192 / 15.9717 / 15.8795 deg, ratio 2.68.
+    eprintln!("periodic box, Stokes: angle, y at 1 ms: {q:?}; ratio {r:.2}");
 }
