@@ -240,9 +240,11 @@ fn semi_implicit_agrees_with_explicit() {
 #[test]
 fn the_explicit_stability_estimate_is_sharp() {
     // Beyond the estimated limit the explicit coupling blows up quickly;
-    // below it, it does not. Measured (400 steps): stable at 0.9, 0.95, 1.0
-    // and 1.05x the estimate, blown up at 1.1, 1.2, 1.3, 1.4x: the true limit
-    // is 1.05-1.1x the estimate. Asserted: stable at 0.95x, unstable at 1.2x.
+    // below it, it does not. Measured (400 steps) with the converged fixed
+    // point (8.406e-8 s here): stable at 0.95, 1.1, 1.2x the estimate, blown
+    // up at 1.3, 1.4, 1.5x: the true limit is 1.2-1.3x the estimate (with
+    // the old, unconverged fixed point it was 1.05-1.1x of a 6 % higher
+    // estimate). Asserted: stable at 1.1x, unstable at 1.4x.
     let mut cfg = small_case("");
     cfg.time.membrane_coupling = MembraneCoupling::Explicit;
     let sim = Simulation::new(cfg.clone()).expect("sim");
@@ -253,7 +255,7 @@ fn the_explicit_stability_estimate_is_sharp() {
         .expect("limit")
         .seconds;
     let mut runs = vec![];
-    for factor in [0.95, 1.2] {
+    for factor in [1.1, 1.4] {
         let mut c = cfg.clone();
         c.time.dt_ms = Some(limit * factor * 1e3);
         c.time.skip_stability_check = true;
@@ -267,10 +269,11 @@ fn the_explicit_stability_estimate_is_sharp() {
         }
         runs.push(ok);
     }
+    eprintln!("limit {limit:e} s: stable at 1.1, 1.4x: {runs:?}");
     assert_eq!(
         runs,
         vec![true, false],
-        "stable at 0.95x, unstable at 1.2x the estimate"
+        "stable at 1.1x, unstable at 1.4x the estimate"
     );
 }
 
@@ -468,4 +471,53 @@ fn a_perturbed_cell_relaxes_to_its_rest_shape_and_the_fluid_to_rest() {
         "energy {e:e} of {e0:e}"
     );
     assert!(u / peak < 2e-3, "|u| {:e} of its peak", u / peak);
+}
+
+/// The explicit coupling's stability estimate (`coupling::mobility`): the
+/// power iteration's rate equals the largest |eigenvalue| of the dense
+/// `M(dt) K` (M assembled from the Green's table, K the membrane's
+/// stiffness), and `explicit_stable_dt` returns the fixed point
+/// `dt |lambda_max(M(dt) K)| = 2` within its stated 2 %.
+#[test]
+fn explicit_stability_estimate_matches_the_dense_eigenvalue() {
+    use rbcflow::coupling::explicit_stable_dt;
+    use rbcflow::coupling::mobility::max_rate;
+    use rbcflow::membrane::stiffness;
+    let grid = Grid::new(64, 32, 10e-6 / 32.0, false);
+    let (rho, mu) = (1000.0, 1.2e-3);
+    let cell = paper_cell([5.0e-6, 4.3e-6]);
+    let n2 = 2 * cell.nodes.len();
+    let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
+    let dense_rate = |dt: f64| {
+        let mut mob = StepMobility::new(&grid, rho, mu, dt);
+        let green = GreenMobility::new(&grid, &mut mob, w);
+        let mut m = vec![0.0; n2 * n2];
+        green.assemble(
+            &cell.nodes,
+            cell.kernel,
+            &mut AssemblyScratch::default(),
+            &mut m,
+        );
+        let mut k = vec![0.0; n2 * n2];
+        stiffness(&cell.params, &cell.nodes, &mut k).unwrap();
+        let mk = nalgebra::DMatrix::from_row_slice(n2, n2, &m)
+            * nalgebra::DMatrix::from_row_slice(n2, n2, &k);
+        mk.complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0_f64, f64::max)
+    };
+    let dt = 2e-7;
+    let (power, dense) = (max_rate(&grid, rho, mu, dt, &cell, 40), dense_rate(dt));
+    let stable = explicit_stable_dt(&grid, rho, mu, &cell, dt);
+    let product = stable * dense_rate(stable);
+    eprintln!(
+        "rate at dt = {dt:e}: power {power:.6e}, dense {dense:.6e} (rel {:.2e}); stable dt {stable:.4e}, dt |lambda| = {product:.4}",
+        (power / dense - 1.0).abs()
+    );
+    assert!((power / dense - 1.0).abs() < 1e-3, "{power} vs {dense}");
+    assert!(
+        product <= 2.0 * (1.0 + 1e-3) && product > 1.96,
+        "dt |lambda_max| = {product}"
+    );
 }

@@ -147,20 +147,27 @@ pub fn max_rate(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell, iterations
 }
 
 /// Stable dt (s) of the explicit coupling for `cell`: the fixed point of
-/// `dt = 2 / |lambda_max(M(dt) K)|`, iterated from `dt_start`. The returned
-/// value has `dt |lambda_max(M(dt) K)| <= 2` to within 2%; apply a safety
-/// factor. 0 when the estimate fails (non-finite forces at extreme inputs).
+/// `dt = 2 / |lambda_max(M(dt) K)|`, iterated from `dt_start` by the
+/// geometric mean of `dt` and `2 / |lambda_max(M(dt) K)|`. The rate grows
+/// like `dt^a` with `a` between 0 (Stokes, `K = mu dt / (rho h^2)` large) and
+/// 1 (inertial, K small); the plain map `dt -> 2 / rate(dt)` then only
+/// contracts by `a` and cycles as `a -> 1` (it stopped 6 % off the fixed
+/// point, and 10 % apart from two probes, at K near 1), while the mean
+/// contracts log-errors by `(1 - a) / 2 <= 1/2`. Stops when successive
+/// values agree to 1 % and returns the smaller, so that `dt |lambda_max|`
+/// lies in `[1.98, 2]` (the rate grows with dt); apply a safety factor.
+/// 0 when the estimate fails (non-finite forces at extreme inputs).
 pub fn explicit_stable_dt(grid: &Grid, rho: f64, mu: f64, cell: &Cell, dt_start: f64) -> f64 {
     let mut dt = dt_start;
-    for _ in 0..6 {
+    for _ in 0..12 {
         let next = 2.0 / max_rate(grid, rho, mu, dt, cell, 40);
         if !(next.is_finite() && next > 0.0) {
             return 0.0; // the estimate failed: no step is known to be stable
         }
-        if (next - dt).abs() < 0.02 * dt {
+        if (next - dt).abs() < 0.01 * dt {
             return next.min(dt);
         }
-        dt = next;
+        dt = (dt * next).sqrt();
     }
     dt
 }
