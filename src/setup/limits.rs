@@ -124,11 +124,12 @@ pub fn dt_limits(
         ));
     }
     let start = (config.time.safety * derived.dt_advective).min(DT_CEILING);
-    // The explicit estimate is a fixed point iterated from a probe dt, and
-    // where it lands depends on the probe (measured: 9.19e-5 ms from the
-    // automatic start, 8.36e-5 ms from that dt itself). Always the same
-    // probe, so a given dt is checked against the very limit an automatic
-    // run chooses from: a resolved config (safety 1 included) reruns as is.
+    // The explicit estimate is a fixed point iterated from a probe dt to
+    // 1 %, so where it lands depends on the probe within that (before the
+    // geometric-mean iteration it was 10 %: 9.19e-5 ms from the automatic
+    // start, 8.36e-5 ms from that dt itself). Always the same probe, so a
+    // given dt is checked against the very limit an automatic run chooses
+    // from: a resolved config (safety 1 included) reruns as is.
     let probe = start;
     let semi = config.time.membrane_coupling.is_implicit();
     for (i, c) in cells.iter().enumerate() {
