@@ -123,6 +123,23 @@ fn paper_cell(center: [f64; 2]) -> Cell {
     .unwrap()
 }
 
+/// The step mobility `M(dt)` between `cell`'s nodes (row-major, 2N x 2N),
+/// assembled from the Green's-function table.
+fn green_matrix(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell) -> Vec<f64> {
+    let n2 = 2 * cell.nodes.len();
+    let w = GreenMobility::half_width_for(grid, geometry::perimeter(&cell.nodes));
+    let mut mob = StepMobility::new(grid, rho, mu, dt);
+    let green = GreenMobility::new(grid, &mut mob, w);
+    let mut m = vec![0.0; n2 * n2];
+    green.assemble(
+        &cell.nodes,
+        cell.kernel,
+        &mut AssemblyScratch::default(),
+        &mut m,
+    );
+    m
+}
+
 /// The Green's-function assembly of the step mobility equals M computed by
 /// 2N direct fluid solves, node by node.
 #[test]
@@ -132,16 +149,8 @@ fn green_mobility_equals_direct_solves() {
     // Straddling the periodic seam.
     let cell = paper_cell([1.0e-6, 4.3e-6]);
     let n2 = 2 * cell.nodes.len();
-    let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
+    let m = green_matrix(&grid, rho, mu, dt, &cell);
     let mut direct = StepMobility::new(&grid, rho, mu, dt);
-    let green = GreenMobility::new(&grid, &mut direct, w);
-    let mut m = vec![0.0; n2 * n2];
-    green.assemble(
-        &cell.nodes,
-        cell.kernel,
-        &mut AssemblyScratch::default(),
-        &mut m,
-    );
     let mut f = vec![[0.0; 2]; n2 / 2];
     let mut out = vec![[0.0; 2]; n2 / 2];
     let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
@@ -169,16 +178,7 @@ fn step_mobility_is_symmetric_without_walls() {
         let grid = Grid::new(64, 32, 10e-6 / 32.0, periodic);
         let cell = paper_cell([5.0e-6, 5.0e-6]);
         let n2 = 2 * cell.nodes.len();
-        let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
-        let mut mob = StepMobility::new(&grid, rho, mu, dt);
-        let green = GreenMobility::new(&grid, &mut mob, w);
-        let mut m = vec![0.0; n2 * n2];
-        green.assemble(
-            &cell.nodes,
-            cell.kernel,
-            &mut AssemblyScratch::default(),
-            &mut m,
-        );
+        let m = green_matrix(&grid, rho, mu, dt, &cell);
         let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
         let mut e = 0.0_f64;
         for r in 0..n2 {
@@ -477,7 +477,10 @@ fn a_perturbed_cell_relaxes_to_its_rest_shape_and_the_fluid_to_rest() {
 /// power iteration's rate equals the largest |eigenvalue| of the dense
 /// `M(dt) K` (M assembled from the Green's table, K the membrane's
 /// stiffness), and `explicit_stable_dt` returns the fixed point
-/// `dt |lambda_max(M(dt) K)| = 2` within its stated 2 %.
+/// `dt |lambda_max(M(dt) K)| = 2` within its stated [1.98, 2] (1e-3 allowed
+/// for the power iteration's own error). Measured: power rate 1.06e-4 below
+/// the dense one; `dt |lambda|` = 1.997 (the old plain fixed-point map
+/// stopped at 2.118 here, K = 1.1, where it cycles).
 #[test]
 fn explicit_stability_estimate_matches_the_dense_eigenvalue() {
     use rbcflow::coupling::explicit_stable_dt;
@@ -487,17 +490,8 @@ fn explicit_stability_estimate_matches_the_dense_eigenvalue() {
     let (rho, mu) = (1000.0, 1.2e-3);
     let cell = paper_cell([5.0e-6, 4.3e-6]);
     let n2 = 2 * cell.nodes.len();
-    let w = GreenMobility::half_width_for(&grid, geometry::perimeter(&cell.nodes));
     let dense_rate = |dt: f64| {
-        let mut mob = StepMobility::new(&grid, rho, mu, dt);
-        let green = GreenMobility::new(&grid, &mut mob, w);
-        let mut m = vec![0.0; n2 * n2];
-        green.assemble(
-            &cell.nodes,
-            cell.kernel,
-            &mut AssemblyScratch::default(),
-            &mut m,
-        );
+        let m = green_matrix(&grid, rho, mu, dt, &cell);
         let mut k = vec![0.0; n2 * n2];
         stiffness(&cell.params, &cell.nodes, &mut k).unwrap();
         let mk = nalgebra::DMatrix::from_row_slice(n2, n2, &m)

@@ -7,6 +7,7 @@
 //! the previous checkpoint serving when only the newest is damaged.
 
 mod common;
+use common::SMALL_CELL as CELL;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -17,31 +18,11 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_rbcflow"))
 }
 
-/// The small channel of `tests/durable.rs` with one body table.
+/// The tests' small channel with checkpoints and fields, one body table.
 fn case(end_ms: f64, body: &str, extra_time: &str) -> String {
-    format!(
-        r#"
-[case]
-name = "restart"
-[channel]
-length_um = 25.0
-height_um = 10.0
-cells_per_um = 3.2
-[fluid]
-max_velocity_m_s = 0.075
-[time]
-end_ms = {end_ms}
-output_every_ms = 0.01
-{extra_time}
-[output]
-checkpoint_every_ms = 0.05
-fields_every_ms = 0.02
-{body}
-"#
-    )
+    let rest = format!("[output]\ncheckpoint_every_ms = 0.05\nfields_every_ms = 0.02\n{body}");
+    common::small_channel("restart", end_ms, extra_time, &rest)
 }
-
-const CELL: &str = "[[cell]]\ncenter_um = [5.0, 5.0]\nangle_deg = 45.0\nbending_multiple = 100.0";
 
 fn particle(coupling: &str) -> String {
     format!(

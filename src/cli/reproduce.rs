@@ -200,41 +200,36 @@ fn job_for(
         .join("logs")
         .join(format!("{}-dt{}.log", c.name, r.divisor));
     let end = format!("time.end_ms={end_ms}");
-    let mut state = run_state(&r.dir);
-    if let RunState::Resumable {
-        reached_ms,
-        completed,
-        checkpoint: false,
-    } = state
-    {
-        if completed && reached_ms >= end_ms * (1.0 - 1e-9) {
-            return Ok(None);
-        }
-        state = RunState::Fresh;
-    }
-    let args: Vec<String> = match state {
-        RunState::Diverged => return Ok(None),
+    let state = run_state(&r.dir);
+    let done = match state {
+        RunState::Diverged => true,
         RunState::Resumable {
             reached_ms,
             completed,
             ..
-        } => {
-            if completed && reached_ms >= end_ms * (1.0 - 1e-9) {
-                return Ok(None);
-            }
-            [
-                "run",
-                "--resume",
-                &r.dir.to_string_lossy(),
-                "--threads",
-                "1",
-                "--set",
-                &end,
-            ]
-            .map(String::from)
-            .to_vec()
-        }
-        RunState::Fresh => {
+        } => completed && reached_ms >= end_ms * (1.0 - 1e-9),
+        RunState::Fresh => false,
+    };
+    if done {
+        return Ok(None);
+    }
+    let args: Vec<String> = match state {
+        RunState::Resumable {
+            checkpoint: true, ..
+        } => [
+            "run",
+            "--resume",
+            &r.dir.to_string_lossy(),
+            "--threads",
+            "1",
+            "--set",
+            &end,
+        ]
+        .map(String::from)
+        .to_vec(),
+        // Fresh, or a finished run kept without its checkpoint whose case
+        // now needs it longer: from the start.
+        _ => {
             let mut cfg: Config = c.config.clone();
             cfg.time.dt_ms = Some(r.dt_ms);
             cfg.time.end_ms = end_ms;

@@ -470,17 +470,22 @@ mod tests {
         Shape::cell_rest_standin(7e-6, 1.6e-11).unwrap()
     }
 
-    #[test]
-    fn tumbling_angle_is_unwrapped_and_motion_is_second_order() {
-        let g = Grid::new(96, 96, H, true);
-        let mut p = Particle::new(
+    /// A free disk of radius 2 um at the centre of `g`, at rest.
+    fn centred_disk(g: &Grid) -> Particle {
+        Particle::new(
             Shape::disk(2e-6).unwrap(),
             [0.5 * g.lx(), 0.5 * g.ly()],
             0.0,
             Motion::Free,
-            &g,
+            g,
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn tumbling_angle_is_unwrapped_and_motion_is_second_order() {
+        let g = Grid::new(96, 96, H, true);
+        let mut p = centred_disk(&g);
         let om = 1.0e5;
         p.set_velocity([0.0, 0.0], om).unwrap();
         for _ in 0..100 {
@@ -489,14 +494,7 @@ mod tests {
         assert!((p.angle - 100.0 * DT * om).abs() < 1e-12);
         assert!(p.angle > 2.0 * std::f64::consts::PI);
         // Linearly varying velocity: the trapezoidal rule is exact.
-        let mut q = Particle::new(
-            Shape::disk(2e-6).unwrap(),
-            [0.5 * g.lx(), 0.5 * g.ly()],
-            0.0,
-            Motion::Free,
-            &g,
-        )
-        .unwrap();
+        let mut q = centred_disk(&g);
         let y0 = q.center[1];
         let acc = 1.0e3; // m/s^2
         for n in 1..=50 {
@@ -511,14 +509,7 @@ mod tests {
         let (a, w) = (1.0e-3, 2.0 * std::f64::consts::PI / 1e-4);
         let err = |steps: usize| {
             let dt = 1e-4 / steps as f64;
-            let mut q = Particle::new(
-                Shape::disk(2e-6).unwrap(),
-                [0.5 * g.lx(), 0.5 * g.ly()],
-                0.0,
-                Motion::Free,
-                &g,
-            )
-            .unwrap();
+            let mut q = centred_disk(&g);
             let y0 = q.center[1];
             for n in 1..=steps / 4 {
                 q.velocity = [0.0, a * (w * n as f64 * dt).sin()];

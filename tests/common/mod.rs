@@ -53,10 +53,10 @@ pub fn signal_and_wait(mut child: Child, signal: &str) -> Option<i32> {
     child.wait().unwrap().code()
 }
 
-/// The tests' small case: one 100 k_b cell of s* 0.481 at the centre of a
-/// 25 x 10 um channel at 3.2 cells/um (80 x 32 cells, fast), output every
-/// 0.01 ms, to `end_ms`.
-pub fn small_cell_case(name: &str, end_ms: f64) -> String {
+/// The tests' small channel: 25 x 10 um at 3.2 cells/um (80 x 32 cells,
+/// fast), u_max 0.075 m/s, output every 0.01 ms to `end_ms`; `time_extra`
+/// goes into its `[time]` table, `rest` (more tables, the bodies) after it.
+pub fn small_channel(name: &str, end_ms: f64, time_extra: &str, rest: &str) -> String {
     format!(
         r#"
 [case]
@@ -70,10 +70,17 @@ max_velocity_m_s = 0.075
 [time]
 end_ms = {end_ms}
 output_every_ms = 0.01
-[[cell]]
-center_um = [5.0, 5.0]
-angle_deg = 45.0
-bending_multiple = 100.0
+{time_extra}
+{rest}
 "#
     )
+}
+
+/// One 100 k_b cell of s* 0.481 (the default) at the small channel's centre.
+pub const SMALL_CELL: &str =
+    "[[cell]]\ncenter_um = [5.0, 5.0]\nangle_deg = 45.0\nbending_multiple = 100.0";
+
+/// The small channel with [`SMALL_CELL`].
+pub fn small_cell_case(name: &str, end_ms: f64) -> String {
+    small_channel(name, end_ms, "", SMALL_CELL)
 }
