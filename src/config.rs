@@ -236,12 +236,13 @@ pub struct Fluid {
     /// Include the nonlinear advection term (off: unsteady Stokes).
     #[serde(default = "yes")]
     pub advection: bool,
-    /// The frame the flow is solved in (`fluid.frame`): "comoving" (default)
-    /// or "lab". Outputs are in the lab frame either way.
+    /// The frame the flow is solved in (`fluid.frame`): "comoving" (default),
+    /// "lab" or "particle". Outputs are in the lab frame either way.
     #[serde(default)]
     pub frame: Frame,
     /// Speed of the co-moving frame along x (m/s); left out, the bodies'
-    /// initial mean undisturbed speed (`setup::frame`). Only with `frame = "comoving"`.
+    /// initial mean undisturbed speed (`setup::frame`). Not with `frame =
+    /// "lab"`; with `"particle"` the frame's starting speed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frame_velocity_m_s: Option<f64>,
 }
@@ -263,6 +264,15 @@ pub enum Frame {
     Comoving,
     /// The walls' (lab) frame.
     Lab,
+    /// Following the one particle along x: it starts as `comoving`, and after
+    /// every step the frame is boosted (a Galilean shift of the fluid, the
+    /// walls, the advection history and the particle) by the particle's x
+    /// velocity in the frame plus its drift from its start over the step, so
+    /// that its centre stays at its starting x on the grid and its
+    /// translation does not sweep its boundary over the grid (what gives the
+    /// rigid constraint its first-order time error, docs/issue10.md). Needs
+    /// exactly one `[[particle]]` and no `[[cell]]`.
+    Particle,
 }
 
 fn default_density() -> f64 {

@@ -6,7 +6,7 @@
 //! correction force and the loop adds their linear response, every body
 //! reads the velocity back (constraining it where its scheme does) and moves.
 
-use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
+use crate::config::{Config, ConfigError, Frame, ms_to_s, s_to_ms};
 use crate::coupling::{
     CellCoupling, Coupling, ForceDensity, GreenMobility, ParticleScheme, StepContext, StepMobility,
 };
@@ -30,6 +30,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 pub mod checkpoint;
 mod fields;
+mod follow;
 mod summary;
 pub use checkpoint::{Checkpointer, LoopState, Resumed, SimSnapshot};
 pub use summary::{BodySummary, Provenance, Summary};
@@ -92,6 +93,11 @@ pub struct Simulation {
     min_wall_gap: f64,
     /// Speed of the frame the flow is solved in (m/s): lab = frame + U.
     frame_velocity: f64,
+    /// How far the frame has moved (m), `sum U dt`, where `U` changes
+    /// (the particle-following frame; else `U t` is used).
+    frame_offset: f64,
+    /// The particle-following frame's state (`fluid.frame = "particle"`).
+    follow: Option<follow::Follow>,
     /// Where the ParaView field outputs stand (`output.fields_every_ms`;
     /// `None`: none are written).
     pub field_schedule: Option<FieldSchedule>,
@@ -113,6 +119,8 @@ impl Simulation {
             written: 0,
             next_s: 0.0,
         });
+        let follow = (m.config.fluid.frame == Frame::Particle)
+            .then(|| follow::Follow::new(&m.grid, m.particles[0].x_unwrapped));
         Self {
             force: ForceDensity::zeros(&m.grid),
             config: m.config,
@@ -130,25 +138,38 @@ impl Simulation {
             green,
             min_wall_gap: f64::INFINITY,
             frame_velocity: m.frame_velocity,
+            frame_offset: 0.0,
+            follow,
             field_schedule,
         }
     }
 
-    /// Speed `U` (m/s) of the frame the flow is solved in (0 in the lab
-    /// frame): lab velocity = frame velocity + U, lab x = frame x + U t.
+    /// Speed `U` (m/s) of the frame the flow is solved in now (0 in the lab
+    /// frame): lab velocity = frame velocity + U, lab x = frame x + U t
+    /// (`sum U dt` in the particle-following frame).
     pub fn frame_velocity(&self) -> f64 {
         self.frame_velocity
     }
 
-    /// How far the frame has moved (m): `U t`, added to x for the lab frame.
+    /// How far the frame has moved (m): `U t` (`sum U dt` in the
+    /// particle-following frame), added to x for the lab frame.
     pub fn frame_shift(&self) -> f64 {
-        self.frame_velocity * self.time
+        if self.follow.is_some() {
+            self.frame_offset
+        } else {
+            self.frame_velocity * self.time
+        }
+    }
+
+    /// Whether the frame moves at all (outputs are shifted to the lab's).
+    fn frame_moves(&self) -> bool {
+        self.frame_velocity != 0.0 || self.follow.is_some()
     }
 
     /// A row (or the summary's centre) in the lab frame: x shifted by `U t`,
     /// x velocity by `U`.
     fn to_lab(&self, mut row: HistoryRow) -> HistoryRow {
-        if self.frame_velocity != 0.0 {
+        if self.frame_moves() {
             row.x_um += self.frame_shift() * 1e6;
             row.vx_m_s += self.frame_velocity;
         }
@@ -262,6 +283,7 @@ impl Simulation {
 
     /// One coupled step; an error means the bodies can no longer be moved.
     pub fn step(&mut self) -> Result<(), String> {
+        self.follow_start();
         let dt = self.solver.dt();
         let cx = StepContext {
             grid: &self.grid,
@@ -340,6 +362,8 @@ impl Simulation {
                 self.min_wall_gap = self.min_wall_gap.min(g[0]).min(g[1]);
             }
         }
+        self.frame_offset += self.frame_velocity * dt;
+        self.follow_end(dt)?;
         self.time += dt;
         Ok(())
     }
@@ -350,7 +374,7 @@ impl Simulation {
         for c in &self.cells {
             rec.history(&self.to_lab(cell_row(t, c)));
             if with_shapes {
-                if self.frame_velocity == 0.0 {
+                if !self.frame_moves() {
                     rec.shape(t, &c.name, &c.nodes);
                 } else {
                     rec.shape(t, &c.name, &self.points_to_lab(c.nodes.clone()));
@@ -464,7 +488,7 @@ impl Simulation {
     /// The x-averaged streamwise profile in the lab frame (m/s per cell row).
     pub fn profile(&self) -> Vec<f64> {
         let mut p = mean_profile(&self.state.u);
-        if self.frame_velocity != 0.0 {
+        if self.frame_moves() {
             for u in &mut p {
                 *u += self.frame_velocity;
             }

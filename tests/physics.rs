@@ -19,6 +19,9 @@ const PARTICLE_MIRROR: (f64, f64) = (1.1e-14, 5e-14);
 /// `U t` would be off by microns, a fluid not started at `-U` by far more.
 const FRAME_CELL: (f64, f64, f64) = (0.013, 0.22, 0.02);
 const FRAME_PARTICLE: (f64, f64, f64) = (0.025, 0.18, 0.013);
+/// Particle-following vs co-moving frame, constraint, 150 steps (um, deg,
+/// um): 3x the measured 6.7e-3 um, 0.058 deg, x 5.1e-3 um after 10.5 um.
+const FRAME_FOLLOW: (f64, f64, f64) = (0.02, 0.175, 0.016);
 
 /// Frame speed of the mirror test (m/s): near a body's speed at y = 3.8 um.
 const MIRROR_FRAME_M_S: f64 = 0.06;
@@ -357,4 +360,59 @@ fn comoving_and_lab_frames_agree() {
             "{what}: {ey:e} um, {ea:e} deg, x {ex:e} um"
         );
     }
+}
+
+/// The particle-following frame (`fluid.frame = "particle"`) solves the
+/// same problem as the co-moving frame: with the rigid constraint, 150
+/// steps, the lab-frame height, angle and x agree up to the frame
+/// dependence of the discretisation, and in its frame the particle's
+/// centre stays at its starting x on the grid (within `dt |dV_x| / 2` per
+/// step) while the co-moving frame's particle slides over the grid.
+#[test]
+fn particle_frame_keeps_the_particle_in_place_and_agrees_with_the_comoving_frame() {
+    let cfg = case(&format!(
+        "{}\ncoupling = \"constraint\"",
+        particle(3.8, 30.0)
+    ));
+    let mut fol = cfg.clone();
+    fol.fluid.frame = rbcflow::config::Frame::Particle;
+    let mut a = Simulation::new(cfg).expect("builds");
+    let mut b = Simulation::new(fol).expect("builds");
+    assert_eq!(a.frame_velocity(), b.frame_velocity());
+    let h = b.grid.h;
+    let (xa0, xb0) = (a.particles[0].x_unwrapped, b.particles[0].x_unwrapped);
+    let (mut ey, mut ea, mut drift, mut late) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for step in 0..150 {
+        a.step().expect("step");
+        b.step().expect("step");
+        let (pa, pb) = (body_pose(&a), body_pose(&b));
+        ey = ey.max((pa.0 - pb.0).abs());
+        ea = ea.max((pa.1 - pb.1).abs());
+        let d = (b.particles[0].x_unwrapped - xb0).abs() / h;
+        if step > 0 {
+            drift = drift.max(d);
+        }
+        if step >= 30 {
+            late = late.max(d);
+        }
+    }
+    let slid = (a.particles[0].x_unwrapped - xa0).abs() / h;
+    let (sa, sb) = (
+        a.summary(RunStatus::Completed, None, 0.0),
+        b.summary(RunStatus::Completed, None, 0.0),
+    );
+    let ex = (sa.bodies[0].final_center_um[0] - sb.bodies[0].final_center_um[0]).abs();
+    let moved = sb.bodies[0].final_center_um[0] - 5.0;
+    eprintln!(
+        "particle frame vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved {moved:.3} um); \
+         drift {drift:e} h, from step 30 {late:e} h (co-moving: {slid:.3} h)"
+    );
+    assert!(moved > 2.0 && slid > 1.0, "the particle must travel");
+    // Measured: 0.0155 h after the second step (the start-up transient's
+    // acceleration), 1.6e-4 h from the 30th step on (6e-5 h by the 60th).
+    assert!(drift < 0.05 && late < 5e-4, "drift {drift:e} h, {late:e} h");
+    assert!(
+        ey < FRAME_FOLLOW.0 && ea < FRAME_FOLLOW.1 && ex < FRAME_FOLLOW.2,
+        "{ey:e} um, {ea:e} deg, x {ex:e} um"
+    );
 }

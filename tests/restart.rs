@@ -199,12 +199,23 @@ fn extended_cell_runs_equal_longer_runs_for_every_membrane_coupling() {
     }
 }
 
+/// Both particle couplings, and the constraint in the particle-following
+/// frame (whose speed and offset change every step: the checkpoint carries them).
 #[test]
 fn extended_particle_runs_equal_longer_runs_for_every_particle_coupling() {
-    for coupling in ["projection", "constraint"] {
+    for (coupling, frame) in [
+        ("projection", "comoving"),
+        ("constraint", "comoving"),
+        ("constraint", "particle"),
+    ] {
+        let text = case(0.2, &particle(coupling), "").replace(
+            "max_velocity_m_s = 0.075",
+            &format!("max_velocity_m_s = 0.075\nframe = \"{frame}\""),
+        );
+        assert!(text.contains("frame = "));
         for threads in ["1", "2"] {
-            eprintln!("particle, {coupling}, {threads} thread(s)");
-            extension_equals_running_on(&case(0.2, &particle(coupling), ""), 0.2, threads);
+            eprintln!("particle, {coupling}, {frame} frame, {threads} thread(s)");
+            extension_equals_running_on(&text, 0.2, threads);
         }
     }
 }

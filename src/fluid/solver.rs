@@ -195,6 +195,46 @@ impl FluidSolver {
         &self.params
     }
 
+    /// Add `du` (m/s) to both walls' velocities: a change of frame (the
+    /// factored solves do not depend on the wall velocities).
+    pub fn add_wall_velocity(&mut self, du: f64) {
+        self.params.wall_bottom += du;
+        self.params.wall_top += du;
+    }
+
+    /// Galilean boost of the solve along x: the frame's speed grows by `c`
+    /// (m/s), so the fluid's (ghosts included) and the walls' velocities
+    /// fall by `c`; the pressure is frame-invariant and kept. The AB2
+    /// history `N(u^n)` becomes that of `u^n - c`: in the divergence form of
+    /// [`super::advection`], `N_u(u - c) = N_u(u) - c (u_{i+1} - u_{i-1})/2h`
+    /// (exactly, where `u^n` is discretely divergence-free) and
+    /// `N_v(u - c) = N_v(u) - c (v_{i+1} - v_{i-1})/2h`. `start` is
+    /// `(u^n, v^n)`, the velocity the history was computed from: the state
+    /// at the start of the last step.
+    pub fn boost(&mut self, state: &mut FluidState, c: f64, start: (&Field, &Field)) {
+        if c == 0.0 {
+            return;
+        }
+        if state.has_prev {
+            let inv2h = 0.5 / self.grid.h;
+            let pairs = [(start.0, &mut state.nu_prev), (start.1, &mut state.nv_prev)];
+            for (f, n) in pairs {
+                let nx = f.nx;
+                for j in 0..f.rows {
+                    let (r, o) = (f.row(j), n.row_mut(j));
+                    for i in 0..nx {
+                        let d = r[(i + 1) % nx] - r[(i + nx - 1) % nx];
+                        o[i] -= c * d * inv2h;
+                    }
+                }
+            }
+        }
+        for u in &mut state.u.data {
+            *u -= c;
+        }
+        self.add_wall_velocity(-c);
+    }
+
     /// The time step (s) the solver was factored for.
     pub fn dt(&self) -> f64 {
         self.params.dt

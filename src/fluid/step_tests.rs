@@ -245,3 +245,79 @@ fn check_close(
         assert_eq!(a.v.at(i, ny), 0.0);
     }
 }
+
+/// A Galilean boost by `c` leaves exactly the advection history a step from
+/// the shifted velocity computes: from a discretely divergence-free `u^n`
+/// (walls moving, a force blob, advection, 20 steps), one step then
+/// [`FluidSolver::boost`] gives the history `N(u^n - c)` of a fresh step
+/// from `u^n - c` with the walls shifted by `-c`, to rounding; the velocity
+/// falls by `c` and the walls by `c`.
+#[test]
+fn boost_shifts_the_advection_history_exactly() {
+    let (nx, ny) = (40, 16);
+    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+    let params = FluidParams {
+        density: 1000.0,
+        viscosity: 1.2e-3,
+        dt: 5e-8,
+        body_force_x: 7.2e6,
+        wall_bottom: 0.02,
+        wall_top: -0.03,
+        advection: true,
+    };
+    let mut fu = g.new_u();
+    let mut fv = g.new_v();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = g.u_pos(i, j);
+            *fu.at_mut(i, j) = 4e8 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
+            let (x, y) = g.v_pos(i, j);
+            *fv.at_mut(i, j) = -2e8 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
+        }
+    }
+    let force = Some((&fu, &fv));
+    let mut solver = FluidSolver::new(&g, params.clone());
+    let mut s = FluidState::at_rest(&g);
+    for _ in 0..20 {
+        solver.step(&mut s, force);
+    }
+    assert!(s.v.max_abs() > 1e-2 * s.u.max_abs(), "the flow must be 2D");
+    let c = 0.037;
+    let mut fresh = s.clone();
+    fresh.has_prev = false;
+    fresh.nu_prev = g.new_u();
+    fresh.nv_prev = g.new_v();
+    for u in &mut fresh.u.data {
+        *u -= c;
+    }
+    let mut moved = FluidSolver::new(
+        &g,
+        FluidParams {
+            wall_bottom: params.wall_bottom - c,
+            wall_top: params.wall_top - c,
+            ..params.clone()
+        },
+    );
+    moved.step(&mut fresh, force);
+    let (u0, v0) = (s.u.clone(), s.v.clone());
+    solver.step(&mut s, force);
+    let u1 = s.u.clone();
+    solver.boost(&mut s, c, (&u0, &v0));
+    let (eu, ev) = (
+        rel_diff(&s.nu_prev, &fresh.nu_prev),
+        rel_diff(&s.nv_prev, &fresh.nv_prev),
+    );
+    let mut ex = 0.0f64;
+    for j in 0..ny {
+        for (a, b) in s.u.row(j).iter().zip(u1.row(j)) {
+            ex = ex.max((a - (b - c)).abs());
+        }
+    }
+    eprintln!("boost: history u {eu:e}, v {ev:e}; velocity {ex:e} m/s");
+    // Measured 9.6e-16 (u) and 6.4e-16 (v) of max |N|; without the
+    // `- c D u` term the history is off by about c |D u| / |N|.
+    assert!(eu < 3e-15 && ev < 3e-15, "history {eu:e} {ev:e}");
+    assert!(ex == 0.0, "velocity {ex:e}");
+    let p = solver.params();
+    assert!(p.wall_bottom == params.wall_bottom - c && p.wall_top == params.wall_top - c);
+}

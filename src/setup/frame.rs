@@ -1,4 +1,6 @@
-//! The co-moving frame: its speed, chosen once from the bodies' start.
+//! The co-moving frame: its speed, chosen once from the bodies' start (the
+//! particle-following frame starts there and is boosted every step by the
+//! simulation, [`crate::fluid::FluidSolver::boost`]).
 //!
 //! The flow is solved in a frame moving at a constant `U` along x (walls at
 //! `u_wall - U`, fluid starting at `-U`); positions and velocities are
@@ -41,14 +43,25 @@ pub fn frame_velocity(
     spans: &[[f64; 2]],
 ) -> Result<f64, ConfigError> {
     let f = &config.fluid;
+    if f.frame == Frame::Particle && (config.particles.len() != 1 || !config.cells.is_empty()) {
+        return Err(config_error(
+            "fluid.frame",
+            format!(
+                "= \"particle\" follows one particle: it needs exactly one [[particle]] and no \
+                 [[cell]] (here {} particles, {} cells); use \"comoving\" or \"lab\"",
+                config.particles.len(),
+                config.cells.len()
+            ),
+        ));
+    }
     match (f.frame, f.frame_velocity_m_s) {
         (Frame::Lab, Some(_)) => Err(config_error(
             "fluid.frame_velocity_m_s",
-            "is only used with fluid.frame = \"comoving\" (it is \"lab\" here): leave it out \
-             or set fluid.frame = \"comoving\"",
+            "is not used with fluid.frame = \"lab\": leave it out or set fluid.frame = \
+             \"comoving\" or \"particle\"",
         )),
         (Frame::Lab, None) => Ok(0.0),
-        (Frame::Comoving, Some(u)) => {
+        (Frame::Comoving | Frame::Particle, Some(u)) => {
             if !u.is_finite() || u.abs() > super::bounds::MAX_VELOCITY_M_S {
                 return Err(config_error(
                     "fluid.frame_velocity_m_s",
@@ -60,7 +73,7 @@ pub fn frame_velocity(
             }
             Ok(u)
         }
-        (Frame::Comoving, None) => {
+        (Frame::Comoving | Frame::Particle, None) => {
             if spans.is_empty() {
                 return Ok(0.0);
             }

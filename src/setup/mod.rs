@@ -101,7 +101,7 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         )
         .collect();
     let frame_velocity = frame::frame_velocity(&config, derived.height, derived.u_max, &spans)?;
-    if config.fluid.frame == Frame::Comoving {
+    if config.fluid.frame != Frame::Lab {
         config.fluid.frame_velocity_m_s = Some(frame_velocity);
     }
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles)?;

@@ -160,4 +160,25 @@ fn comoving_frame_is_set_up_from_the_bodies() {
         e.contains("fluid.frame_velocity_m_s") && e.contains("allowed"),
         "{e}"
     );
+
+    // The particle-following frame starts as the co-moving one ...
+    let fol = Config::from_toml_with_overrides(&text("frame = \"particle\""), &[]).unwrap();
+    let m = build(fol).unwrap();
+    assert_eq!(m.frame_velocity, want);
+    assert_eq!(m.solver.params().wall_bottom, -want);
+    assert_eq!(m.config.fluid.frame_velocity_m_s, Some(want));
+    // ... and follows exactly one particle, no cell.
+    let cell = "\n[[cell]]\ncenter_um = [12.0, 6.0]";
+    for extra in [
+        cell.to_string(),
+        format!("\n{body}").replace("5.0, 3.0", "14.0, 6.0"),
+    ] {
+        let t = format!("{}{extra}", text("frame = \"particle\""));
+        let two = Config::from_toml_with_overrides(&t, &[]).unwrap();
+        let e = build(two).err().expect("refused").to_string();
+        assert!(
+            e.contains("fluid.frame") && e.contains("exactly one"),
+            "{e}"
+        );
+    }
 }

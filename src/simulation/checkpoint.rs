@@ -72,6 +72,9 @@ pub struct SimSnapshot {
     pub dt: f64,
     /// Smallest particle-wall gap so far (m).
     pub min_wall_gap: f64,
+    /// The frame's speed now (m/s) and how far it has moved (m, `sum U dt`):
+    /// both change in the particle-following frame.
+    pub frame: [f64; 2],
     /// The loop's counters.
     pub lp: LoopState,
     /// Where the field outputs stand (`output.fields_every_ms`).
@@ -252,6 +255,7 @@ impl Simulation {
             time: self.time,
             dt: self.dt(),
             min_wall_gap: self.min_wall_gap,
+            frame: [self.frame_velocity, self.frame_offset],
             lp: *lp,
             fields: self.field_schedule,
             outputs,
@@ -311,6 +315,11 @@ impl Simulation {
         self.field_schedule = s.fields;
         self.time = s.time;
         self.min_wall_gap = s.min_wall_gap;
+        // The walls move at the lab's speed less the frame's.
+        self.solver
+            .add_wall_velocity(self.frame_velocity - s.frame[0]);
+        self.frame_velocity = s.frame[0];
+        self.frame_offset = s.frame[1];
         self.dt_limits = limits;
         Ok(())
     }
