@@ -57,6 +57,10 @@ fn a_cell_at_rest_in_quiescent_fluid_stays_at_rest() {
     let drift = ((ce[0] - c0[0]).powi(2) + (ce[1] - c0[1]).powi(2)).sqrt();
     assert!(drift < 1e-9, "centroid drift {drift} m");
     let umax = sim.state.u.max_abs().max(sim.state.v.max_abs());
+    eprintln!(
+        "area change {:e}, drift {drift:e} m, |u| {umax:e} m/s",
+        (a - a0) / a0
+    );
     assert!(umax < 1e-4, "spurious velocity {umax} m/s");
 }
 

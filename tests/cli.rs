@@ -293,6 +293,7 @@ fn the_paper_channel_reaches_its_poiseuille_maximum() {
         .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap())
         .fold(f64::MIN, f64::max);
     assert_eq!(profile.lines().count(), 65);
+    eprintln!("u_max {umax} m/s ({:+e} relative)", umax / 0.075 - 1.0);
     assert!((umax - 0.075).abs() / 0.075 < 0.005, "u_max {umax}");
 }
 

@@ -351,6 +351,7 @@ fn free_particle_in_poiseuille_stays_sane() {
     let x0 = sim.particles[0].x_unwrapped;
     let n = (2.0e-4 / sim.dt()) as usize;
     let rho = RHO;
+    let mut worst_hold = 0.0_f64;
     for _ in 0..n {
         sim.step().expect("step");
         let q = &sim.particles[0];
@@ -374,6 +375,7 @@ fn free_particle_in_poiseuille_stays_sane() {
         assert!(vx < u_max, "V_x = {vx} (lab)");
         // Free and neutrally buoyant: the projection moves no momentum.
         let scale = q.mass(rho) * u_max / sim.dt();
+        worst_hold = worst_hold.max(q.holding_force[0].abs().max(q.holding_force[1].abs()) / scale);
         assert!(
             q.holding_force[0].abs() < 1e-9 * scale && q.holding_force[1].abs() < 1e-9 * scale,
             "holding {:?} vs {scale:e}",
@@ -382,6 +384,10 @@ fn free_particle_in_poiseuille_stays_sane() {
     }
     let q = &sim.particles[0];
     let dx = q.x_unwrapped + sim.frame_shift() - x0;
+    eprintln!(
+        "holding force <= {worst_hold:e} of m u_max / dt; dx {dx:e} m of u_max t {:e} m",
+        u_max * sim.time
+    );
     assert!(
         dx > 0.0 && dx < u_max * sim.time,
         "dx = {dx}, u_max t = {}",

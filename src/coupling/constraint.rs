@@ -406,16 +406,21 @@ mod tests {
             offset_h: 0.5,
         };
         let m = body_markers(&s, h, lay);
+        let mut worst = 0.0_f64;
         for p in &m {
             let d = s.signed_distance(*p);
+            worst = worst.max((d + 0.5 * h).abs() / h);
             assert!((d + 0.5 * h).abs() < 1e-3 * h, "d = {d}");
         }
         let n = m.len();
+        let (mut lo, mut hi) = (f64::MAX, 0.0_f64);
         for i in 0..n {
             let (a, b) = (m[i], m[(i + 1) % n]);
             let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+            (lo, hi) = (lo.min(d / h), hi.max(d / h));
             assert!(d <= 1.0001 * h && d > 0.9 * h, "spacing {d}");
         }
+        eprintln!("depth error {worst:e} h, spacing {lo:.6} .. {hi:.6} h");
     }
 }
 

@@ -83,6 +83,15 @@ mod projector {
     fn indicator_shape_and_limits() {
         assert_eq!(smoothed_indicator(-2.0, 1.0), 1.0);
         assert_eq!(smoothed_indicator(1.0, 1.0), 0.0);
+        eprintln!(
+            "chi(0) - 1/2 {:e}, chi(-0.999999) - 1 {:e}, worst odd symmetry {:e}",
+            smoothed_indicator(0.0, 1.0) - 0.5,
+            smoothed_indicator(-0.999999, 1.0) - 1.0,
+            (0..10)
+                .map(|k| 0.1 * k as f64)
+                .map(|d| (smoothed_indicator(d, 1.0) + smoothed_indicator(-d, 1.0) - 1.0).abs())
+                .fold(0.0, f64::max)
+        );
         assert!((smoothed_indicator(0.0, 1.0) - 0.5).abs() < 1e-15);
         assert!((smoothed_indicator(-0.999999, 1.0) - 1.0).abs() < 1e-12);
         // Odd symmetry about 1/2.
@@ -269,6 +278,12 @@ mod projector {
         assert_eq!(res.velocity[1], 0.0);
         let [dpx, dpy, dl, _, _] = changes(&g, c, &u0, &v0, &u, &v);
         let spc: f64 = proj.entries.iter().map(|e| e.chi * 0.1).sum();
+        eprintln!(
+            "dpx {:e}, dL {:e}, dpy {:e} (of the scale)",
+            dpx.abs() / spc,
+            dl.abs() / (spc * 5e-6),
+            dpy / spc
+        );
         assert!(dpx.abs() < 1e-12 * spc);
         assert!(dl.abs() < 1e-12 * spc * 5e-6);
         assert!(dpy > 0.01 * spc, "vertical momentum is removed: {dpy}");
@@ -296,6 +311,7 @@ mod projector {
             }
             errs.push(worst);
         }
+        eprintln!("smoothed area errors {errs:?}");
         assert!(errs[0] < 0.03, "{errs:?}");
         assert!(errs[2] < errs[0] && errs[2] < 0.01, "{errs:?}");
     }
@@ -455,6 +471,7 @@ mod particle {
         .unwrap();
         let (mut u, mut v) = (g.new_u(), g.new_v());
         let mut k = ProjectionCoupling::new();
+        let mut min_top = f64::MAX;
         for _ in 0..1000 {
             for j in 1..g.ny {
                 for i in 0..g.nx {
@@ -464,8 +481,10 @@ mod particle {
             k.constrain(&mut p, &g, &mut u, &mut v, RHO, DT).unwrap();
             p.advance(&g, DT);
             let top = p.wall_gaps(&g).unwrap()[1];
+            min_top = min_top.min(top / p.repulsion.range);
             assert!(top > 0.3 * p.repulsion.range, "{top}");
         }
+        eprintln!("smallest top gap {min_top:.4} of the range");
         assert!(p.wall_force[1] < 0.0);
     }
 
@@ -518,6 +537,14 @@ mod particle {
         k.constrain(&mut p, &g, &mut u, &mut v, RHO, DT).unwrap();
         assert!((p.velocity[0] - 0.01).abs() < 1e-15);
         let m = p.mass(RHO);
+        let f0 = m * 0.01 / DT;
+        eprintln!(
+            "V_x {:e}, F_x {:e}, holding {:e}, torque {:e} (relative)",
+            (p.velocity[0] - 0.01).abs(),
+            (p.force[0] - f0).abs() / f0,
+            p.holding_force[0].abs() / f0,
+            p.torque.abs() / (f0 * 1e-6)
+        );
         assert!((p.force[0] - m * 0.01 / DT).abs() < 1e-9 * m * 0.01 / DT);
         assert!(p.holding_force[0].abs() < 1e-12 * m * 0.01 / DT);
         assert!(p.torque.abs() < 1e-9 * m * 0.01 / DT * 1e-6);
@@ -532,6 +559,10 @@ mod particle {
         let mut p = Particle::new(s, [0.5 * g.lx(), b + 3.0 * H], 0.0, Motion::Free, &g).unwrap();
         let min_gap = push_down(&mut p, &g, 0.05, 2000);
         // The soft force alone holds it: equilibrium at ((r - d)/r)^2 = 0.05 M / (F0 dt), d ~ 0.6 r.
+        eprintln!(
+            "smallest gap {:.4} of the range",
+            min_gap / p.repulsion.range
+        );
         assert!(min_gap > 0.4 * p.repulsion.range, "{min_gap}");
         assert!(p.wall_force[1] > 0.0);
         // Tilted, with the repulsion made negligible: the safeguard still holds it off the wall.
@@ -543,6 +574,10 @@ mod particle {
             .with_repulsion(WallRepulsion::new(2.0 * H, 1e-12).unwrap());
         let min_gap = push_down(&mut p, &g, 0.05, 2000);
         let floor = WallRepulsion::SAFEGUARD_FLOOR * p.repulsion.range;
+        eprintln!(
+            "tilted: smallest gap {:.5} of the safeguard floor",
+            min_gap / floor
+        );
         assert!(
             min_gap > 0.99 * floor && min_gap < 1.01 * floor,
             "{min_gap}"

@@ -195,6 +195,7 @@ mod tests {
         let f = fit(&t, &v, 1.0, 39.0);
         // Sampling at P/250 with the parabola refinement: measured
         // |factor - 0.95| = 1e-4, |period - 2.5| < 1e-3; bounds 10x that.
+        eprintln!("{f:?}");
         assert!((f.factor.unwrap() - 0.95).abs() < 1e-3, "{f:?}");
         assert!((f.period.unwrap() - 2.5).abs() < 1e-2, "{f:?}");
         let rate = 0.95f64.ln() / 1.25;
@@ -208,6 +209,7 @@ mod tests {
     fn growing_oscillation_has_a_positive_rate() {
         let (t, v) = damped(1.03, 4.0, 3000, 0.02);
         let f = fit(&t, &v, 0.0, 60.0);
+        eprintln!("{f:?}");
         assert!(
             f.factor.unwrap() > 1.02 && f.growth_rate.unwrap() > 0.0,
             "{f:?}"
@@ -223,6 +225,7 @@ mod tests {
             .map(|&t| t + 1e-3 * (40.0 * t).sin() + if t > 10.0 { 20.0 - 2.0 * t } else { 0.0 })
             .collect();
         let f = fit(&t, &v, 0.0, 20.0);
+        eprintln!("{f:?}");
         assert!(f.extrema <= 3, "{f:?}");
     }
 

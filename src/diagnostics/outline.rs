@@ -110,6 +110,10 @@ mod tests {
     fn axes_and_angle_of_a_tilted_ellipse() {
         let e = ellipse(3.0, 1.0, 0.3, 200);
         let (l, s) = axes(&e);
+        eprintln!(
+            "axes {l} {s}, angle error {:e}",
+            (long_axis_angle(&e) - 0.3).abs()
+        );
         assert!((l - 6.0).abs() < 1e-3 && (s - 2.0).abs() < 1e-3, "{l} {s}");
         assert!((long_axis_angle(&e) - 0.3).abs() < 1e-12);
     }
@@ -118,6 +122,11 @@ mod tests {
     fn an_upright_ellipse_is_symmetric_a_tilted_one_is_not() {
         // Mirrored nodes of a 200-node ellipse land on nodes: asymmetry
         // at rounding; tilted by 0.5 rad the mirror is another ellipse.
+        eprintln!(
+            "asymmetry upright {:e}, tilted {}",
+            updown_asymmetry(&ellipse(3.0, 1.0, 0.0, 200)),
+            updown_asymmetry(&ellipse(3.0, 1.0, 0.5, 200))
+        );
         assert!(updown_asymmetry(&ellipse(3.0, 1.0, 0.0, 200)) < 1e-12);
         assert!(updown_asymmetry(&ellipse(3.0, 1.0, 0.5, 200)) > 0.05);
     }

@@ -92,6 +92,7 @@ fn an_asymmetric_tank_treading_cell_off_the_centreline_is_a_slipper() {
     let s = series("cell0", 30.0, |_| 5.3, |_| 38.0, |_| -60.0);
     let s = with_shapes(s, |_| ellipse(0.0, 5.3, 3.8, 1.1, 0.66, 0.4));
     let c = classify(&s, &ctx(false));
+    eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::Slipper, "{c:?}");
     // 60 rad/s over 10 ms: 0.0955 turns.
     assert!(
@@ -112,6 +113,7 @@ fn a_decaying_inclination_is_a_damped_oscillation_with_its_factor() {
         |_| 0.0,
     );
     let c = classify(&s, &ctx(false));
+    eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::DampedOscillation, "{c:?}");
     assert!((c.metrics["decay_factor"] - 0.98).abs() < 2e-3, "{c:?}");
     assert!((c.metrics["period_ms"] - 2.5).abs() < 0.02, "{c:?}");
@@ -166,6 +168,7 @@ fn a_particle_whose_oscillation_grows_breaks_away_and_tumbles() {
     };
     let s = series("particle0", 300.0, y, a, |_| 0.0);
     let c = classify(&s, &ctx(false));
+    eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
     let b = c.metrics["breakaway_ms"];
     assert!((100.0..=130.0).contains(&b), "{c:?}");
@@ -193,6 +196,7 @@ fn a_held_particle_whose_angle_stops_is_constrained_settled() {
         |_| 0.0,
     );
     let c = classify(&s, &ctx(true));
+    eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::ConstrainedSettled, "{c:?}");
     assert!((c.metrics["settled_angle_deg"] - 4.0).abs() < 0.01, "{c:?}");
 }

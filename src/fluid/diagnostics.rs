@@ -129,10 +129,12 @@ mod tests {
         }
         let v = g.new_v();
         let w = vorticity_centres(&g, &u, &v, [0.0, 0.0]);
+        let mut worst = 0.0_f64;
         for j in 0..g.ny {
             let y = (j as f64 + 0.5) * g.h;
             let exact = -a * (hh - 2.0 * y);
             for i in 0..g.nx {
+                worst = worst.max((w[j * g.nx + i] - exact).abs());
                 assert!(
                     (w[j * g.nx + i] - exact).abs() < 1e-12,
                     "{j}: {}",
@@ -140,6 +142,7 @@ mod tests {
                 );
             }
         }
+        eprintln!("Poiseuille vorticity error {worst:e}");
         let c = cell_centre_velocity(&g, &u, &v);
         assert_eq!(c.len(), g.nx * g.ny);
         assert!((c[3][0] - u.at(3, 0)).abs() < 1e-15 && c[3][1] == 0.0);
@@ -152,6 +155,7 @@ mod tests {
         }
         let w = vorticity_centres(&g, &g.new_u(), &v, [0.0, 0.0]);
         // An interior cell away from the x seam and the walls.
+        eprintln!("shear vorticity error {:e}", (w[4 * g.nx + 3] - 1.0).abs());
         assert!((w[4 * g.nx + 3] - 1.0).abs() < 1e-12, "{}", w[4 * g.nx + 3]);
     }
 
@@ -165,6 +169,7 @@ mod tests {
         }
         let z = zero_mean_cells(&p);
         assert_eq!(z.len(), 16);
+        eprintln!("zero-mean sum {:e}", z.iter().sum::<f64>());
         assert!(z.iter().sum::<f64>().abs() < 1e-12);
         assert_eq!(z[5] - z[4], 1.0);
     }

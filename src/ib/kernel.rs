@@ -149,6 +149,11 @@ mod tests {
     #[test]
     fn kernels_are_continuous_and_compact() {
         for k in [KernelKind::Cosine4, KernelKind::Standard4] {
+            eprintln!(
+                "{k:?}: jump at 1 {:e}, phi(2-) {:e}",
+                (phi(k, 1.0 - 1e-12) - phi(k, 1.0 + 1e-12)).abs(),
+                phi(k, 2.0 - 1e-12).abs()
+            );
             assert!((phi(k, 1.0 - 1e-12) - phi(k, 1.0 + 1e-12)).abs() < 1e-10);
             assert!(phi(k, 2.0 - 1e-12).abs() < 1e-5);
             assert_eq!(phi(k, 2.0), 0.0);
@@ -227,13 +232,16 @@ mod tests {
     #[test]
     fn weights_match_phi() {
         let mut rng = Lcg(7);
+        let (mut ws, mut wp) = (0.0_f64, 0.0_f64);
         for _ in 0..1000 {
             let s = (rng.next() - 0.5) * 20.0;
             for k in [KernelKind::Cosine4, KernelKind::Standard4] {
                 let (i0, w) = weights(k, s);
                 let sum: f64 = w.iter().sum();
+                ws = ws.max((sum - 1.0).abs());
                 assert!((sum - 1.0).abs() < 1e-14);
                 for (m, wm) in w.iter().enumerate() {
+                    wp = wp.max((*wm - phi(k, s - (i0 + m as i64) as f64)).abs());
                     assert!((*wm - phi(k, s - (i0 + m as i64) as f64)).abs() < 1e-13);
                 }
                 // Points outside the four carry no weight.
@@ -243,6 +251,10 @@ mod tests {
         }
         let h = 0.1;
         let d = delta_h(KernelKind::Standard4, 0.0, 0.0, h);
+        eprintln!(
+            "sum {ws:e}, weight vs phi {wp:e}, delta_h {:e}",
+            (d - 25.0).abs()
+        );
         assert!((d - 25.0).abs() < 1e-12);
     }
 }

@@ -386,6 +386,11 @@ mod tests {
                 let fx: f64 = forces.iter().map(|f| f[0]).sum();
                 let fy: f64 = forces.iter().map(|f| f[1]).sum();
                 let abs: f64 = forces.iter().map(|f| f[0].abs() + f[1].abs()).sum();
+                eprintln!(
+                    "spread net force error {:e}, {:e} of sum |F|",
+                    (grid_sum(&fu) * h * h - fx).abs() / abs,
+                    (grid_sum(&fv) * h * h - fy).abs() / abs
+                );
                 assert!((grid_sum(&fu) * h * h - fx).abs() < 1e-13 * abs);
                 assert!((grid_sum(&fv) * h * h - fy).abs() < 1e-13 * abs);
                 if !g.periodic_y {
@@ -443,12 +448,15 @@ mod tests {
                 .collect();
             let mut out = vec![[0.0; 2]; nodes.len()];
             interpolate(&g, kind, &u, &v, &nodes, &mut out).unwrap();
+            let mut worst = 0.0_f64;
             for (p, o) in nodes.iter().zip(&out) {
                 let eu = a + bx * p[0] + by * p[1];
                 let ev = -a + by * p[0] - bx * p[1];
+                worst = worst.max((o[0] - eu).abs()).max((o[1] - ev).abs());
                 assert!((o[0] - eu).abs() < 1e-13, "{} vs {eu}", o[0]);
                 assert!((o[1] - ev).abs() < 1e-13, "{} vs {ev}", o[1]);
             }
+            eprintln!("linear field interpolation error {worst:e}");
         }
     }
 
@@ -475,6 +483,11 @@ mod tests {
             &mut fv,
         )
         .unwrap();
+        eprintln!(
+            "node at 2h: sums - 1 {:e}, {:e}",
+            grid_sum(&fv) - 1.0,
+            grid_sum(&fu) - 1.0
+        );
         assert!((grid_sum(&fv) - 1.0).abs() < 1e-14);
         assert!((grid_sum(&fu) - 1.0).abs() < 1e-14);
     }

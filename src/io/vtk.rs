@@ -521,6 +521,7 @@ mod tests {
         assert!(pvd.contains("file=\"fields/cell0_000001.vtp\""));
         let vti = std::fs::read(d.path().join("fields/flow_000001.vti")).unwrap();
         let est = estimate_output_bytes(nx, ny, &[]);
+        eprintln!("flow file {} bytes, estimate {est}", vti.len());
         assert!((vti.len() as f64) < est && est < 2.0 * vti.len() as f64 + 2000.0);
         let vtp = std::fs::read_to_string(d.path().join("fields/cell0_000000.vtp")).unwrap();
         // Mean x 10 um in a period of 8 um: shifted by -8 um.
@@ -528,6 +529,7 @@ mod tests {
             vtp.contains("Name=\"unwrap_shift_um\" NumberOfTuples=\"1\" format=\"ascii\">8e0<")
         );
         let est = estimate_output_bytes(0, 0, &[(3, true)]);
+        eprintln!("body file {} bytes, estimate {est}", vtp.len());
         assert!((vtp.len() as f64) < est, "{} vs {est}", vtp.len());
         // Nothing else in the folders (no temporary files left).
         assert_eq!(

@@ -136,6 +136,7 @@ mod tests {
         let x = solve_spd::<3>(m, b).unwrap();
         for i in 0..3 {
             let r: f64 = (0..3).map(|j| m[i][j] * x[j]).sum::<f64>() - b[i];
+            eprintln!("residual {r:e}");
             assert!(r.abs() < 1e-15, "residual {r}");
         }
         assert!(solve_spd::<2>([[1.0, 1.0], [1.0, 1.0]], [1.0, 1.0]).is_none());

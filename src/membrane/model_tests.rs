@@ -100,6 +100,11 @@ fn forces_have_no_net_force_or_torque() {
             fs += v[0].abs() + v[1].abs();
             ts += dx.hypot(dy) * v[0].hypot(v[1]);
         }
+        eprintln!(
+            "{which}: net force {:e}, torque {:e}",
+            sx.abs().max(sy.abs()) / fs,
+            tq.abs() / ts
+        );
         assert!(sx.abs() < 1e-13 * fs && sy.abs() < 1e-13 * fs, "{which}");
         assert!(tq.abs() < 1e-13 * ts, "{which}: {tq:e} vs {ts:e}");
         // The torque about the origin vanishes too (net force is zero).
@@ -113,6 +118,7 @@ fn forces_have_no_net_force_or_torque() {
             .zip(&f)
             .map(|(q, v)| q[0].hypot(q[1]) * v[0].hypot(v[1]))
             .sum();
+        eprintln!("{which}: torque about the origin {:e}", t0.abs() / t0s);
         assert!(t0.abs() < 1e-12 * t0s);
     }
 }

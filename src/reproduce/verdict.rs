@@ -304,6 +304,7 @@ mod tests {
         ];
         let a = assess(&c, &runs);
         let m = &a.metrics[0];
+        eprintln!("order {:?}, limit {:?}", m.observed_order, m.extrapolated);
         assert!((m.observed_order.unwrap() - 2.0).abs() < 1e-9);
         assert!((m.extrapolated.unwrap() - 0.99).abs() < 1e-12);
         assert_eq!(a.verdict, Verdict::Agrees, "{a:?}");

@@ -534,6 +534,11 @@ mod tests {
         let err = Particle::new(s, [0.5 * g.lx(), b + 1.0 * H], 0.0, Motion::Free, &g).unwrap_err();
         match err {
             RigidError::DoesNotFit { clearance, needed } => {
+                eprintln!(
+                    "clearance error {:e} m, needed {:e} m",
+                    clearance - H,
+                    needed - 2.0 * H
+                );
                 assert!((clearance - H).abs() < 1e-18);
                 assert!((needed - 2.0 * H).abs() < 1e-18);
             }
@@ -558,6 +563,7 @@ mod tests {
         )
         .unwrap();
         let d = p.signed_distance_world(&g, [g.lx() - 0.8 * H, 0.5 * g.ly()]);
+        eprintln!("minimum-image distance error {:e} m", d - (H - 1e-6));
         assert!((d - (H - 1e-6)).abs() < 1e-18, "{d}");
     }
 }

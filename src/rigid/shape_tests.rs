@@ -58,6 +58,14 @@ fn constructors_reject_bad_sizes() {
 fn polygon_is_recentred_and_counter_clockwise() {
     let s = Shape::polygon(vec![[1.0, 1.0], [1.0, 3.0], [5.0, 3.0], [5.0, 1.0]]).unwrap();
     let c = s.centroid();
+    eprintln!(
+        "centroid {c:?}, area {:e}, J {:e}, distances {:e} {:e} {:e}",
+        s.area() - 8.0,
+        s.polar_moment() - 8.0 * (16.0 + 4.0) / 12.0,
+        s.signed_distance([0.0, 0.0]) + 1.0,
+        s.signed_distance([3.0, 0.0]) - 1.0,
+        s.signed_distance([3.0, 2.0]) - 2f64.sqrt()
+    );
     assert!(c[0].abs() < 1e-15 && c[1].abs() < 1e-15);
     assert!((s.area() - 8.0).abs() < 1e-14);
     // Rectangle 4 x 2: J = A (w^2 + h^2) / 12.
@@ -78,6 +86,7 @@ fn areas_and_moments_match_exact_formulas() {
     let j = PI * a * b * (a * a + b * b) / 4.0;
     let rel_j = (poly.polar_moment() - j).abs() / j;
     // Inscribed 4000-gon: relative error ~ (2 pi / n)^2 / 6 ~ 4e-7.
+    eprintln!("4000-gon area {rel_a:e}, polar moment {rel_j:e}");
     assert!(rel_a < 1e-6 && rel_j < 2e-6, "{rel_a} {rel_j}");
     assert!((poly.long_axis() - 2.0 * a).abs() < 1e-12);
     let c = poly.centroid();
@@ -117,6 +126,7 @@ fn ellipse_distance_agrees_with_fine_polygon() {
         worst = worst.max((de - dp).abs());
     }
     // The inscribed polygon's sagitta is a (2 pi / n)^2 / 8 ~ 4e-8.
+    eprintln!("ellipse vs polygon distance: worst {worst:e}");
     assert!(worst < 1e-7, "worst {worst}");
     // Special points: axes and centre.
     assert!((e.signed_distance([0.0, 0.0]) + b).abs() < 1e-15);
@@ -124,6 +134,13 @@ fn ellipse_distance_agrees_with_fine_polygon() {
     assert!((e.signed_distance([0.0, -2.0]) - 0.8).abs() < 1e-15);
     // On the boundary.
     let t: f64 = 0.7;
+    eprintln!(
+        "special points {:e} {:e} {:e}, on the boundary {:e}",
+        e.signed_distance([0.0, 0.0]) + b,
+        e.signed_distance([5.0, 0.0]) - 1.5,
+        e.signed_distance([0.0, -2.0]) - 0.8,
+        e.signed_distance([a * t.cos(), b * t.sin()])
+    );
     assert!(e.signed_distance([a * t.cos(), b * t.sin()]).abs() < 1e-14);
 }
 
@@ -133,6 +150,12 @@ fn support_and_outline() {
     assert!((e.support([0.0, -1.0]) - 1.0).abs() < 1e-15);
     let dir = [0.6, 0.8];
     let sp = e.support_point(dir);
+    eprintln!(
+        "support {:e}, support point {:e}, on the outline {:e}",
+        e.support([0.0, -1.0]) - 1.0,
+        sp[0] * dir[0] + sp[1] * dir[1] - e.support(dir),
+        e.signed_distance(sp)
+    );
     assert!((sp[0] * dir[0] + sp[1] * dir[1] - e.support(dir)).abs() < 1e-14);
     assert!(e.signed_distance(sp).abs() < 1e-14);
     let o = e.outline(64);
@@ -160,12 +183,14 @@ fn distance_bounds_contain_the_distance() {
         assert!(b.matches(shape, 4e-8) && !b.matches(shape, 5e-8));
         let r = shape.bounding_radius() + 6e-7;
         let mut inside = 0;
+        let mut widest = 0.0_f64;
         for _ in 0..4000 {
             let p = [rng.sym_amp(r), rng.sym_amp(r)];
             let d = shape.signed_distance(p);
             match b.bounds(p) {
                 Some((lo, hi)) => {
                     assert!(lo <= d && d <= hi, "{d:e} not in [{lo:e}, {hi:e}]");
+                    widest = widest.max(hi - lo);
                     assert!(hi - lo < 2.0 * 4e-8, "bounds too wide: {:e}", hi - lo);
                     inside += 1;
                 }
@@ -174,6 +199,7 @@ fn distance_bounds_contain_the_distance() {
                 }
             }
         }
+        eprintln!("widest bounds {widest:e} m, {inside} of 4000 inside");
         assert!(inside > 2000);
     }
 }

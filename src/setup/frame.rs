@@ -92,6 +92,7 @@ mod tests {
             / n as f64;
         let m = mean_undisturbed_speed(y0, y1, h, um, walls);
         // Midpoint rule error ~ (dy)^2 u''/24 ~ 1e-13 here.
+        eprintln!("mean speed vs quadrature {:e}", (m - q).abs());
         assert!((m - q).abs() < 1e-10, "{m} vs {q}");
         // A point span gives the point value; the whole channel the mean 2/3 u_max + wall mean.
         let c = mean_undisturbed_speed(5e-6, 5e-6, h, um, [0.0, 0.0]);

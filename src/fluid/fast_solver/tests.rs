@@ -89,6 +89,7 @@ fn helmholtz_u_with_dirichlet_ghosts_is_exact() {
     );
     let y = solve_physical(&fft, &mut ys, &b, 0);
     let e = rel_err(&y, &x);
+    eprintln!("helmholtz u relative error {e:e}");
     assert!(e < 1e-12, "relative error {e}");
 }
 
@@ -110,6 +111,7 @@ fn helmholtz_v_between_walls_is_exact() {
     let mut x = random_field(nx, ny + 1, 1, ny - 1, &mut rng);
     let b = apply(&mut x, GhostY::Zero, alpha, beta, h, 1, ny - 1);
     let y = solve_physical(&fft, &mut ys, &b, 1);
+    eprintln!("helmholtz v relative error {:e}", rel_err(&y, &x));
     assert!(rel_err(&y, &x) < 1e-12);
 }
 
@@ -135,6 +137,7 @@ fn neumann_poisson_reproduces_a_zero_mean_rhs() {
     let mut x = solve_physical(&fft, &mut ys, &b, 0);
     let b2 = apply(&mut x, GhostY::Neumann, 0.0, 1.0, h, 0, ny);
     let e = rel_err(&b2, &b);
+    eprintln!("neumann poisson relative residual {e:e}");
     assert!(e < 1e-10, "relative residual {e}");
 }
 
@@ -148,6 +151,7 @@ fn periodic_poisson_and_helmholtz_are_exact() {
     let mut x = random_field(nx, ny, 0, ny, &mut rng);
     let b = apply(&mut x, GhostY::Periodic, 2.0, -0.3, h, 0, ny);
     let y = solve_physical(&fft, &mut ys, &b, 0);
+    eprintln!("periodic helmholtz relative error {:e}", rel_err(&y, &x));
     assert!(rel_err(&y, &x) < 1e-12);
     // Poisson.
     let mut ys = YSolver::new(nx, ny, h, 0.0, 1.0, YBoundary::Periodic);
@@ -155,6 +159,7 @@ fn periodic_poisson_and_helmholtz_are_exact() {
     remove_mean(&mut b);
     let mut x = solve_physical(&fft, &mut ys, &b, 0);
     let b2 = apply(&mut x, GhostY::Periodic, 0.0, 1.0, h, 0, ny);
+    eprintln!("periodic poisson relative residual {:e}", rel_err(&b2, &b));
     assert!(rel_err(&b2, &b) < 1e-10);
 }
 
@@ -163,6 +168,10 @@ fn lambda_x_matches_the_second_difference_of_a_mode() {
     let (n, h, k) = (16, 0.1, 3);
     let th = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
     let d2 = (2.0 * th.cos() - 2.0) / (h * h);
+    eprintln!(
+        "lambda_x relative error {:e}",
+        (d2 - lambda_x(k, n, h)).abs() / d2.abs()
+    );
     assert!((d2 - lambda_x(k, n, h)).abs() < 1e-9 * d2.abs());
 }
 

@@ -293,6 +293,7 @@ mod tests {
         let t = thin(&seg, 200);
         assert!(t.len() <= 800 && t.len() > 200);
         let max = t.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        eprintln!("thinned to {} points, max {max}", t.len());
         assert!(max > 0.999);
         assert_eq!(t.first(), seg.first());
         assert_eq!(t.last(), seg.last());
