@@ -53,6 +53,7 @@ fn steady_poiseuille_is_second_order_in_h() {
         let s = run(&g, channel_params(dt, F), 600);
         errs.push(profile_error(&g, &s.u, exact, umax));
     }
+    eprintln!("errors {errs:?}");
     for w in errs.windows(2) {
         assert!(w[0] / w[1] >= 3.5, "errors {errs:?}");
     }
@@ -83,6 +84,7 @@ fn startup_poiseuille_is_second_order_in_dt() {
         let s = run(&g, channel_params(dt, F), n);
         errs.push(profile_error(&g, &s.u, |y| startup_exact(y, t_end), umax));
     }
+    eprintln!("errors {errs:?}");
     for w in errs.windows(2) {
         assert!(w[0] / w[1] >= 3.5, "errors {errs:?}");
     }
@@ -98,6 +100,7 @@ fn couette_profile_is_exact() {
     p.wall_top = top;
     let s = run(&g, p, 400);
     let err = profile_error(&g, &s.u, |y| top * y / H, top);
+    eprintln!("Couette relative error {err:e}");
     assert!(err < 1e-12, "relative error {err}");
     // and it is uniform in x
     for j in 0..16 {
@@ -135,6 +138,7 @@ fn divergence_after_projection_is_at_rounding_level() {
         solver.step(&mut state, Some((&fu, &fv)));
         let umax = state.u.max_abs().max(state.v.max_abs());
         let d = divergence_max(&g, &state.u, &state.v) * g.h / umax;
+        eprintln!("relative divergence {d:e}");
         assert!(d < 1e-12, "relative divergence {d}");
     }
     assert!(state.v.max_abs() > 1e-4, "the blob must stir the flow");
@@ -188,11 +192,14 @@ fn taylor_green_is_second_order() {
             }
         }
         solver.set_pressure(&mut st, &p);
+        let mut worst_div = 0.0_f64;
         for _ in 0..steps {
             solver.step(&mut st, None);
             let d = divergence_max(&g, &st.u, &st.v) * h;
+            worst_div = worst_div.max(d);
             assert!(d < 1e-12, "divergence {d}");
         }
+        eprintln!("n = {n}: divergence <= {worst_div:e}");
         let mut e = 0.0_f64;
         for j in 0..n {
             for i in 0..n {
@@ -204,6 +211,7 @@ fn taylor_green_is_second_order() {
         }
         errs.push(e);
     }
+    eprintln!("errors {errs:?}");
     for w in errs.windows(2) {
         assert!(w[0] / w[1] >= 3.5, "errors {errs:?}");
     }

@@ -192,8 +192,9 @@ fn disk_in_shear_turns_at_half_the_shear_rate() {
 }
 
 /// The remaining lag is the walls' confinement correction, not a numerical
-/// error: it scales as (d/H)^2 (measured 2.9 %, 0.65 %, 0.19 % at H/d = 4, 8,
-/// 16 with a = 3h), and the unconfined extrapolation is -G/2 within 0.1 %.
+/// error: it scales as (d/H)^2 (measured 1.54 %, 0.392 %, 0.117 % at H/d = 4,
+/// 8, 16 with a = 3h: ratios 3.94, 3.35), and the unconfined extrapolation is
+/// -G/2 within 0.1 % (measured 0.99975).
 #[test]
 fn disk_lag_is_the_confinement_correction() {
     let d: Vec<f64> = [8.0, 16.0, 32.0]
@@ -211,6 +212,7 @@ fn disk_lag_is_the_confinement_correction() {
     // 1 - c (d/H)^2 fitted to H/d = 8 and 16, extrapolated to H -> infinity.
     let c = (d[1] - d[2]) / (1.0 / 64.0 - 1.0 / 256.0);
     let unconfined = 1.0 - d[2] + c / 256.0;
+    eprintln!("lags {d:?}, c = {c:.4}, unconfined {unconfined:.5}");
     assert!((unconfined - 1.0).abs() < 1e-3, "unconfined {unconfined}");
 }
 

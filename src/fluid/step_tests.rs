@@ -129,6 +129,7 @@ fn split_step_matches_the_serial_step() {
             rel_diff(&two.v, &one.v),
             rel_diff(&p2, &p1),
         );
+        eprintln!("two threads vs one: u {du:e}, v {dv:e}, p {dp:e}");
         assert!(
             du < 1e-13 && dv < 1e-13 && dp < 1e-12,
             "u {du:e}, v {dv:e}, p {dp:e}"
@@ -234,11 +235,13 @@ fn check_close(
     let nx = g.nx;
     let ny = g.ny;
     let (du, dv) = (rel_diff(&a.u, &b.u), rel_diff(&a.v, &b.v));
+    eprintln!("fused vs passes: u {du:e}, v {dv:e}");
     assert!(du < 1e-13 && dv < 1e-13, "u {du:e}, v {dv:e}");
     assert!(a.v.max_abs() > 1e-3 * a.u.max_abs(), "the flow must be 2D");
     // Pressure: same up to rounding (both pin the same k = 0 value).
     let (pa, pb) = (fused.pressure(a), passes.pressure(b));
     let dp = rel_diff(&pa, &pb);
+    eprintln!("fused vs passes: p {dp:e}");
     assert!(dp < 1e-12, "p {dp:e}");
     for i in 0..nx {
         assert_eq!(a.v.at(i, 0), 0.0);

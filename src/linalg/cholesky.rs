@@ -119,6 +119,13 @@ mod tests {
         let mut y = rhs.as_slice().to_vec();
         cholesky_solve(&a, n, &mut y);
         let reference = m.clone().cholesky().unwrap().solve(&rhs);
+        let worst =
+            |r: &dyn Fn(usize) -> f64| (0..n).map(|i| (y[i] - r(i)).abs()).fold(0.0, f64::max);
+        eprintln!(
+            "Cholesky error {:e}, vs nalgebra {:e}",
+            worst(&|i| x[i]),
+            worst(&|i| reference[i])
+        );
         for i in 0..n {
             // Condition number ~1e3 here: errors ~1e-13 measured.
             assert!((y[i] - x[i]).abs() < 1e-11, "{} vs {}", y[i], x[i]);

@@ -138,6 +138,7 @@ mod tests {
                 .zip(&x)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
+            eprintln!("LU error {err:e}, nalgebra {err_ref:e}");
             assert!(
                 err < 1e-11 && err < 100.0 * err_ref.max(1e-15),
                 "{err:e} vs {err_ref:e}"

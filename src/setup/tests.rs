@@ -76,6 +76,12 @@ fn a_given_dt_is_checked_against_stability_only() {
 fn the_three_drives_agree() {
     let by_umax = derive(&small()).unwrap();
     // Exact: f = 8 x 1.2e-3 x 0.075 / (1e-5)^2 = 7.2e6 N/m^3, Re = 1000 x 0.05 x 1e-5 / 1.2e-3.
+    eprintln!(
+        "f {:e}, Re {:e}, G {:e} (relative)",
+        by_umax.body_force / 7.2e6 - 1.0,
+        by_umax.reynolds - 0.5 / 1.2,
+        by_umax.wall_shear_rate / 3e4 - 1.0
+    );
     assert!((by_umax.body_force - 7.2e6).abs() < 1e-9 * 7.2e6);
     assert!((by_umax.reynolds - 0.5 / 1.2).abs() < 1e-12);
     assert!((by_umax.wall_shear_rate - 3.0e4).abs() < 1e-9 * 3e4);
@@ -83,6 +89,7 @@ fn the_three_drives_agree() {
     c.fluid.max_velocity_m_s = None;
     c.fluid.reynolds = Some(by_umax.reynolds);
     let by_re = derive(&c).unwrap();
+    eprintln!("f by Re {:e}", by_re.body_force / by_umax.body_force - 1.0);
     assert!((by_re.body_force - by_umax.body_force).abs() < 1e-12 * by_umax.body_force);
     c.fluid.reynolds = None;
     c.fluid.pressure_gradient_pa_m = Some(7.2e6);
