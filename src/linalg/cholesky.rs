@@ -119,6 +119,13 @@ mod tests {
         let mut y = rhs.as_slice().to_vec();
         cholesky_solve(&a, n, &mut y);
         let reference = m.clone().cholesky().unwrap().solve(&rhs);
+        let worst =
+            |r: &dyn Fn(usize) -> f64| (0..n).map(|i| (y[i] - r(i)).abs()).fold(0.0, f64::max);
+        eprintln!(
+            "Cholesky error {:e}, vs nalgebra {:e}",
+            worst(&|i| x[i]),
+            worst(&|i| reference[i])
+        );
         for i in 0..n {
             // Condition number ~1e3 here: errors ~1e-13 measured.
             assert!((y[i] - x[i]).abs() < 1e-11, "{} vs {}", y[i], x[i]);
@@ -136,6 +143,7 @@ mod tests {
         let x = solve_spd::<3>(m, b).unwrap();
         for i in 0..3 {
             let r: f64 = (0..3).map(|j| m[i][j] * x[j]).sum::<f64>() - b[i];
+            eprintln!("residual {r:e}");
             assert!(r.abs() < 1e-15, "residual {r}");
         }
         assert!(solve_spd::<2>([[1.0, 1.0], [1.0, 1.0]], [1.0, 1.0]).is_none());
