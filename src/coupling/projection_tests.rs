@@ -284,8 +284,13 @@ mod projector {
             dl.abs() / (spc * 5e-6),
             dpy / spc
         );
-        assert!(dpx.abs() < 1e-12 * spc);
-        assert!(dl.abs() < 1e-12 * spc * 5e-6);
+        // Rounding: measured 2.8e-18 (dp_x) and 4.0e-17 (dL) of the scale.
+        // Bounds 1e-16 and 1e-15: the rounding of the sums of the changes
+        // over the ~4600 u and v points (only the few hundred in the stencil
+        // change, each by ~0.1 with an error of an ulp), with room for other
+        // FMA/SIMD paths; a rigid-mode error gives O(1e-2) or more.
+        assert!(dpx.abs() < 1e-16 * spc);
+        assert!(dl.abs() < 1e-15 * spc * 5e-6);
         assert!(dpy > 0.01 * spc, "vertical momentum is removed: {dpy}");
         assert!(res.lambda_force[1] > 0.0);
     }
@@ -312,8 +317,10 @@ mod projector {
             errs.push(worst);
         }
         eprintln!("smoothed area errors {errs:?}");
-        assert!(errs[0] < 0.03, "{errs:?}");
-        assert!(errs[2] < errs[0] && errs[2] < 0.01, "{errs:?}");
+        // A discretisation error: measured 6.5e-4, 1.6e-4, 4.0e-5 (second
+        // order); bounds about 3x the coarsest and the finest.
+        assert!(errs[0] < 2e-3, "{errs:?}");
+        assert!(errs[2] < errs[0] && errs[2] < 1.2e-4, "{errs:?}");
     }
 
     /// The lattice bounds only skip points whose indicator is certainly 0 or
@@ -545,9 +552,15 @@ mod particle {
             p.holding_force[0].abs() / f0,
             p.torque.abs() / (f0 * 1e-6)
         );
-        assert!((p.force[0] - m * 0.01 / DT).abs() < 1e-9 * m * 0.01 / DT);
-        assert!(p.holding_force[0].abs() < 1e-12 * m * 0.01 / DT);
-        assert!(p.torque.abs() < 1e-9 * m * 0.01 / DT * 1e-6);
+        // Rounding: measured F 0, holding 1.3e-14, torque 5.3e-17 (relative).
+        // Bounds 1e-13, 2e-13 and 1e-15: F = m dV / dt inherits V_x's
+        // rounding (1.3e-16 m/s of 0.01, 1.3e-14 relative) and the holding
+        // force is a sum over the stencil of terms of that size, 10-15x that;
+        // the torque is the sum of arms x lambda that cancel exactly in
+        // arithmetic (~20x). A missing mass or a wrong dt gives O(1).
+        assert!((p.force[0] - m * 0.01 / DT).abs() < 1e-13 * m * 0.01 / DT);
+        assert!(p.holding_force[0].abs() < 2e-13 * m * 0.01 / DT);
+        assert!(p.torque.abs() < 1e-15 * m * 0.01 / DT * 1e-6);
         assert!((p.moment_of_inertia(RHO) - RHO * p.shape.polar_moment()).abs() == 0.0);
     }
 

@@ -154,7 +154,10 @@ mod tests {
                 (phi(k, 1.0 - 1e-12) - phi(k, 1.0 + 1e-12)).abs(),
                 phi(k, 2.0 - 1e-12).abs()
             );
-            assert!((phi(k, 1.0 - 1e-12) - phi(k, 1.0 + 1e-12)).abs() < 1e-10);
+            // Not rounding: the jump across r = 1 +- 1e-12 is phi'(1) x 2e-12,
+            // measured 7.9e-13 (cosine4) and 1.0e-12 (standard4); bound 3e-12
+            // (3x); a kernel discontinuous at 1 gives O(1e-2).
+            assert!((phi(k, 1.0 - 1e-12) - phi(k, 1.0 + 1e-12)).abs() < 3e-12);
             assert!(phi(k, 2.0 - 1e-12).abs() < 1e-5);
             assert_eq!(phi(k, 2.0), 0.0);
             assert_eq!(phi(k, -2.5), 0.0);
@@ -239,10 +242,17 @@ mod tests {
                 let (i0, w) = weights(k, s);
                 let sum: f64 = w.iter().sum();
                 ws = ws.max((sum - 1.0).abs());
-                assert!((sum - 1.0).abs() < 1e-14);
+                // Rounding: measured 2.2e-16 (1 ulp of 1). Bound 3e-15: the
+                // rounding of four weights (polynomials, square roots,
+                // cosines) and their sum, ~14 ulp of 1, with room for other
+                // libm and FMA paths; a wrong weight gives O(1e-2).
+                assert!((sum - 1.0).abs() < 3e-15);
                 for (m, wm) in w.iter().enumerate() {
                     wp = wp.max((*wm - phi(k, s - (i0 + m as i64) as f64)).abs());
-                    assert!((*wm - phi(k, s - (i0 + m as i64) as f64)).abs() < 1e-13);
+                    // Rounding: measured 0 (the same formulas). Bound 1e-15,
+                    // ~10 ulp of phi <= 0.5, for another evaluation order; a
+                    // wrong offset gives O(1e-2).
+                    assert!((*wm - phi(k, s - (i0 + m as i64) as f64)).abs() < 1e-15);
                 }
                 // Points outside the four carry no weight.
                 assert_eq!(phi(k, s - (i0 - 1) as f64), 0.0);
@@ -255,6 +265,9 @@ mod tests {
             "sum {ws:e}, weight vs phi {wp:e}, delta_h {:e}",
             (d - 25.0).abs()
         );
-        assert!((d - 25.0).abs() < 1e-12);
+        // Rounding: delta_h(0, 0) = phi(0)^2 / h^2 = 25 with h = 0.1 inexact
+        // in binary: measured 3.6e-15 (1 ulp of 25). Bound 4e-14 (~11 ulp);
+        // a wrong power of h gives O(1).
+        assert!((d - 25.0).abs() < 4e-14);
     }
 }

@@ -391,8 +391,12 @@ mod tests {
                     (grid_sum(&fu) * h * h - fx).abs() / abs,
                     (grid_sum(&fv) * h * h - fy).abs() / abs
                 );
-                assert!((grid_sum(&fu) * h * h - fx).abs() < 1e-13 * abs);
-                assert!((grid_sum(&fv) * h * h - fy).abs() < 1e-13 * abs);
+                // Rounding: measured <= 6.2e-17 of sum |F|. Bound 1e-15: the
+                // rounding of the grid sum of 100 nodes x 16 weighted
+                // contributions, with room for other FMA/SIMD paths; weights
+                // that do not sum to 1 give O(1e-2).
+                assert!((grid_sum(&fu) * h * h - fx).abs() < 1e-15 * abs);
+                assert!((grid_sum(&fv) * h * h - fy).abs() < 1e-15 * abs);
                 if !g.periodic_y {
                     assert!(fv.row(0).iter().all(|x| *x == 0.0));
                     assert!(fv.row(g.ny).iter().all(|x| *x == 0.0));
@@ -453,8 +457,12 @@ mod tests {
                 let eu = a + bx * p[0] + by * p[1];
                 let ev = -a + by * p[0] - bx * p[1];
                 worst = worst.max((o[0] - eu).abs()).max((o[1] - ev).abs());
-                assert!((o[0] - eu).abs() < 1e-13, "{} vs {eu}", o[0]);
-                assert!((o[1] - ev).abs() < 1e-13, "{} vs {ev}", o[1]);
+                // Rounding: measured 8.9e-16 (a few ulp of the field, |u| up
+                // to ~2). Bound 1e-14 (~20 ulp of 2): a 16-term weighted sum,
+                // with room for other FMA paths; a kernel without the first
+                // moment condition gives O(1e-2).
+                assert!((o[0] - eu).abs() < 1e-14, "{} vs {eu}", o[0]);
+                assert!((o[1] - ev).abs() < 1e-14, "{} vs {ev}", o[1]);
             }
             eprintln!("linear field interpolation error {worst:e}");
         }

@@ -127,9 +127,12 @@ mod tests {
             worst(&|i| reference[i])
         );
         for i in 0..n {
-            // Condition number ~1e3 here: errors ~1e-13 measured.
-            assert!((y[i] - x[i]).abs() < 1e-11, "{} vs {}", y[i], x[i]);
-            assert!((y[i] - reference[i]).abs() < 1e-11);
+            // Rounding: measured 6.4e-15 (vs x) and 4.4e-16 (vs nalgebra).
+            // Bound 1e-13 for both: condition number ~1e3, so a forward error
+            // ~cond x n ulp for either solver (another order of the sums may
+            // move both by their own error); a wrong factor gives O(1).
+            assert!((y[i] - x[i]).abs() < 1e-13, "{} vs {}", y[i], x[i]);
+            assert!((y[i] - reference[i]).abs() < 1e-13);
         }
         let mut indefinite = vec![1.0, 2.0, 2.0, 1.0];
         assert!(!cholesky(&mut indefinite, 2));

@@ -139,8 +139,12 @@ mod tests {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             eprintln!("LU error {err:e}, nalgebra {err_ref:e}");
+            // Rounding: measured 9.8e-14 (nalgebra 9.1e-14). Bound 2e-12
+            // (~20x), the forward error of a 40 x 40 random matrix with a
+            // 1e-14 pivot (pivoting keeps it bounded), with room for other
+            // FMA paths; no pivoting gives O(1).
             assert!(
-                err < 1e-11 && err < 100.0 * err_ref.max(1e-15),
+                err < 2e-12 && err < 100.0 * err_ref.max(1e-15),
                 "{err:e} vs {err_ref:e}"
             );
             lu.factor(&m);

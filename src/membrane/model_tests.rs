@@ -105,8 +105,12 @@ fn forces_have_no_net_force_or_torque() {
             sx.abs().max(sy.abs()) / fs,
             tq.abs() / ts
         );
-        assert!(sx.abs() < 1e-13 * fs && sy.abs() < 1e-13 * fs, "{which}");
-        assert!(tq.abs() < 1e-13 * ts, "{which}: {tq:e} vs {ts:e}");
+        // Rounding: measured <= 5.0e-17 (force) and 5.8e-17 (torque) of the
+        // sums of magnitudes. Bound 1e-15: each element's forces cancel in
+        // arithmetic; what is left is the rounding of the N-term sums, with
+        // room for other FMA paths; a missing or misplaced term gives O(1e-2).
+        assert!(sx.abs() < 1e-15 * fs && sy.abs() < 1e-15 * fs, "{which}");
+        assert!(tq.abs() < 1e-15 * ts, "{which}: {tq:e} vs {ts:e}");
         // The torque about the origin vanishes too (net force is zero).
         let t0: f64 = x
             .iter()
@@ -119,7 +123,8 @@ fn forces_have_no_net_force_or_torque() {
             .map(|(q, v)| q[0].hypot(q[1]) * v[0].hypot(v[1]))
             .sum();
         eprintln!("{which}: torque about the origin {:e}", t0.abs() / t0s);
-        assert!(t0.abs() < 1e-12 * t0s);
+        // Rounding: measured <= 6.7e-17; bound 1e-15 as above.
+        assert!(t0.abs() < 1e-15 * t0s);
     }
 }
 

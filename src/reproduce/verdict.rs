@@ -305,7 +305,11 @@ mod tests {
         let a = assess(&c, &runs);
         let m = &a.metrics[0];
         eprintln!("order {:?}, limit {:?}", m.observed_order, m.extrapolated);
-        assert!((m.observed_order.unwrap() - 2.0).abs() < 1e-9);
+        // Rounding: measured 5.3e-14. Bound 1e-12: the order is log2 of the
+        // ratio of differences 0.003 and 0.00075 of decimal inputs near 1,
+        // each carrying ~1 ulp of 1 (relative 4e-14, 1.5e-13); a first-order
+        // fit gives O(1).
+        assert!((m.observed_order.unwrap() - 2.0).abs() < 1e-12);
         assert!((m.extrapolated.unwrap() - 0.99).abs() < 1e-12);
         assert_eq!(a.verdict, Verdict::Agrees, "{a:?}");
     }

@@ -539,8 +539,11 @@ mod tests {
                     clearance - H,
                     needed - 2.0 * H
                 );
-                assert!((clearance - H).abs() < 1e-18);
-                assert!((needed - 2.0 * H).abs() < 1e-18);
+                // Rounding: measured 2.6e-23 m (1 ulp of H) and 0. Bound
+                // 1e-21 m: ~5 ulp of the ~1 um positions and supports the
+                // clearance is a difference of; a wrong support gives O(H).
+                assert!((clearance - H).abs() < 1e-21);
+                assert!((needed - 2.0 * H).abs() < 1e-21);
             }
             e => panic!("wrong error {e}"),
         }
@@ -564,6 +567,8 @@ mod tests {
         .unwrap();
         let d = p.signed_distance_world(&g, [g.lx() - 0.8 * H, 0.5 * g.ly()]);
         eprintln!("minimum-image distance error {:e} m", d - (H - 1e-6));
-        assert!((d - (H - 1e-6)).abs() < 1e-18, "{d}");
+        // Rounding: measured 4.2e-22 m. Bound 1e-20 m: ~6 ulp of the box
+        // length (15 um) the minimum image subtracts; no image gives 15 um.
+        assert!((d - (H - 1e-6)).abs() < 1e-20, "{d}");
     }
 }

@@ -90,7 +90,11 @@ fn helmholtz_u_with_dirichlet_ghosts_is_exact() {
     let y = solve_physical(&fft, &mut ys, &b, 0);
     let e = rel_err(&y, &x);
     eprintln!("helmholtz u relative error {e:e}");
-    assert!(e < 1e-12, "relative error {e}");
+    // Rounding: measured 1.0e-15. Bound 2e-14: an FFT and a tridiagonal
+    // solve of a well-conditioned operator (O(log nx + ny) ulp), with room
+    // for other FFT kernels and FMA paths; a wrong operator gives O(1e-1)
+    // (a wrong wall rule 0.24 in the dense-solve test).
+    assert!(e < 2e-14, "relative error {e}");
 }
 
 #[test]
@@ -112,7 +116,11 @@ fn helmholtz_v_between_walls_is_exact() {
     let b = apply(&mut x, GhostY::Zero, alpha, beta, h, 1, ny - 1);
     let y = solve_physical(&fft, &mut ys, &b, 1);
     eprintln!("helmholtz v relative error {:e}", rel_err(&y, &x));
-    assert!(rel_err(&y, &x) < 1e-12);
+    // Rounding: measured 7.2e-16. Bound 2e-14: an FFT and a tridiagonal
+    // solve of a well-conditioned operator (O(log nx + ny) ulp), with room
+    // for other FFT kernels and FMA paths; a wrong operator gives O(1e-1)
+    // (a wrong wall rule 0.24 in the dense-solve test).
+    assert!(rel_err(&y, &x) < 2e-14);
 }
 
 fn remove_mean(f: &mut Field) {
@@ -138,7 +146,11 @@ fn neumann_poisson_reproduces_a_zero_mean_rhs() {
     let b2 = apply(&mut x, GhostY::Neumann, 0.0, 1.0, h, 0, ny);
     let e = rel_err(&b2, &b);
     eprintln!("neumann poisson relative residual {e:e}");
-    assert!(e < 1e-10, "relative residual {e}");
+    // Rounding: measured 7.5e-15. Bound 1e-13: the solution's rounding
+    // applied back through the operator (condition number ~ny^2 = 600),
+    // with room for other FFT kernels and FMA paths; a wrong Neumann row
+    // gives O(1e-1).
+    assert!(e < 1e-13, "relative residual {e}");
 }
 
 #[test]
@@ -152,7 +164,11 @@ fn periodic_poisson_and_helmholtz_are_exact() {
     let b = apply(&mut x, GhostY::Periodic, 2.0, -0.3, h, 0, ny);
     let y = solve_physical(&fft, &mut ys, &b, 0);
     eprintln!("periodic helmholtz relative error {:e}", rel_err(&y, &x));
-    assert!(rel_err(&y, &x) < 1e-12);
+    // Rounding: measured 1.2e-15. Bound 2e-14: an FFT and a tridiagonal
+    // solve of a well-conditioned operator (O(log nx + ny) ulp), with room
+    // for other FFT kernels and FMA paths; a wrong operator gives O(1e-1)
+    // (a wrong wall rule 0.24 in the dense-solve test).
+    assert!(rel_err(&y, &x) < 2e-14);
     // Poisson.
     let mut ys = YSolver::new(nx, ny, h, 0.0, 1.0, YBoundary::Periodic);
     let mut b = random_field(nx, ny, 0, ny, &mut rng);
@@ -160,7 +176,8 @@ fn periodic_poisson_and_helmholtz_are_exact() {
     let mut x = solve_physical(&fft, &mut ys, &b, 0);
     let b2 = apply(&mut x, GhostY::Periodic, 0.0, 1.0, h, 0, ny);
     eprintln!("periodic poisson relative residual {:e}", rel_err(&b2, &b));
-    assert!(rel_err(&b2, &b) < 1e-10);
+    // Rounding: measured 3.2e-15. Bound 1e-13, as for the Neumann residual.
+    assert!(rel_err(&b2, &b) < 1e-13);
 }
 
 #[test]
@@ -172,7 +189,9 @@ fn lambda_x_matches_the_second_difference_of_a_mode() {
         "lambda_x relative error {:e}",
         (d2 - lambda_x(k, n, h)).abs() / d2.abs()
     );
-    assert!((d2 - lambda_x(k, n, h)).abs() < 1e-9 * d2.abs());
+    // Rounding: measured 0 (the same cosine). Bound 1e-14 relative, ~50 ulp,
+    // for another evaluation of 2 cos(theta) - 2; a wrong k or n gives O(1).
+    assert!((d2 - lambda_x(k, n, h)).abs() < 1e-14 * d2.abs());
 }
 
 /// How the y second difference closes beyond the first and last unknown
