@@ -193,14 +193,19 @@ mod tests {
     fn decay_factor_and_period_of_a_damped_cosine() {
         let (t, v) = damped(0.95, 2.5, 4000, 0.01);
         let f = fit(&t, &v, 1.0, 39.0);
-        // Sampling at P/250 with the parabola refinement: measured
-        // |factor - 0.95| = 1e-4, |period - 2.5| < 1e-3; bounds 10x that.
+        // Recovered exactly by construction (the half-period is 125 samples,
+        // so every extremum sits at the same phase of the sampling and the
+        // parabola refinement errs alike at each): measured |factor - 0.95|
+        // = 0, |period - 2.5| = 4.4e-16 (1 ulp), rate exact. Bounds of a few
+        // hundred ulp (3e-14 = 270 ulp of 0.95, 1e-13 = 225 ulp of 2.5, rate
+        // 1e-13 relative) for the rounding of the fit and of other libm exp
+        // and cos; a wrong pairing of extrema gives O(1e-2).
         eprintln!("{f:?}");
-        assert!((f.factor.unwrap() - 0.95).abs() < 1e-3, "{f:?}");
-        assert!((f.period.unwrap() - 2.5).abs() < 1e-2, "{f:?}");
+        assert!((f.factor.unwrap() - 0.95).abs() < 3e-14, "{f:?}");
+        assert!((f.period.unwrap() - 2.5).abs() < 1e-13, "{f:?}");
         let rate = 0.95f64.ln() / 1.25;
         assert!(
-            (f.growth_rate.unwrap() - rate).abs() < 0.02 * rate.abs(),
+            (f.growth_rate.unwrap() - rate).abs() < 1e-13 * rate.abs(),
             "{f:?}"
         );
     }

@@ -94,9 +94,11 @@ fn an_asymmetric_tank_treading_cell_off_the_centreline_is_a_slipper() {
     let c = classify(&s, &ctx(false));
     eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::Slipper, "{c:?}");
-    // 60 rad/s over 10 ms: 0.0955 turns.
+    // 60 rad/s over 10 ms: 0.0955 turns, recovered exactly by construction
+    // (a linear angle): measured 6.9e-17 (5 ulp). Bound 3e-15 (~200 ulp) for
+    // the rounding of the window's difference; one sample off gives 1e-4.
     assert!(
-        (c.metrics["turns_last_10ms"] + 0.6 / (2.0 * PI)).abs() < 1e-3,
+        (c.metrics["turns_last_10ms"] + 0.6 / (2.0 * PI)).abs() < 3e-15,
         "{c:?}"
     );
 }
@@ -115,8 +117,12 @@ fn a_decaying_inclination_is_a_damped_oscillation_with_its_factor() {
     let c = classify(&s, &ctx(false));
     eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::DampedOscillation, "{c:?}");
-    assert!((c.metrics["decay_factor"] - 0.98).abs() < 2e-3, "{c:?}");
-    assert!((c.metrics["period_ms"] - 2.5).abs() < 0.02, "{c:?}");
+    // Recovered exactly by construction (every extremum at the same phase
+    // of the sampling): measured 0 and 0. Bounds of a few hundred ulp (2e-14
+    // = 180 ulp of 0.98, 1e-13 = 225 ulp of 2.5) for the rounding of the
+    // fit and of other libm exp and cos; a wrong pairing gives O(1e-2).
+    assert!((c.metrics["decay_factor"] - 0.98).abs() < 2e-14, "{c:?}");
+    assert!((c.metrics["period_ms"] - 2.5).abs() < 1e-13, "{c:?}");
 }
 
 #[test]
@@ -172,16 +178,21 @@ fn a_particle_whose_oscillation_grows_breaks_away_and_tumbles() {
     assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
     let b = c.metrics["breakaway_ms"];
     assert!((100.0..=130.0).contains(&b), "{c:?}");
+    // Recovered exactly by construction: measured growth 2.7e-17 (8 ulp of
+    // 0.02), tumble rate 0 and height 1.6e-13 um (the rounding of a mean over
+    // the window's ~6000 samples). Bounds 1e-15 (~290 ulp), 1e-14 (~180 ulp
+    // of 0.25) and 2e-12 um (~13x, a mean's rounding grows with the count);
+    // a wrong window or fit gives O(1e-3) or more.
     assert!(
-        (c.metrics["height_growth_rate_per_ms"] - 0.02).abs() < 0.004,
+        (c.metrics["height_growth_rate_per_ms"] - 0.02).abs() < 1e-15,
         "{c:?}"
     );
     assert!(
-        (c.metrics["tumble_rate_turns_per_ms"] - 0.25).abs() < 1e-3,
+        (c.metrics["tumble_rate_turns_per_ms"] - 0.25).abs() < 1e-14,
         "{c:?}"
     );
     assert!(
-        (c.metrics["equilibrium_height_um"] - 3.6).abs() < 1e-9,
+        (c.metrics["equilibrium_height_um"] - 3.6).abs() < 2e-12,
         "{c:?}"
     );
 }
