@@ -101,7 +101,11 @@ fn couette_profile_is_exact() {
     let s = run(&g, p, 400);
     let err = profile_error(&g, &s.u, |y| top * y / H, top);
     eprintln!("Couette relative error {err:e}");
-    assert!(err < 1e-12, "relative error {err}");
+    // Rounding: measured 6.9e-16 (the linear profile is exact for the
+    // scheme; the start-up transient is down by exp(-4 pi^2) ~ 1e-17 after 4
+    // viscous times). Bound 1e-14: 400 steps of the Thomas/FFT solve, with
+    // room for other FMA paths; a wrong wall ghost gives O(1e-2).
+    assert!(err < 1e-14, "relative error {err}");
     // and it is uniform in x
     for j in 0..16 {
         for i in 0..8 {
@@ -139,7 +143,11 @@ fn divergence_after_projection_is_at_rounding_level() {
         let umax = state.u.max_abs().max(state.v.max_abs());
         let d = divergence_max(&g, &state.u, &state.v) * g.h / umax;
         eprintln!("relative divergence {d:e}");
-        assert!(d < 1e-12, "relative divergence {d}");
+        // Rounding: measured 6.0e-16. Bound 1e-14: the exact discrete
+        // projection leaves the rounding of the Poisson solve and the
+        // gradient (a few ulp of u_max / h), with room for other FFT kernels
+        // and FMA paths; a wrong gradient or wall row gives O(1e-2).
+        assert!(d < 1e-14, "relative divergence {d}");
     }
     assert!(state.v.max_abs() > 1e-4, "the blob must stir the flow");
     // walls keep v = 0
@@ -197,7 +205,9 @@ fn taylor_green_is_second_order() {
             solver.step(&mut st, None);
             let d = divergence_max(&g, &st.u, &st.v) * h;
             worst_div = worst_div.max(d);
-            assert!(d < 1e-12, "divergence {d}");
+            // Rounding: measured <= 6.7e-16; bound 1e-14, as in
+            // `divergence_after_projection_is_at_rounding_level`.
+            assert!(d < 1e-14, "divergence {d}");
         }
         eprintln!("n = {n}: divergence <= {worst_div:e}");
         let mut e = 0.0_f64;

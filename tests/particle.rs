@@ -276,8 +276,12 @@ output_every_ms = 1.0e3
 
 /// After every constrained step: the field is divergence-free to rounding,
 /// rigid at the markers, and (free) the multiplier has no net force or
-/// torque. Measured: relative divergence ~1e-15, sum |lambda| ratio ~1e-15,
-/// rigidity residual ~1e-13 u_max (see `docs/issue10.md`).
+/// torque. All three are rounding (a direct LU solve and an exact
+/// projection). Measured here 1.3e-14, 2.1e-16, 2.1e-15 (`docs/issue10.md`
+/// has 4.7e-15, 7e-16, 1.3e-15); bounds 3e-13, 1e-14, 5e-14, 14-24x the
+/// largest seen, for the rounding of the marker solve amplified by the
+/// mobility's condition number on other FMA/SIMD paths; a lambda not
+/// projected or a wrong rigid-motion matrix gives O(1e-3) or more.
 #[test]
 fn constrained_step_is_divergence_free_rigid_and_force_free() {
     let p = "shape = \"cell-rest\"\nswelling_ratio = 0.9\ncenter_um = [8.0, 4.5]\nangle_deg = 20.0\nmotion = \"free\"\ncoupling = \"constraint\"";
@@ -302,9 +306,9 @@ fn constrained_step_is_divergence_free_rigid_and_force_free() {
         assert!(sim.health().is_none(), "{:?}", sim.health());
     }
     eprintln!("divergence {div:e}, net lambda {fr:e}, rigidity {rig:e}");
-    assert!(div < 1e-10, "relative divergence {div:e}");
-    assert!(fr < 1e-12, "net force/torque of lambda {fr:e}");
-    assert!(rig < 1e-9, "rigidity residual {rig:e}");
+    assert!(div < 3e-13, "relative divergence {div:e}");
+    assert!(fr < 1e-14, "net force/torque of lambda {fr:e}");
+    assert!(rig < 5e-14, "rigidity residual {rig:e}");
     let q = &sim.particles[0];
     // Lab frame: the solve's (co-moving) frame moves at U.
     let vx = q.velocity[0] + sim.frame_velocity();

@@ -378,8 +378,12 @@ fn free_particle_in_poiseuille_stays_sane() {
         // Free and neutrally buoyant: the projection moves no momentum.
         let scale = q.mass(rho) * u_max / sim.dt();
         worst_hold = worst_hold.max(q.holding_force[0].abs().max(q.holding_force[1].abs()) / scale);
+        // Rounding: measured <= 1.1e-15. Bound 2e-14: the holding force is
+        // zero in arithmetic, here the rounding of the stencil's momentum
+        // sums (hundreds of terms), with room for other FMA/SIMD paths; a
+        // held mode gives O(1e-2) or more.
         assert!(
-            q.holding_force[0].abs() < 1e-9 * scale && q.holding_force[1].abs() < 1e-9 * scale,
+            q.holding_force[0].abs() < 2e-14 * scale && q.holding_force[1].abs() < 2e-14 * scale,
             "holding {:?} vs {scale:e}",
             q.holding_force
         );
