@@ -8,9 +8,14 @@ use rbcflow::simulation::{RunStatus, Simulation};
 
 const H_UM: f64 = 10.0;
 
-/// Mirror-test bounds for the particle (um, deg): 3x the measured 3.6e-15 um,
-/// 1.6e-14 deg (rounding).
-const PARTICLE_MIRROR: (f64, f64) = (1.1e-14, 5e-14);
+/// Mirror-test bounds for the particle (um, deg). Rounding: measured 7.1e-15
+/// um (8 ulp of the ~4 um heights), 4.2e-14 deg on two threads, 5.9e-14 deg
+/// on one (earlier 3.6e-15 um, 1.6e-14 deg). Bounds 1e-13 um, 1e-12 deg
+/// (14x, 17x the largest seen): 150 steps of rounding that
+/// differs between the run and its mirror (sums taken in the other order),
+/// with room for other FMA/SIMD paths; a start that is not the mirror image
+/// is 1.3e-6 deg off after one step.
+const PARTICLE_MIRROR: (f64, f64) = (1e-13, 1e-12);
 
 /// Lab vs co-moving frame bounds (um, deg, um of x), 3x the measured frame
 /// dependence of the discretisation on this coarse grid (3.2 cells/um):
@@ -26,9 +31,12 @@ const FRAME_FOLLOW: (f64, f64, f64) = (0.02, 0.175, 0.016);
 /// Frame speed of the mirror test (m/s): near a body's speed at y = 3.8 um.
 const MIRROR_FRAME_M_S: f64 = 0.06;
 
-/// One-vs-two-thread bounds for the particle (um, deg): 3x the measured
-/// 1.8e-15 um, 5.3e-14 deg (rounding).
-const PARTICLE_THREADS: (f64, f64) = (6e-15, 1.6e-13);
+/// One-vs-two-thread bounds for the particle (um, deg). Rounding: measured 0
+/// um, 1.1e-14 deg (earlier 1.8e-15 um, 5.3e-14 deg). Bounds 5e-14 um, 1e-12
+/// deg (28x, 19x the largest seen): the two-band step sums in another order,
+/// and other FMA/SIMD paths round differently; a band seam error gives
+/// O(1e-3) or more.
+const PARTICLE_THREADS: (f64, f64) = (5e-14, 1e-12);
 
 /// The small channel with one body table (`[[cell]]` or `[[particle]]` text).
 fn case(body: &str) -> Config {
@@ -138,13 +146,18 @@ fn mirrored(cfg: Config) -> Simulation {
 #[test]
 fn mirrored_starts_give_mirrored_histories() {
     let steps = 150;
-    // Measured: explicit 5.3e-15 um, 3.5e-13 deg (rounding); semi-implicit
-    // 2.6e-9 um, 9.0e-8 deg (its stiffness is a finite difference of the
-    // forces, step 1e-5 l0, and its positive eigenvalues are clipped: rounding
-    // differences of the two runs' sums come out of K amplified); bounds 3x.
+    // Explicit: rounding, measured 5.3e-15 um, 1.8e-13 deg (one thread
+    // 3.6e-15 um, 8.2e-14 deg; earlier 3.5e-13 deg); bounds 1e-13 um, 5e-12 deg (19x, 14x the largest seen) for 150
+    // steps of rounding that differs between the two runs, with room for
+    // other FMA/SIMD paths (a start that is not the mirror image is 1.9e-4
+    // um and 3e-3 deg off). Semi-implicit: measured 3.5e-10 um, 2.5e-8 deg
+    // (one thread 3.5e-10 um, 9.9e-9 deg; its stiffness is a finite difference of
+    // the forces, step 1e-5 l0, and its positive eigenvalues are clipped:
+    // rounding differences of the two runs' sums come out of K amplified);
+    // bounds about 3x.
     for (coupling, tol_um, tol_deg) in [
-        (MembraneCoupling::Explicit, 2e-14, 1e-12),
-        (MembraneCoupling::SemiImplicit, 8e-9, 3e-7),
+        (MembraneCoupling::Explicit, 1e-13, 5e-12),
+        (MembraneCoupling::SemiImplicit, 1.1e-9, 7.5e-8),
     ] {
         let mut cfg = case(&cell(3.8, 30.0));
         cfg.time.membrane_coupling = coupling;
@@ -197,10 +210,16 @@ fn a_symmetric_body_on_the_centreline_stays_there() {
     let ellipse =
         "[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [3.0, 1.5]\ncenter_um = [5.0, 5.0]";
     let particle_history = track(case(ellipse), 150);
-    // Measured: cell 2.3e-14 um, 5.3e-13 deg; ellipse 0 um, 1.0e-14 deg; bounds 3x.
+    // Rounding (the operations are mirror-symmetric in arithmetic only):
+    // measured cell 7.1e-15 um, 3.6e-13 deg on two threads, 2.7e-14 um,
+    // 4.3e-13 deg on one (earlier 2.3e-14 um, 5.3e-13 deg); ellipse 0 um,
+    // 2.8e-15 deg on two threads, 0 um, 1.3e-14 deg on one. Bounds: cell
+    // 3e-13 um, 1e-11 deg (11x, 19x the largest seen), ellipse 1e-14 um (~11
+    // ulp of 5 um), 3e-13 deg (23x), for 150 steps of rounding with room for
+    // other FMA/SIMD paths; an asymmetric stencil or wall gives O(1e-6).
     for (what, hist, tol_um, tol_deg) in [
-        ("cell", cell_history, 7e-14, 1.6e-12),
-        ("ellipse", particle_history, 1e-14, 3e-14),
+        ("cell", cell_history, 3e-13, 1e-11),
+        ("ellipse", particle_history, 1e-14, 3e-13),
     ] {
         let (ey, ea) = mirror_error(&hist, &hist);
         eprintln!("{what} on the centreline: |2y - H| {ey:e} um, |2 angle| {ea:e} deg");
@@ -262,18 +281,23 @@ fn momentum_budget_with_walls() {
             worst = worst.max(((p1 - p0) - budget).abs() / (dt * drive));
         }
         eprintln!("{what}: momentum budget residual {worst:e} of the drive per step");
-        // Measured: no body 3.0e-14, explicit cell 4.9e-14, particle 5.1e-15
-        // (rounding); semi-implicit cell 2.07e-9: its force F^n + K dX has a
-        // net part, because the finite-difference, eigenvalue-clipped K has
-        // no exact translation null space (a known defect of that scheme,
-        // pinned as it is; see the README). Bounds 3-4x.
+        // Measured: no body 3.0e-14, explicit cell 9.1e-14, particle 2.4e-14
+        // on two threads; 2.5e-14, 1.2e-13, 2.6e-14 on one: rounding of the
+        // momentum sums over the 80 x 32 u points; bound 2e-12 (17x the
+        // largest), with room
+        // for other FMA/SIMD paths (a missing wall-shear term or a net IB
+        // force gives O(1e-3) or more). Semi-implicit cell 4.7e-10 (one and
+        // two threads): its force F^n + K dX has a net part, because
+        // the finite-difference, eigenvalue-clipped K has no exact
+        // translation null space (a known defect of that scheme, pinned as it
+        // is; see the README); bound 1.5e-9 (3.2x).
         let tol = if coupling == MembraneCoupling::SemiImplicit
             && !body.is_empty()
             && what.contains("cell")
         {
-            6e-9
+            1.5e-9
         } else {
-            2e-13
+            2e-12
         };
         assert!(worst < tol, "{what}: {worst:e}");
     }
@@ -297,10 +321,13 @@ fn one_thread_and_two_agree() {
             (ey.max((p.0 - q.0).abs()), ea.max((p.1 - q.1).abs()))
         });
         eprintln!("1 vs 2 threads: {ey:e} um, {ea:e} deg");
-        // Measured: semi-implicit cell 3.2e-9 um, 3.0e-7 deg (see the mirror
-        // test for why its rounding grows); particle: PARTICLE_THREADS. Bounds 3x.
+        // Rounding. Cell (the default, trapezoidal coupling): measured
+        // 5.1e-14 um, 7.5e-12 deg; bounds 1e-12 um, 1.5e-10 deg (20x), for
+        // the two-band step's other order of sums carried through the Newton
+        // iterations, with room for other FMA/SIMD paths. Particle:
+        // PARTICLE_THREADS.
         let tol = if body.contains("[[cell]]") {
-            (1e-8, 1e-6)
+            (1e-12, 1.5e-10)
         } else {
             PARTICLE_THREADS
         };
