@@ -53,15 +53,18 @@ fn a_cell_at_rest_in_quiescent_fluid_stays_at_rest() {
     let c = &sim.cells[0];
     let a = geometry::area(&c.nodes);
     let ce = geometry::centroid(&c.nodes);
-    assert!((a - a0).abs() / a0 < 1e-3, "area change {}", (a - a0) / a0);
+    // The residual forces of the discrete rest shape (the minimiser's
+    // tolerance) move it a little: measured area change 1.2e-11, drift
+    // 6.9e-15 m, |u| 3.3e-10 m/s (one and two threads alike); bounds 3x.
+    assert!((a - a0).abs() / a0 < 4e-11, "area change {}", (a - a0) / a0);
     let drift = ((ce[0] - c0[0]).powi(2) + (ce[1] - c0[1]).powi(2)).sqrt();
-    assert!(drift < 1e-9, "centroid drift {drift} m");
+    assert!(drift < 2e-14, "centroid drift {drift} m");
     let umax = sim.state.u.max_abs().max(sim.state.v.max_abs());
     eprintln!(
         "area change {:e}, drift {drift:e} m, |u| {umax:e} m/s",
         (a - a0) / a0
     );
-    assert!(umax < 1e-4, "spurious velocity {umax} m/s");
+    assert!(umax < 1e-9, "spurious velocity {umax} m/s");
 }
 
 fn check_carried_downstream(coupling: MembraneCoupling) -> Simulation {
@@ -202,12 +205,12 @@ fn step_mobility_is_symmetric_without_walls() {
 
 /// The semi-implicit coupling agrees with the explicit one (issue 5's check,
 /// scaled down): mass-centre height and inclination at every output time.
-/// Bounds: measured 9.6e-9 m and 1.86 deg on this case (the angle gap is the
-/// semi-implicit step's first-order damping, see the trapezoidal tests); the
-/// height bound is 3x, the angle keeps its earlier 2 deg (only 1.07x: any
-/// growth of the semi-implicit error fails here).
-const DY_BOUND: f64 = 3e-8;
-const DA_BOUND: f64 = 2.0;
+/// The gap is the semi-implicit step's first-order time error (its damping,
+/// see the trapezoidal tests): measured 1.31e-8 m and 0.182 deg on this case
+/// (one and two threads alike; the 9.6e-9 m, 1.86 deg once quoted here came
+/// from an earlier version); bounds about 3x.
+const DY_BOUND: f64 = 4e-8;
+const DA_BOUND: f64 = 0.55;
 
 #[test]
 fn semi_implicit_agrees_with_explicit() {
@@ -342,12 +345,12 @@ fn history_distance(a: &[Vec<[f64; 2]>], b: &[Vec<[f64; 2]>]) -> f64 {
 /// The trapezoidal coupling converges to the explicit one at second order in
 /// dt (the semi-implicit one at first), and its Newton iterations reach the
 /// tolerance every step. Measured (x86-64, this test's numbers): largest node
-/// distance to explicit at dt = 2e-6, 1e-6, 5e-7 s: trapezoidal 1.06e-7,
-/// 2.59e-8, 7.01e-9 m (orders 2.04, 1.89); semi-implicit 1.84e-7, 8.33e-8,
-/// 3.82e-8 m (orders 1.14, 1.13); the explicit reference's own error (dt
-/// 2.5e-8 against 7.3e-8 s) is 1.9e-9 m. Newton (exact-stiffness Jacobian):
-/// 4.3 / 2.9 / 2.0 updates per step on average (at most 5), final residual
-/// <= 3.1e-16 m = 1e-9 h (with the clipped K_-: 7.9 / 6.0 / 4.8, at most 10).
+/// distance to explicit at dt = 2e-6, 1e-6, 5e-7 s: trapezoidal 1.53e-8,
+/// 3.81e-9, 9.63e-10 m (orders 2.01, 1.98); semi-implicit 6.11e-8, 2.97e-8,
+/// 1.43e-8 m (orders 1.04, 1.06). Newton (exact-stiffness Jacobian): 2.6 /
+/// 2.0 / 1.6 updates per step on average (at most 3), final residual <=
+/// 3.09e-16 m = 1e-9 h. (An older version measured 1.06e-7, 2.59e-8, 7.01e-9
+/// m and 1.84e-7, 8.33e-8, 3.82e-8 m.) The assertions are orders and ratios.
 #[test]
 fn trapezoidal_converges_to_explicit_at_second_order() {
     let (reference, _) = node_history(MembraneCoupling::Explicit, 2.5e-8);
@@ -379,17 +382,17 @@ fn trapezoidal_converges_to_explicit_at_second_order() {
     }
     let order = |e: &[f64], i: usize| (e[i] / e[i + 1]).log2();
     let (trap, semi) = (&err[0], &err[1]);
-    // Second order with margin (measured 2.04 and 1.89).
+    // Second order with margin (measured 2.01 and 1.98).
     assert!(order(trap, 0) > 1.7, "trapezoidal order {}", order(trap, 0));
     assert!(order(trap, 1) > 1.6, "trapezoidal order {}", order(trap, 1));
-    // The semi-implicit step is first order (measured 1.14, 1.13).
+    // The semi-implicit step is first order (measured 1.04, 1.06).
     assert!(
         order(semi, 1) < 1.4,
         "semi-implicit order {}",
         order(semi, 1)
     );
     // Much closer to explicit than the old scheme at the smaller steps
-    // (measured 0.31x at 1e-6 s and 0.18x at 5e-7 s).
+    // (measured 0.13x at 1e-6 s and 0.067x at 5e-7 s).
     assert!(trap[1] < 0.6 * semi[1], "{trap:?} vs {semi:?}");
     assert!(trap[2] < 0.4 * semi[2], "{trap:?} vs {semi:?}");
 }

@@ -271,7 +271,7 @@ fn bench_compares_thread_counts_in_one_run() {
 }
 
 /// The paper's channel (100 x 10 um, 640 x 64, Re = 0.4167) from rest reaches
-/// u_max = 0.075 m/s within 0.5 % in profile.csv.
+/// u_max = 0.075 m/s within 0.025 % in profile.csv.
 #[test]
 fn the_paper_channel_reaches_its_poiseuille_maximum() {
     let d = tempfile::tempdir().unwrap();
@@ -294,7 +294,10 @@ fn the_paper_channel_reaches_its_poiseuille_maximum() {
         .fold(f64::MIN, f64::max);
     assert_eq!(profile.lines().count(), 65);
     eprintln!("u_max {umax} m/s ({:+e} relative)", umax / 0.075 - 1.0);
-    assert!((umax - 0.075).abs() / 0.075 < 0.005, "u_max {umax}");
+    // The start-up's remaining transient and the cell-centre sampling of the
+    // profile: measured 0.075006 m/s (+8.0e-5; the CSV keeps 6 decimals,
+    // 1.3e-5 relative); bound 2.5e-4 (3.1x).
+    assert!((umax - 0.075).abs() / 0.075 < 2.5e-4, "u_max {umax}");
 }
 
 /// A run that blows up stops with status "diverged", exit code 3, and keeps its outputs.
