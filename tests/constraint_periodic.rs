@@ -89,6 +89,8 @@ fn angle_at(t_end: f64, dt: f64, u0: f64, advection: bool) -> [f64; 2] {
     [p.angle.to_degrees(), p.center[1] * 1e6]
 }
 
+/// The angle at dt, dt/2, dt/4 (about 6 min; values in `docs/issue10.md`).
+/// Ignored: an exploration tool, not a check: it prints a table and asserts nothing.
 #[test]
 #[ignore]
 fn explore_constraint_dt_error_in_a_periodic_box() {

@@ -155,6 +155,7 @@ fn ellipse_tumbles_with_jeffery_period_wide_channel() {
 }
 
 /// The calibration of the marker layout (run by hand; see `docs/issue10.md`).
+/// Ignored: an exploration tool, not a check: it prints a table and asserts nothing.
 #[test]
 #[ignore]
 fn calibrate_marker_offset() {
@@ -359,7 +360,8 @@ fn horizontal_mode_keeps_the_height_exactly() {
 
 /// Marker spacing: the disk's rate over the last 10 % of the run, and its
 /// wobble as the markers turn over the grid (run by hand with
-/// `DISK_TRACE=1`; measured in `docs/issue10.md`).
+/// `DISK_TRACE=1`; measured in `docs/issue10.md`). Ignored: an exploration
+/// tool, not a check: it prints a table and asserts nothing.
 #[test]
 #[ignore]
 fn explore_disk_layout() {

@@ -244,6 +244,8 @@ fn ellipse_case_at(cells_per_um: f64, k: f64, re: f64) -> f64 {
     r
 }
 
+/// The projected ellipse's period against K and Re (run by hand). Ignored:
+/// an exploration tool, not a check: it prints a table and asserts nothing.
 #[test]
 #[ignore]
 fn explore_jeffery_vs_k() {
@@ -403,7 +405,9 @@ fn free_particle_in_poiseuille_stays_sane() {
 }
 
 /// Cost and stability at the paper's setting (`particle-center-elliptic`,
-/// at the automatic step), 2 ms.
+/// at the automatic step), 2 ms. Ignored: an exploration tool, not a
+/// check: it prints a table and asserts nothing (a step that returns an
+/// error still fails it).
 #[test]
 #[ignore]
 fn paper_particle_cost() {
