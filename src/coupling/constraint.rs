@@ -410,7 +410,9 @@ mod tests {
         for p in &m {
             let d = s.signed_distance(*p);
             worst = worst.max((d + 0.5 * h).abs() / h);
-            assert!((d + 0.5 * h).abs() < 1e-3 * h, "d = {d}");
+            // The offset of a 2048-gon's vertices along chord normals,
+            // resampled on its chords: measured 1.1e-5 h; 3x.
+            assert!((d + 0.5 * h).abs() < 3.5e-5 * h, "d = {d}");
         }
         let n = m.len();
         let (mut lo, mut hi) = (f64::MAX, 0.0_f64);
@@ -431,6 +433,8 @@ mod conditioning {
 
     /// Condition number of M for a disk of radius 5h (5 cells/um) at marker
     /// spacings 1 - 2 h, at the default dt of the disk test (run by hand).
+    /// Ignored: an exploration tool, not a check: it prints a table and
+    /// asserts nothing (the values are in `docs/issue10.md`).
     #[test]
     #[ignore]
     fn explore_conditioning() {
@@ -469,7 +473,8 @@ mod conditioning {
     }
 
     /// Cost of one assembly and one LU for the elliptic cell's markers at
-    /// 6.4 cells/um (spacing 1.5 h), run by hand.
+    /// 6.4 cells/um (spacing 1.5 h), run by hand. Ignored: an exploration
+    /// tool, not a check: it prints a table and asserts nothing.
     #[test]
     #[ignore]
     fn explore_cost() {

@@ -114,8 +114,14 @@ mod tests {
             "axes {l} {s}, angle error {:e}",
             (long_axis_angle(&e) - 0.3).abs()
         );
-        assert!((l - 6.0).abs() < 1e-3 && (s - 2.0).abs() < 1e-3, "{l} {s}");
-        assert!((long_axis_angle(&e) - 0.3).abs() < 1e-12);
+        // Exact by construction (nodes on both axes' ends; the moments of
+        // a symmetric node set): measured 8.9e-16 and 0 (1 ulp of 6, 0),
+        // angle 1.7e-16 rad (3 ulp of 0.3); bounds of a few hundred ulp.
+        assert!(
+            (l - 6.0).abs() < 1e-13 && (s - 2.0).abs() < 1e-13,
+            "{l} {s}"
+        );
+        assert!((long_axis_angle(&e) - 0.3).abs() < 1e-14);
     }
 
     #[test]

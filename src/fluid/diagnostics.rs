@@ -156,7 +156,10 @@ mod tests {
         let w = vorticity_centres(&g, &g.new_u(), &v, [0.0, 0.0]);
         // An interior cell away from the x seam and the walls.
         eprintln!("shear vorticity error {:e}", (w[4 * g.nx + 3] - 1.0).abs());
-        assert!((w[4 * g.nx + 3] - 1.0).abs() < 1e-12, "{}", w[4 * g.nx + 3]);
+        // Exact by construction (dyadic values): measured 0; bound 5e-14, a
+        // few hundred ulp of 1. The Poiseuille bound 1e-12 above is about 500
+        // ulp of its values (up to 15; measured 0).
+        assert!((w[4 * g.nx + 3] - 1.0).abs() < 5e-14, "{}", w[4 * g.nx + 3]);
     }
 
     #[test]

@@ -130,8 +130,11 @@ fn split_step_matches_the_serial_step() {
             rel_diff(&p2, &p1),
         );
         eprintln!("two threads vs one: u {du:e}, v {dv:e}, p {dp:e}");
+        // Rounding bounds: the bands' spike solves round differently from
+        // the serial Thomas sweep. Measured u 1.1e-15, v 1.4e-15, p 7.2e-15;
+        // bounds 2e-14, 2e-14, 2e-13 (14-28x).
         assert!(
-            du < 1e-13 && dv < 1e-13 && dp < 1e-12,
+            du < 2e-14 && dv < 2e-14 && dp < 2e-13,
             "u {du:e}, v {dv:e}, p {dp:e}"
         );
         for i in 0..nx {
@@ -236,13 +239,18 @@ fn check_close(
     let ny = g.ny;
     let (du, dv) = (rel_diff(&a.u, &b.u), rel_diff(&a.v, &b.v));
     eprintln!("fused vs passes: u {du:e}, v {dv:e}");
-    assert!(du < 1e-13 && dv < 1e-13, "u {du:e}, v {dv:e}");
+    // Rounding bounds: the fused sweeps add the same terms in another order
+    // (and, on one thread, do the inverse FFTs inside sweep 3). Measured
+    // u 6.4e-16, v 8.1e-15; bounds 2e-14 (30x) and 1e-13 (12x).
+    assert!(du < 2e-14 && dv < 1e-13, "u {du:e}, v {dv:e}");
     assert!(a.v.max_abs() > 1e-3 * a.u.max_abs(), "the flow must be 2D");
     // Pressure: same up to rounding (both pin the same k = 0 value).
     let (pa, pb) = (fused.pressure(a), passes.pressure(b));
     let dp = rel_diff(&pa, &pb);
     eprintln!("fused vs passes: p {dp:e}");
-    assert!(dp < 1e-12, "p {dp:e}");
+    // Measured 2.9e-14 (the pressure is recovered from the step's
+    // differences); bound 5e-13 (17x).
+    assert!(dp < 5e-13, "p {dp:e}");
     for i in 0..nx {
         assert_eq!(a.v.at(i, 0), 0.0);
         assert_eq!(a.v.at(i, ny), 0.0);

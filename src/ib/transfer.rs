@@ -496,8 +496,10 @@ mod tests {
             grid_sum(&fv) - 1.0,
             grid_sum(&fu) - 1.0
         );
-        assert!((grid_sum(&fv) - 1.0).abs() < 1e-14);
-        assert!((grid_sum(&fu) - 1.0).abs() < 1e-14);
+        // Rounding of a sum of 16 weights: at most about 16 eps = 3.6e-15;
+        // measured 1.1e-16 (v) and 0 (u).
+        assert!((grid_sum(&fv) - 1.0).abs() < 4e-15);
+        assert!((grid_sum(&fu) - 1.0).abs() < 4e-15);
     }
 
     #[test]

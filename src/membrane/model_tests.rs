@@ -323,7 +323,9 @@ fn capillary_number_of_the_paper() {
             "{m} k_b: Ca = {ca:.5} (formula {want:.5}, rel {rel:.1e}), paper {paper}: {:+.2} %",
             100.0 * dev
         );
-        assert!(rel < 1e-12, "{m} k_b: Ca {ca} vs formula {want}");
+        // The same formula by another order of operations: measured 0
+        // (bit-exact); bound 5e-14, a few hundred ulp.
+        assert!(rel < 5e-14, "{m} k_b: Ca {ca} vs formula {want}");
         // Measured +1.71 % (0.1, 1, 10 k_b) and +1.91 % (100 k_b: the
         // listed 0.268 is 0.2685 truncated); the spec allows the
         // N = 76 discretisation's 1.7 %; tolerance 2 %.

@@ -306,8 +306,11 @@ mod tests {
             .iter()
             .find(|c| c.name == "rbc-wide-s0.9-kb100-same-gradient")
             .unwrap();
-        // 8 * 0.0012 * 0.075 / (1e-5)^2 = 7.2e6 Pa/m.
-        assert!((g.config.fluid.pressure_gradient_pa_m.unwrap() / 7.2e6 - 1.0).abs() < 1e-12);
+        // 8 * 0.0012 * 0.075 / (1e-5)^2 = 7.2e6 Pa/m, from the literals:
+        // exact but for rounding, a few hundred ulp (5e-14).
+        let rel = g.config.fluid.pressure_gradient_pa_m.unwrap() / 7.2e6 - 1.0;
+        eprintln!("same-gradient variant: {rel:e} relative");
+        assert!(rel.abs() < 5e-14, "{rel:e}");
         for c in &both {
             assert!(
                 !c.agrees.is_empty() && c.run_ms >= 30.0 && c.max_ms >= c.run_ms,

@@ -82,15 +82,19 @@ fn the_three_drives_agree() {
         by_umax.reynolds - 0.5 / 1.2,
         by_umax.wall_shear_rate / 3e4 - 1.0
     );
-    assert!((by_umax.body_force - 7.2e6).abs() < 1e-9 * 7.2e6);
-    assert!((by_umax.reynolds - 0.5 / 1.2).abs() < 1e-12);
-    assert!((by_umax.wall_shear_rate - 3.0e4).abs() < 1e-9 * 3e4);
+    // Each is a few operations on the literals, exact but for rounding:
+    // measured f 2.2e-16 (1 ulp), Re 5.6e-17 (1 ulp), G 0; bounds of a
+    // few hundred ulp (5e-14 relative, 1e-14 on Re ~ 0.42).
+    assert!((by_umax.body_force - 7.2e6).abs() < 5e-14 * 7.2e6);
+    assert!((by_umax.reynolds - 0.5 / 1.2).abs() < 1e-14);
+    assert!((by_umax.wall_shear_rate - 3.0e4).abs() < 5e-14 * 3e4);
     let mut c = small();
     c.fluid.max_velocity_m_s = None;
     c.fluid.reynolds = Some(by_umax.reynolds);
     let by_re = derive(&c).unwrap();
     eprintln!("f by Re {:e}", by_re.body_force / by_umax.body_force - 1.0);
-    assert!((by_re.body_force - by_umax.body_force).abs() < 1e-12 * by_umax.body_force);
+    // Measured 0; a few hundred ulp as above.
+    assert!((by_re.body_force - by_umax.body_force).abs() < 5e-14 * by_umax.body_force);
     c.fluid.reynolds = None;
     c.fluid.pressure_gradient_pa_m = Some(7.2e6);
     let by_f = derive(&c).unwrap();

@@ -250,8 +250,10 @@ fn zero_mean(x: DVector<f64>) -> DVector<f64> {
 /// wall values not unknowns) and periodic y agree with an LU solve of the
 /// densely assembled operator, for a random right-hand side.
 /// Measured relative differences (u, v, periodic): 6.4e-16, 8.3e-16, 1.2e-15;
-/// the bound 1e-12 is rounding with a wide margin, far below an error of the
-/// operator (the dense u closed as a face-centred wall instead gives 0.24).
+/// the bound 3e-14 is a rounding bound (25x the largest: the dense LU's
+/// rounding grows with the 108-unknown system's condition, and other
+/// FMA/SIMD paths round differently), far below an error of the operator
+/// (the dense u closed as a face-centred wall instead gives 0.24).
 #[test]
 fn helmholtz_solves_match_a_dense_direct_solve() {
     let (nx, ny, h) = (12, 9, 0.3);
@@ -285,7 +287,8 @@ fn helmholtz_solves_match_a_dense_direct_solve() {
             .solve(&to_vector(&b, first, n))
             .expect("nonsingular");
         let e = rel_diff_vec(&fast, &dense);
-        assert!(e < 1e-12, "{bc:?}: relative difference {e:e}");
+        eprintln!("{bc:?}: relative difference {e:e}");
+        assert!(e < 3e-14, "{bc:?}: relative difference {e:e}");
     }
 }
 
@@ -293,7 +296,8 @@ fn helmholtz_solves_match_a_dense_direct_solve() {
 /// dense direct solve up to the constant of their null space: for a
 /// zero-mean right-hand side, `A + 1 1^T / N` is regular and gives the
 /// zero-mean solution. Measured relative differences (Neumann, periodic):
-/// 2.9e-15, 1.2e-15 (bound 1e-12, rounding with a wide margin).
+/// 2.9e-15, 1.2e-15 (bound 5e-14: a rounding bound, 17x the largest, for
+/// the dense LU of `A + 1 1^T / N` and other FMA/SIMD paths).
 #[test]
 fn poisson_solves_match_a_dense_direct_solve() {
     let (nx, ny, h) = (12, 9, 0.25);
@@ -315,7 +319,8 @@ fn poisson_solves_match_a_dense_direct_solve() {
             .solve(&to_vector(&b, 0, ny))
             .expect("regular once the constant is fixed");
         let e = rel_diff_vec(&fast, &zero_mean(dense));
-        assert!(e < 1e-12, "{bc:?}: relative difference {e:e}");
+        eprintln!("{bc:?}: relative difference {e:e}");
+        assert!(e < 5e-14, "{bc:?}: relative difference {e:e}");
     }
 }
 
@@ -323,7 +328,8 @@ fn poisson_solves_match_a_dense_direct_solve() {
 /// block's tridiagonal system with the right-hand side `-off e_start`,
 /// wavenumber by wavenumber, as a dense LU solve does; a pinned row 0 at
 /// k = 0 is the equation `x_0 = 0`. Measured relative differences at most
-/// 6.6e-16 (bound 1e-12, rounding with a wide margin).
+/// 6.6e-16 (bound 2e-14: a rounding bound, 30x, for the dense LU of a
+/// 7 x 7 system and other FMA/SIMD paths).
 #[test]
 fn spikes_match_a_dense_solve_of_the_cut_block() {
     let (nx, n, h) = (10, 7, 0.4);
@@ -335,6 +341,7 @@ fn spikes_match_a_dense_solve_of_the_cut_block() {
         (5.0, -0.7, [0.0, -1.0], false, false),
         (5.0, -0.7, [0.0, 0.0], true, false),
     ];
+    let mut worst = 0.0_f64;
     for (alpha, beta, extra, ascending, pin) in blocks {
         let f = WallFactors::block(nx, n, h, alpha, beta, extra, ascending, pin);
         let s = f.spike();
@@ -369,10 +376,12 @@ fn spikes_match_a_dense_solve_of_the_cut_block() {
             let dense = a.lu().solve(&rhs).expect("nonsingular");
             let fast = DVector::from_iterator(n, (0..n).map(|j| s[j * nk + k]));
             let e = rel_diff_vec(&fast, &dense);
+            worst = worst.max(e);
             assert!(
-                e < 1e-12,
+                e < 2e-14,
                 "block {extra:?} k = {k}: relative difference {e:e}"
             );
         }
     }
+    eprintln!("spikes vs dense: largest relative difference {worst:e}");
 }
