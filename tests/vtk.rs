@@ -185,9 +185,14 @@ fn cell_fields_read_back_with_vtk_and_match_the_csv_outputs() {
         r["pressure_mean"]
     );
     // The x-averaged u of the last file is profile.csv's, to its 10 digits
-    // (measured 4.7e-12 m/s against u_max 0.066).
+    // (`{:.9e}`): half a unit of the 10th digit is at most 5e-12 m/s for
+    // |u| < 0.1 m/s, 7.6e-11 of the max 0.066 (measured 4.7e-12 m/s, 7.1e-11
+    // of it: the CSV's rounding). The bound 1e-10 of the max is that
+    // rounding for a max above 0.05 m/s (an independent bound).
     assert_eq!(r["profile_rows"], 32);
-    assert!(f(&r["profile_max_abs_diff"]) < 1e-9 * f(&r["profile_max"]));
+    let profile = f(&r["profile_max_abs_diff"]) / f(&r["profile_max"]);
+    eprintln!("profile vs profile.csv: {profile:.3e} of the max");
+    assert!(profile < 1e-10, "{profile:e}");
     let c = &r["bodies"]["cell0"];
     assert_eq!(c["files"], 5);
     assert_eq!(c["points"], 76);
@@ -238,7 +243,13 @@ fn particle_outlines_are_wrapped_into_the_box_and_unwrap_to_shapes_csv() {
     );
     assert_eq!(p["shapes_rows"], p["points"]);
     assert!(f(&p["shapes_max_abs_diff_um"]) < 1e-6, "{p}");
-    assert!(f(&r["profile_max_abs_diff"]) < 1e-9 * f(&r["profile_max"]));
+    // profile.csv's 10 digits, as in the cell test (the max is above 0.05 m/s).
+    let profile = f(&r["profile_max_abs_diff"]) / f(&r["profile_max"]);
+    eprintln!(
+        "profile vs profile.csv: {profile:.3e} of the max {}",
+        r["profile_max"]
+    );
+    assert!(profile < 1e-10, "{profile:e}");
 }
 
 /// The vorticity of the steady Poiseuille flow is the analytic `-du/dy =
@@ -246,7 +257,9 @@ fn particle_outlines_are_wrapped_into_the_box_and_unwrap_to_shapes_csv() {
 /// the discrete steady profile is the exact one plus a constant (the ghost
 /// rule's), and the cell-centre average of the node differences is exact
 /// for it, so the error is the flow's distance from steady and round-off.
-/// Measured: 2.4e-15 of the scale 4 u_max / H; asserted under 1e-10.
+/// Measured: 2.4e-15 of the scale 4 u_max / H; asserted under 5e-14, a
+/// rounding bound (20x: differences of velocities over h, another FMA/SIMD
+/// path, VTK's reading of the base64 doubles).
 #[test]
 fn poiseuille_vorticity_is_the_analytic_one() {
     let d = tempfile::tempdir().unwrap();
@@ -256,7 +269,7 @@ fn poiseuille_vorticity_is_the_analytic_one() {
     assert_eq!(r["bodies"], serde_json::json!({}));
     let rel = f(&r["vorticity_max_abs_err"]) / f(&r["vorticity_scale"]);
     eprintln!("Poiseuille vorticity: max error / (4 u_max / H) = {rel:.3e}");
-    assert!(rel < 1e-10, "{rel:e}: {r}");
+    assert!(rel < 5e-14, "{rel:e}: {r}");
     // The periodic pressure of the pure drive is zero (measured: 0 exactly);
     // the drive itself, 8 mu u_max / H^2 with mu = 1.2e-3 Pa s, is in the FieldData.
     for p in r["pressure_range"].as_array().unwrap() {
