@@ -133,7 +133,9 @@ mod tests {
             updown_asymmetry(&ellipse(3.0, 1.0, 0.0, 200)),
             updown_asymmetry(&ellipse(3.0, 1.0, 0.5, 200))
         );
-        assert!(updown_asymmetry(&ellipse(3.0, 1.0, 0.0, 200)) < 1e-12);
+        // Measured 3.5e-16 (of distances ~1): bound 1e-14, a rounding bound
+        // (30x) for the mirrored nodes' other operations.
+        assert!(updown_asymmetry(&ellipse(3.0, 1.0, 0.0, 200)) < 1e-14);
         assert!(updown_asymmetry(&ellipse(3.0, 1.0, 0.5, 200)) > 0.05);
     }
 }
