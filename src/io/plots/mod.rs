@@ -45,9 +45,14 @@ impl Format {
     }
 }
 
-/// `stem` with the format's extension.
+/// `stem` with the format's extension appended (not substituted: a stem
+/// such as `rbc-center-s0.481-kb0.1` keeps its dots, so that cases differing
+/// after a dot get distinct files).
 pub fn path_for(stem: &Path, format: Format) -> PathBuf {
-    stem.with_extension(format.extension())
+    let mut name = stem.as_os_str().to_os_string();
+    name.push(".");
+    name.push(format.extension());
+    PathBuf::from(name)
 }
 
 pub mod common;
@@ -56,3 +61,20 @@ pub mod regime_map;
 pub mod snapshots;
 
 pub use common::{Plot, PlotError, to_png, to_svg, write_plot};
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn path_for_appends_the_extension_to_stems_with_dots() {
+        let a = path_for(Path::new("figs/rbc-center-s0.481-kb0.1"), Format::Png);
+        let b = path_for(Path::new("figs/rbc-center-s0.481-kb1"), Format::Svg);
+        assert_eq!(a, PathBuf::from("figs/rbc-center-s0.481-kb0.1.png"));
+        assert_eq!(b, PathBuf::from("figs/rbc-center-s0.481-kb1.svg"));
+        assert_eq!(
+            path_for(Path::new("histories"), Format::Svg),
+            PathBuf::from("histories.svg")
+        );
+    }
+}
