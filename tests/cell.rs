@@ -516,7 +516,9 @@ fn explicit_stability_estimate_matches_the_dense_eigenvalue() {
         "rate at dt = {dt:e}: power {power:.6e}, dense {dense:.6e} (rel {:.2e}); stable dt {stable:.4e}, dt |lambda| = {product:.4}",
         (power / dense - 1.0).abs()
     );
-    assert!((power / dense - 1.0).abs() < 1e-3, "{power} vs {dense}");
+    // Measured 1.06e-4 (40 power iterations: a convergence error, not
+    // rounding); bound about 3x.
+    assert!((power / dense - 1.0).abs() < 3.5e-4, "{power} vs {dense}");
     assert!(
         product <= 2.0 * (1.0 + 1e-3) && product > 1.96,
         "dt |lambda_max| = {product}"

@@ -107,11 +107,14 @@ fn couette_profile_is_exact() {
     // room for other FMA paths; a wrong wall ghost gives O(1e-2).
     assert!(err < 1e-14, "relative error {err}");
     // and it is uniform in x
+    let mut dx = 0.0f64;
     for j in 0..16 {
         for i in 0..8 {
-            assert!((s.u.at(i, j) - s.u.at(0, j)).abs() < 1e-13 * top);
+            dx = dx.max((s.u.at(i, j) - s.u.at(0, j)).abs() / top);
         }
     }
+    eprintln!("Couette non-uniformity in x {dx:e} of the wall speed");
+    assert!(dx < 1e-13, "{dx:e}");
 }
 
 /// A flow with structure in both directions: channel flow pushed by a localised

@@ -423,9 +423,12 @@ mod tests {
             let nodes = random_nodes(&g, 100, 2.0 * h, g.ly() - 2.0 * h, &mut rng);
             let mut out = vec![[0.0; 2]; nodes.len()];
             interpolate(&g, kind, &u, &v, &nodes, &mut out).unwrap();
-            for o in &out {
-                assert!((o[0] - 1.25).abs() < 1e-14 && (o[1] + 0.75).abs() < 1e-14);
-            }
+            let ec = out
+                .iter()
+                .map(|o| (o[0] - 1.25).abs().max((o[1] + 0.75).abs()))
+                .fold(0.0f64, f64::max);
+            eprintln!("{kind:?}: interpolated constant off by {ec:e}");
+            assert!(ec < 1e-14, "{ec:e}");
             if kind != KernelKind::Standard4 {
                 continue;
             }

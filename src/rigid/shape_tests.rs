@@ -80,7 +80,8 @@ fn polygon_is_recentred_and_counter_clockwise() {
 fn areas_and_moments_match_exact_formulas() {
     let (a, b) = (3.5e-6, 1.2e-6);
     let e = Shape::ellipse(a, b).unwrap();
-    assert!((e.area() - PI * a * b).abs() < 1e-15 * e.area());
+    let ea = (e.area() - PI * a * b).abs() / e.area();
+    assert!(ea < 1e-15, "{ea:e}");
     let poly = fine_ellipse_polygon(a, b, 4000);
     let rel_a = (poly.area() - PI * a * b).abs() / (PI * a * b);
     let j = PI * a * b * (a * a + b * b) / 4.0;
@@ -92,9 +93,12 @@ fn areas_and_moments_match_exact_formulas() {
     let c = poly.centroid();
     assert!(c[0].abs() < 1e-18 && c[1].abs() < 1e-18);
     let d = Shape::disk(2.0).unwrap();
-    assert!((d.polar_moment() - 0.5 * PI * 16.0).abs() < 1e-13);
+    let ed = (d.polar_moment() - 0.5 * PI * 16.0).abs();
+    assert!(ed < 1e-13, "{ed:e}");
     let s = Shape::cell_rest_standin(7e-6, 2.0e-11).unwrap();
-    assert!((s.area() - 2.0e-11).abs() < 1e-24 && (s.long_axis() - 7e-6).abs() < 1e-20);
+    let (es, el) = ((s.area() - 2.0e-11).abs(), (s.long_axis() - 7e-6).abs());
+    eprintln!("ellipse area {ea:e}; disk moment {ed:e}; stand-in area {es:e} m^2, axis {el:e} m");
+    assert!(es < 1e-24 && el < 1e-20, "{es:e} {el:e}");
 }
 
 #[test]

@@ -109,8 +109,9 @@ mod tests {
         assert!((m - q).abs() < 1e-10, "{m} vs {q}");
         // A point span gives the point value; the whole channel the mean 2/3 u_max + wall mean.
         let c = mean_undisturbed_speed(5e-6, 5e-6, h, um, [0.0, 0.0]);
-        assert!((c - um).abs() < 1e-15);
         let all = mean_undisturbed_speed(0.0, h, h, um, [0.0, 0.0]);
-        assert!((all - 2.0 / 3.0 * um).abs() < 1e-15);
+        let (ec, ea) = ((c - um).abs(), (all - 2.0 / 3.0 * um).abs());
+        eprintln!("point span {ec:e} m/s, whole channel {ea:e} m/s");
+        assert!(ec < 1e-15 && ea < 1e-15, "{ec:e} {ea:e}");
     }
 }
