@@ -443,3 +443,35 @@ fn particle_frame_keeps_the_particle_in_place_and_agrees_with_the_comoving_frame
         "{ey:e} um, {ea:e} deg, x {ex:e} um"
     );
 }
+
+/// The paper's biconcave particle (a non-convex polygon, the
+/// `particle-center-biconcave` preset as it stands: projection coupling,
+/// 640 x 64), 60 steps from its start at 45 deg and from its mirror image
+/// (the polygon's own vertices reflected, at -45 deg): the histories are
+/// mirror images to rounding (the polygon's signed distance, stencil and
+/// moments in a run), and the particle moves. The rest polygon is not
+/// exactly symmetric about its axes: the angle alone negated gives 6.8e-7
+/// um and 8.3e-5 deg.
+#[test]
+fn biconcave_particle_preset_runs_mirror_symmetric() {
+    let cfg = rbcflow::presets::get("particle-center-biconcave").expect("preset");
+    assert_eq!(cfg.particles[0].center_um[1], H_UM / 2.0);
+    let a = track(cfg.clone(), 60);
+    let b = run(mirrored(cfg.clone()), 60);
+    let (ey, ea) = mirror_error(&a, &b);
+    let last = a[a.len() - 1];
+    let (dy, da) = (
+        (last.0 - H_UM / 2.0).abs(),
+        (last.1 - cfg.particles[0].angle_deg).abs(),
+    );
+    eprintln!("biconcave preset: mirror {ey:e} um, {ea:e} deg; moved {dy:e} um, turned {da:e} deg");
+    // Measured: 1.35e-3 um, 1.64e-3 deg in 60 steps (about 20 us of flow).
+    assert!(
+        dy > 1e-4 && da > 1e-4,
+        "it must move: {dy:e} um, {da:e} deg"
+    );
+    assert!(
+        ey < PARTICLE_MIRROR.0 && ea < PARTICLE_MIRROR.1,
+        "{ey:e} um, {ea:e} deg"
+    );
+}
