@@ -93,9 +93,6 @@ pub struct Simulation {
     min_wall_gap: f64,
     /// Speed of the frame the flow is solved in (m/s): lab = frame + U.
     frame_velocity: f64,
-    /// How far the frame has moved (m), `sum U dt`, where `U` changes
-    /// (the particle-following frame; else `U t` is used).
-    frame_offset: f64,
     /// The particle-following frame's state (`fluid.frame = "particle"`).
     follow: Option<follow::Follow>,
     /// Where the ParaView field outputs stand (`output.fields_every_ms`;
@@ -138,7 +135,6 @@ impl Simulation {
             green,
             min_wall_gap: f64::INFINITY,
             frame_velocity: m.frame_velocity,
-            frame_offset: 0.0,
             follow,
             field_schedule,
         }
@@ -154,11 +150,9 @@ impl Simulation {
     /// How far the frame has moved (m): `U t` (`sum U dt` in the
     /// particle-following frame), added to x for the lab frame.
     pub fn frame_shift(&self) -> f64 {
-        if self.follow.is_some() {
-            self.frame_offset
-        } else {
-            self.frame_velocity * self.time
-        }
+        self.follow
+            .as_ref()
+            .map_or(self.frame_velocity * self.time, |f| f.offset)
     }
 
     /// Whether the frame moves at all (outputs are shifted to the lab's).
@@ -362,7 +356,6 @@ impl Simulation {
                 self.min_wall_gap = self.min_wall_gap.min(g[0]).min(g[1]);
             }
         }
-        self.frame_offset += self.frame_velocity * dt;
         self.follow_end(dt)?;
         self.time += dt;
         Ok(())

@@ -335,6 +335,20 @@ fn one_thread_and_two_agree() {
     }
 }
 
+/// The lab-frame x (um) of two runs' bodies at their end, from their
+/// summaries: how far apart they are, and how far `b`'s travelled from 5 um.
+fn lab_x_gap(a: &Simulation, b: &Simulation) -> (f64, f64) {
+    let (sa, sb) = (
+        a.summary(RunStatus::Completed, None, 0.0),
+        b.summary(RunStatus::Completed, None, 0.0),
+    );
+    let (xa, xb) = (
+        sa.bodies[0].final_center_um[0],
+        sb.bodies[0].final_center_um[0],
+    );
+    ((xa - xb).abs(), xb - 5.0)
+}
+
 /// Galilean invariance: the co-moving frame (the default) and the lab frame
 /// solve the same problem, so a run in each gives the same lab-frame
 /// history up to the discretisation's frame dependence (the body sits at
@@ -364,12 +378,7 @@ fn comoving_and_lab_frames_agree() {
             ey = ey.max((pa.0 - pb.0).abs());
             ea = ea.max((pa.1 - pb.1).abs());
         }
-        let (sa, sb) = (
-            a.summary(RunStatus::Completed, None, 0.0),
-            b.summary(RunStatus::Completed, None, 0.0),
-        );
-        let ex = (sa.bodies[0].final_center_um[0] - sb.bodies[0].final_center_um[0]).abs();
-        let moved = sb.bodies[0].final_center_um[0] - 5.0;
+        let (ex, moved) = lab_x_gap(&a, &b);
         eprintln!(
             "{what}: lab vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved {moved:.3} um)"
         );
@@ -424,12 +433,7 @@ fn particle_frame_keeps_the_particle_in_place_and_agrees_with_the_comoving_frame
         }
     }
     let slid = (a.particles[0].x_unwrapped - xa0).abs() / h;
-    let (sa, sb) = (
-        a.summary(RunStatus::Completed, None, 0.0),
-        b.summary(RunStatus::Completed, None, 0.0),
-    );
-    let ex = (sa.bodies[0].final_center_um[0] - sb.bodies[0].final_center_um[0]).abs();
-    let moved = sb.bodies[0].final_center_um[0] - 5.0;
+    let (ex, moved) = lab_x_gap(&a, &b);
     eprintln!(
         "particle frame vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved {moved:.3} um); \
          drift {drift:e} h, from step 30 {late:e} h (co-moving: {slid:.3} h)"

@@ -75,34 +75,44 @@ fn fused_sweeps_match_the_pass_by_pass_step() {
     });
 }
 
+/// The walled test case of the split and boost tests: a 40 x `ny` channel
+/// 10 um high, walls at 0.02 and -0.03 m/s, drive, advection, dt = 5e-8 s,
+/// and a force pair of two Gaussian blobs of peak `amp` (N/m^3) on u and
+/// `-amp / 2` on v.
+fn walled_blob_case(ny: usize, amp: f64) -> (Grid, FluidParams, Field, Field) {
+    let nx = 40;
+    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
+    let params = FluidParams {
+        density: 1000.0,
+        viscosity: 1.2e-3,
+        dt: 5e-8,
+        body_force_x: 7.2e6,
+        wall_bottom: 0.02,
+        wall_top: -0.03,
+        advection: true,
+    };
+    let mut fu = g.new_u();
+    let mut fv = g.new_v();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = g.u_pos(i, j);
+            *fu.at_mut(i, j) = amp * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
+            let (x, y) = g.v_pos(i, j);
+            *fv.at_mut(i, j) =
+                -0.5 * amp * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
+        }
+    }
+    (g, params, fu, fv)
+}
+
 /// The two-band parallel step is deterministic and the same for any pool
 /// of two threads or more, and agrees with the serial step to rounding
 /// over many steps (walls moving, a localised force, advection).
 #[test]
 fn split_step_matches_the_serial_step() {
     with_timeout(60, || {
-        let (nx, ny) = (40, 13);
-        let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
-        let params = FluidParams {
-            density: 1000.0,
-            viscosity: 1.2e-3,
-            dt: 5e-8,
-            body_force_x: 7.2e6,
-            wall_bottom: 0.02,
-            wall_top: -0.03,
-            advection: true,
-        };
-        let mut fu = g.new_u();
-        let mut fv = g.new_v();
-        for j in 0..ny {
-            for i in 0..nx {
-                let (x, y) = g.u_pos(i, j);
-                *fu.at_mut(i, j) = 2e7 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
-                let (x, y) = g.v_pos(i, j);
-                *fv.at_mut(i, j) =
-                    -1e7 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
-            }
-        }
+        let (g, params, fu, fv) = walled_blob_case(13, 2e7);
+        let (nx, ny) = (g.nx, g.ny);
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -265,27 +275,8 @@ fn check_close(
 /// falls by `c` and the walls by `c`.
 #[test]
 fn boost_shifts_the_advection_history_exactly() {
-    let (nx, ny) = (40, 16);
-    let g = Grid::new(nx, ny, 1e-5 / ny as f64, false);
-    let params = FluidParams {
-        density: 1000.0,
-        viscosity: 1.2e-3,
-        dt: 5e-8,
-        body_force_x: 7.2e6,
-        wall_bottom: 0.02,
-        wall_top: -0.03,
-        advection: true,
-    };
-    let mut fu = g.new_u();
-    let mut fv = g.new_v();
-    for j in 0..ny {
-        for i in 0..nx {
-            let (x, y) = g.u_pos(i, j);
-            *fu.at_mut(i, j) = 4e8 * (-((x - 3e-6).powi(2) + (y - 5e-6).powi(2)) / 4e-12).exp();
-            let (x, y) = g.v_pos(i, j);
-            *fv.at_mut(i, j) = -2e8 * (-((x - 6e-6).powi(2) + (y - 6e-6).powi(2)) / 4e-12).exp();
-        }
-    }
+    let ny = 16;
+    let (g, params, fu, fv) = walled_blob_case(ny, 4e8);
     let force = Some((&fu, &fv));
     let mut solver = FluidSolver::new(&g, params.clone());
     let mut s = FluidState::at_rest(&g);

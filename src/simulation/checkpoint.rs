@@ -72,8 +72,8 @@ pub struct SimSnapshot {
     pub dt: f64,
     /// Smallest particle-wall gap so far (m).
     pub min_wall_gap: f64,
-    /// The frame's speed now (m/s) and how far it has moved (m, `sum U dt`):
-    /// both change in the particle-following frame.
+    /// The frame's speed now (m/s) and how far it has moved (m, `U t`; `sum
+    /// U dt` in the particle-following frame, where both change).
     pub frame: [f64; 2],
     /// The loop's counters.
     pub lp: LoopState,
@@ -255,7 +255,7 @@ impl Simulation {
             time: self.time,
             dt: self.dt(),
             min_wall_gap: self.min_wall_gap,
-            frame: [self.frame_velocity, self.frame_offset],
+            frame: [self.frame_velocity, self.frame_shift()],
             lp: *lp,
             fields: self.field_schedule,
             outputs,
@@ -319,7 +319,9 @@ impl Simulation {
         self.solver
             .add_wall_velocity(self.frame_velocity - s.frame[0]);
         self.frame_velocity = s.frame[0];
-        self.frame_offset = s.frame[1];
+        if let Some(f) = self.follow.as_mut() {
+            f.offset = s.frame[1];
+        }
         self.dt_limits = limits;
         Ok(())
     }

@@ -19,6 +19,8 @@ use crate::grid::{Field, Grid};
 pub(super) struct Follow {
     /// The x (m, in the frame) the particle is kept at: its start.
     anchor_x: f64,
+    /// How far the frame has moved (m): `sum U dt` over the steps.
+    pub(super) offset: f64,
     /// The velocity at the start of the step, which the step's advection
     /// history is computed from.
     start_u: Field,
@@ -30,6 +32,7 @@ impl Follow {
     pub(super) fn new(grid: &Grid, anchor_x: f64) -> Self {
         Self {
             anchor_x,
+            offset: 0.0,
             start_u: grid.new_u(),
             start_v: grid.new_v(),
         }
@@ -48,9 +51,11 @@ impl Simulation {
     /// After a step of `dt` (s): boost the frame so that the particle stays
     /// at its starting x (see the module docs).
     pub(super) fn follow_end(&mut self, dt: f64) -> Result<(), String> {
-        let Some(f) = self.follow.as_ref() else {
+        let Some(f) = self.follow.as_mut() else {
             return Ok(());
         };
+        // The step ran in the frame as it was.
+        f.offset += self.frame_velocity * dt;
         let p = &mut self.particles[0];
         let c = p.velocity[0] + (p.x_unwrapped - f.anchor_x) / dt;
         if !c.is_finite() {
