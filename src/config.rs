@@ -163,15 +163,15 @@ pub enum Motion {
 #[serde(rename_all = "lowercase")]
 pub enum ParticleCoupling {
     /// The momentum-conserving rigid projection after each fluid step
-    /// (Patankar); the implicit viscous step smears the body over about
-    /// `sqrt(K)` cells, `K = mu dt / (rho h^2)`.
-    #[default]
+    /// (Patankar), kept for comparison: the implicit viscous step smears the
+    /// body over about `sqrt(K)` cells, `K = mu dt / (rho h^2)`, its answers
+    /// move with K and the written field is not divergence-free at the body.
     Projection,
-    /// The rigid constraint: marker forces and rigid motion solved with the
-    /// exact step mobility (Kallemov et al. 2016), so the end-of-step
-    /// velocity is rigid at the markers and divergence-free. Not yet the
-    /// default: it is first order in dt on the centreline oscillation
-    /// (`docs/issue10.md`).
+    /// The rigid constraint (the default): marker forces and rigid motion
+    /// solved with the exact step mobility (Kallemov et al. 2016), so the
+    /// end-of-step velocity is rigid at the markers and divergence-free.
+    /// First order in dt (`docs/issue10.md`).
+    #[default]
     Constraint,
 }
 
@@ -318,7 +318,9 @@ fn default_safety() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct IbSection {
-    /// Regularised delta kernel: "cosine4" (Peskin's 4-point cosine) or "standard4".
+    /// Regularised delta kernel of the cells' membrane nodes: "cosine4"
+    /// (Peskin's 4-point cosine, the default) or "standard4". A particle's
+    /// markers have their own, `particle.N.kernel`.
     #[serde(default)]
     pub kernel: KernelKind,
 }
@@ -426,11 +428,36 @@ pub struct ParticleConfig {
     /// "free" or "horizontal" (x-translation and rotation only).
     #[serde(default)]
     pub motion: Motion,
-    /// "projection" (default): the rigid projection after each fluid step;
-    /// "constraint": the rigid constraint solved with the step mobility.
+    /// "constraint" (default): the rigid constraint solved with the step
+    /// mobility; "projection": the rigid projection after each fluid step.
     #[serde(default)]
     pub coupling: ParticleCoupling,
+    /// The delta kernel of the constraint's markers (`particle.N.kernel`;
+    /// the projection has no markers and ignores it). Default `standard4`:
+    /// its marker shell depends 10x less on where it sits on the grid than
+    /// the cosine kernel's (angle of `particle-center-elliptic` at 1 ms over
+    /// four sub-cell start positions: 0.075 deg spread against 0.885).
+    #[serde(default = "default_particle_kernel")]
+    pub kernel: KernelKind,
+    /// Range of the wall repulsion in grid spacings h
+    /// (`particle.N.wall_repulsion_range_h`, default 2, allowed [0.25, 8]):
+    /// the outline is pushed off a wall it comes nearer than this.
+    #[serde(default = "default_wall_range_h")]
+    pub wall_repulsion_range_h: f64,
 }
+
+fn default_particle_kernel() -> KernelKind {
+    KernelKind::Standard4
+}
+
+fn default_wall_range_h() -> f64 {
+    WALL_RANGE_H_DEFAULT
+}
+
+/// Default range of a particle's wall repulsion, in grid spacings.
+pub const WALL_RANGE_H_DEFAULT: f64 = 2.0;
+/// Allowed range of `particle.N.wall_repulsion_range_h`.
+pub const WALL_RANGE_H_LIMITS: [f64; 2] = [0.25, 8.0];
 
 /// The whole run configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

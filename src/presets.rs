@@ -1,7 +1,7 @@
 //! The paper's cases (and a few validation flows) as built-in configs.
 
 use crate::config::{
-    CaseSection, CellConfig, Channel, Config, Fluid, Frame, IbSection, InitialShape,
+    CaseSection, CellConfig, Channel, Config, Fluid, Frame, IbSection, InitialShape, KernelKind,
     MembraneCoupling, Motion, OutputSection, ParticleConfig, ParticleCoupling, ShapeKind, Time,
     paper,
 };
@@ -74,6 +74,8 @@ pub fn paper_particle(
         angle_deg,
         motion,
         coupling: ParticleCoupling::default(),
+        kernel: KernelKind::Standard4,
+        wall_repulsion_range_h: crate::config::WALL_RANGE_H_DEFAULT,
     }
 }
 
@@ -182,6 +184,9 @@ pub fn all() -> Vec<(String, String, Config)> {
         for (kind, height, center, motion, what) in cases {
             let name = format!("particle-{kind}-{shape}");
             let mut c = paper_channel(&name, height, 1500.0, 0.5);
+            // The constraint's time error is 4x smaller with the body held
+            // on the grid (docs/issue10.md, session 7).
+            c.fluid.frame = Frame::Particle;
             c.particles.push(paper_particle(center, 45.0, s, motion));
             v.push((
                 name,

@@ -20,19 +20,14 @@ use std::f64::consts::PI;
 const RHO: f64 = 1000.0;
 const MU: f64 = 1e-3;
 
-/// Couette flow (walls at `+-u_wall`) in an `l_um x h_um` channel at
-/// `cells_per_um`, one `[[particle]]` body `particle`, the default dt unless
-/// `dt_ms` is given; the fluid starts on the linear profile.
-fn couette(l_um: f64, h_um: f64, cells_per_um: f64, u_wall: f64, particle: &str) -> Simulation {
-    couette_dt(l_um, h_um, cells_per_um, u_wall, particle, None)
-}
-
 /// The advective step `0.8 h / u` (ms) at `cells_per_um` and velocity `u` (m/s).
 fn advective_dt_ms(cells_per_um: f64, u: f64) -> f64 {
     0.8 * 1e-6 / cells_per_um / u * 1e3
 }
 
-/// [`couette`] with the step `dt_ms` (ms) given, or the advective step.
+/// Couette flow (walls at `+-u_wall`) in an `l_um x h_um` channel at
+/// `cells_per_um`, one `[[particle]]` body `particle`, the step `dt_ms` (ms)
+/// given or the advective step; the fluid starts on the linear profile.
 fn couette_dt(
     l_um: f64,
     h_um: f64,
@@ -104,6 +99,16 @@ fn jeffery_ratio(cells_per_um: f64, layout: Option<MarkerLayout>) -> f64 {
 
 /// [`jeffery_ratio`] in a channel `scale` times larger (same shear rate).
 fn jeffery_ratio_in(scale: f64, cells_per_um: f64, layout: Option<MarkerLayout>) -> f64 {
+    jeffery_ratio_dt(scale, cells_per_um, layout, None)
+}
+
+/// [`jeffery_ratio_in`] with the step `dt_ms` (ms) given, or the advective step.
+fn jeffery_ratio_dt(
+    scale: f64,
+    cells_per_um: f64,
+    layout: Option<MarkerLayout>,
+    dt_ms: Option<f64>,
+) -> f64 {
     let (a, b) = (1.5, 0.75);
     let (u_wall, l, hh) = (0.01 * scale, 40.0 * scale, 20.0 * scale);
     let p = format!(
@@ -111,7 +116,7 @@ fn jeffery_ratio_in(scale: f64, cells_per_um: f64, layout: Option<MarkerLayout>)
         0.5 * l,
         0.5 * hh
     );
-    let mut sim = couette(l, hh, cells_per_um, u_wall, &p);
+    let mut sim = couette_dt(l, hh, cells_per_um, u_wall, &p, dt_ms);
     if let Some(lay) = layout {
         set_layout(&mut sim, lay);
     }
@@ -135,9 +140,10 @@ fn jeffery_ratio_in(scale: f64, cells_per_um: f64, layout: Option<MarkerLayout>)
 }
 
 /// Measured at the default layout (spacing 1.5 h, no offset; see
-/// `docs/issue10.md`): T/T_J = 1.0189 here (6.4 cells/um, dt = 1.25e-5 s,
-/// K = 512; 1.0566 at 3.2 cells/um, 1.0141 at 12.8); in a channel twice as
-/// large (same G) 1.0011, so most of the 1.9 % is the walls' confinement.
+/// `docs/issue10.md`) and kernel (`standard4`): T/T_J = 1.01598 here (6.4
+/// cells/um, dt = 1.25e-5 s, K = 512; with the cosine kernel 1.0189, and
+/// 1.0566 at 3.2 cells/um, 1.0141 at 12.8, 1.0011 in a channel twice as
+/// large (same G), so most of the error is the walls' confinement).
 /// The bound is the issue's 2 %.
 #[test]
 fn ellipse_tumbles_with_jeffery_period() {
@@ -152,6 +158,14 @@ fn ellipse_tumbles_with_jeffery_period() {
 fn ellipse_tumbles_with_jeffery_period_wide_channel() {
     let e = (jeffery_ratio_in(2.0, 6.4, None) - 1.0).abs();
     assert!(e < 0.005, "error {e}");
+}
+
+/// The issue's second Jeffery check: 12.8 cells/um with `dt_ms = 2.5e-3`.
+#[test]
+#[ignore]
+fn ellipse_tumbles_with_jeffery_period_fine_grid() {
+    let e = (jeffery_ratio_dt(1.0, 12.8, None, Some(2.5e-3)) - 1.0).abs();
+    assert!(e < 0.02, "error {e}");
 }
 
 /// The calibration of the marker layout (run by hand; see `docs/issue10.md`).
@@ -230,9 +244,9 @@ fn disk_rotation_at(h_um: f64, cpu: f64, layout: Option<MarkerLayout>, dt_ms: Op
 
 /// The walls slow the disk by a confinement correction `c (d/H)^2`; fitted
 /// to H/d = 8 and 16 and extrapolated to an unbounded fluid, the rate is
-/// -G/2. Measured at the default layout: lags 1.124 % (H/d = 8) and 0.475 %
-/// (H/d = 16), c = 0.554, unconfined 0.9974 (0.26 % slow); the bound is the
-/// issue's 2 %. (At marker spacing 2 h the rate wobbles by +-2.5 % as the
+/// -G/2. Measured at the default layout and kernel (`standard4`): lags
+/// 0.900 % (H/d = 8) and 0.224 % (H/d = 16), c = 0.578, unconfined 1.00002
+/// (cosine kernel: 1.124 %, 0.475 %, 0.9974); the bound is the issue's 2 %. (At marker spacing 2 h the rate wobbles by +-2.5 % as the
 /// 16 markers turn over the grid, and the unconfined value is 0.986.)
 #[test]
 fn disk_turns_at_half_the_shear_rate_after_confinement() {

@@ -24,9 +24,13 @@ const PARTICLE_MIRROR: (f64, f64) = (1e-13, 1e-12);
 /// `U t` would be off by microns, a fluid not started at `-U` by far more.
 const FRAME_CELL: (f64, f64, f64) = (0.013, 0.22, 0.02);
 const FRAME_PARTICLE: (f64, f64, f64) = (0.025, 0.18, 0.013);
-/// Particle-following vs co-moving frame, constraint, 150 steps (um, deg,
-/// um): 3x the measured 6.7e-3 um, 0.058 deg, x 5.1e-3 um after 10.5 um.
-const FRAME_FOLLOW: (f64, f64, f64) = (0.02, 0.175, 0.016);
+/// Particle-following vs co-moving frame, constraint (default kernel
+/// `standard4`), 150 steps at the automatic (advective) step (um, deg, um):
+/// 3x the measured 2.67e-2 um, 0.189 deg, x 8.9e-2 um after 28.8 um (the
+/// co-moving frame's first-order time error; with the cosine kernel 3.2e-2
+/// um, 0.269 deg, 8.9e-2 um; at the earlier K <= 20 step 6.7e-3 um, 0.058
+/// deg, 5.1e-3 um).
+const FRAME_FOLLOW: (f64, f64, f64) = (0.08, 0.57, 0.27);
 
 /// Frame speed of the mirror test (m/s): near a body's speed at y = 3.8 um.
 const MIRROR_FRAME_M_S: f64 = 0.06;
@@ -354,10 +358,14 @@ fn lab_x_gap(a: &Simulation, b: &Simulation) -> (f64, f64) {
 /// history up to the discretisation's frame dependence (the body sits at
 /// other places on the grid). Cell (explicit coupling, the reference: its
 /// time error is negligible, so what differs is the frame alone; 1500
-/// steps) and free particle (150 steps); the lab x must agree too.
+/// steps) and free particle (the projection, 150 steps); the lab x must
+/// agree too. The rigid constraint's frames are compared in the next test
+/// (in the lab frame its body slides 0.64 h per step over the grid and
+/// carries that translation's first-order time error, `docs/issue10.md`).
 #[test]
 fn comoving_and_lab_frames_agree() {
-    for (what, body) in [("cell", cell(3.8, 30.0)), ("particle", particle(3.8, 30.0))] {
+    let projected = format!("{}\ncoupling = \"projection\"", particle(3.8, 30.0));
+    for (what, body) in [("cell", cell(3.8, 30.0)), ("particle", projected)] {
         let mut cfg = case(&body);
         let steps = if what == "cell" {
             cfg.time.membrane_coupling = MembraneCoupling::Explicit;
@@ -406,46 +414,53 @@ fn comoving_and_lab_frames_agree() {
 /// step) while the co-moving frame's particle slides over the grid.
 #[test]
 fn particle_frame_keeps_the_particle_in_place_and_agrees_with_the_comoving_frame() {
-    let cfg = case(&format!(
-        "{}\ncoupling = \"constraint\"",
-        particle(3.8, 30.0)
-    ));
-    let mut fol = cfg.clone();
-    fol.fluid.frame = rbcflow::config::Frame::Particle;
-    let mut a = Simulation::new(cfg).expect("builds");
-    let mut b = Simulation::new(fol).expect("builds");
-    assert_eq!(a.frame_velocity(), b.frame_velocity());
-    let h = b.grid.h;
-    let (xa0, xb0) = (a.particles[0].x_unwrapped, b.particles[0].x_unwrapped);
-    let (mut ey, mut ea, mut drift, mut late) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for step in 0..150 {
-        a.step().expect("step");
-        b.step().expect("step");
-        let (pa, pb) = (body_pose(&a), body_pose(&b));
-        ey = ey.max((pa.0 - pb.0).abs());
-        ea = ea.max((pa.1 - pb.1).abs());
-        let d = (b.particles[0].x_unwrapped - xb0).abs() / h;
-        if step > 0 {
-            drift = drift.max(d);
+    // Measured: 0.0683 h after the second step (the start-up transient's
+    // acceleration), 5.1e-4 h from the 30th step on (at the earlier K <= 20
+    // step 0.0155 h and 1.6e-4 h).
+    let (bounds, drift_bounds) = (FRAME_FOLLOW, (0.2, 1.5e-3));
+    {
+        let cfg = case(&format!(
+            "{}\ncoupling = \"constraint\"",
+            particle(3.8, 30.0)
+        ));
+        let mut fol = cfg.clone();
+        fol.fluid.frame = rbcflow::config::Frame::Particle;
+        let mut a = Simulation::new(cfg).expect("builds");
+        let mut b = Simulation::new(fol).expect("builds");
+        assert_eq!(a.frame_velocity(), b.frame_velocity());
+        let h = b.grid.h;
+        let (xa0, xb0) = (a.particles[0].x_unwrapped, b.particles[0].x_unwrapped);
+        let (mut ey, mut ea, mut drift, mut late) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for step in 0..150 {
+            a.step().expect("step");
+            b.step().expect("step");
+            let (pa, pb) = (body_pose(&a), body_pose(&b));
+            ey = ey.max((pa.0 - pb.0).abs());
+            ea = ea.max((pa.1 - pb.1).abs());
+            let d = (b.particles[0].x_unwrapped - xb0).abs() / h;
+            if step > 0 {
+                drift = drift.max(d);
+            }
+            if step >= 30 {
+                late = late.max(d);
+            }
         }
-        if step >= 30 {
-            late = late.max(d);
-        }
+        let slid = (a.particles[0].x_unwrapped - xa0).abs() / h;
+        let (ex, moved) = lab_x_gap(&a, &b);
+        eprintln!(
+            "particle frame vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved \
+             {moved:.3} um); drift {drift:e} h, from step 30 {late:e} h (co-moving: {slid:.3} h)"
+        );
+        assert!(moved > 2.0 && slid > 1.0, "the particle must travel");
+        assert!(
+            drift < drift_bounds.0 && late < drift_bounds.1,
+            "drift {drift:e} h, {late:e} h"
+        );
+        assert!(
+            ey < bounds.0 && ea < bounds.1 && ex < bounds.2,
+            "{ey:e} um, {ea:e} deg, x {ex:e} um"
+        );
     }
-    let slid = (a.particles[0].x_unwrapped - xa0).abs() / h;
-    let (ex, moved) = lab_x_gap(&a, &b);
-    eprintln!(
-        "particle frame vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved {moved:.3} um); \
-         drift {drift:e} h, from step 30 {late:e} h (co-moving: {slid:.3} h)"
-    );
-    assert!(moved > 2.0 && slid > 1.0, "the particle must travel");
-    // Measured: 0.0155 h after the second step (the start-up transient's
-    // acceleration), 1.6e-4 h from the 30th step on (6e-5 h by the 60th).
-    assert!(drift < 0.05 && late < 5e-4, "drift {drift:e} h, {late:e} h");
-    assert!(
-        ey < FRAME_FOLLOW.0 && ea < FRAME_FOLLOW.1 && ex < FRAME_FOLLOW.2,
-        "{ey:e} um, {ea:e} deg, x {ex:e} um"
-    );
 }
 
 /// The paper's biconcave particle (a non-convex polygon, the

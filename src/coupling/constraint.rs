@@ -32,10 +32,15 @@
 //! ([`Particle::take_motion`]): `F = M_p (V^{n+1} - V^n) / dt - F_wall`.
 //!
 //! The wall repulsion ([`crate::rigid::WallRepulsion`]) enters as the
-//! external force `F_ext = (0, F(d_bottom) - F(d_top), 0)`, evaluated at
-//! the start of the step, transmitted to the fluid through `lambda` (its
-//! net force is then `F_ext`), so the written field stays divergence-free;
-//! no kinematic safeguard is applied.
+//! external load of the balance, applied where the body meets each wall
+//! ([`Particle::wall_load`]): `F_ext = (0, F(d_bottom) - F(d_top))` and its
+//! torque about the centre `T_ext = r_b,x F(d_bottom) - r_t,x F(d_top)`
+//! (`r` the nearest boundary points), evaluated at the start of the step,
+//! transmitted to the fluid through `lambda` (its net force and torque are
+//! then `F_ext`, `T_ext`), so the written field stays divergence-free; no
+//! kinematic safeguard is applied. (Applied at the centre alone, without
+//! the torque, it let a tumbling ellipse swing its tip into the wall:
+//! `particle-offcenter-elliptic` crossed the wall at 17 ms.)
 //!
 //! Accuracy (measured, `docs/issue10.md`): Jeffery's period and a disk's
 //! `-G/2` within 2 % at the advective step; but the centreline oscillation
@@ -143,6 +148,8 @@ pub struct ConstraintResult {
     pub lambda_torque: f64,
     /// The external (wall) force of the balance (N/m).
     pub wall_force: [f64; 2],
+    /// The external (wall) torque of the balance (N).
+    pub wall_torque: f64,
 }
 
 /// The particle coupling by the rigid constraint (see the module docs).
@@ -256,17 +263,18 @@ impl ConstraintCoupling {
     }
 
     /// Solve the saddle-point system for `lambda` and `W` given `J u*` in
-    /// `self.ju`; `green` is the step's Green's table, `f_ext` the wall force.
+    /// `self.ju`; `green` is the step's Green's table, `(f_ext, t_ext)` the
+    /// wall's force and torque.
     fn solve(
         &mut self,
         green: &GreenMobility,
         motion: Motion,
-        f_ext: [f64; 2],
+        (f_ext, t_ext): ([f64; 2], f64),
     ) -> Result<ConstraintResult, RigidError> {
         let n = self.world.len();
         let n2 = 2 * n;
         self.m.resize(n2 * n2, 0.0);
-        green.assemble(&self.world, self.kernel, &mut self.scratch, &mut self.m);
+        green.assemble_fast(&self.world, self.kernel, &mut self.scratch, &mut self.m);
         let mm = DMatrix::from_row_slice(n2, n2, &self.m);
         // Columns of K_r: U_x, (U_y), omega.
         let cols: &[usize] = match motion {
@@ -288,15 +296,18 @@ impl ConstraintCoupling {
         }
         let ju = DVector::from_iterator(n2, self.ju.iter().flat_map(|v| [v[0], v[1]]));
         let lu = mm.lu();
-        let singular = RigidError::SingularProjection { points: n };
+        let singular = RigidError::SingularConstraint { markers: n };
         let a = lu.solve(&kr).ok_or(singular.clone())?;
         let c = lu.solve(&ju).ok_or(singular.clone())?;
         let schur = kr.transpose() * &a;
-        let ext_all = [f_ext[0], f_ext[1], 0.0];
+        let ext_all = [f_ext[0], f_ext[1], t_ext];
         let ext = DVector::from_iterator(nw, cols.iter().map(|&c| ext_all[c]));
         let rhs = ext + kr.transpose() * &c;
-        let w = schur.lu().solve(&rhs).ok_or(singular)?;
+        let w = schur.lu().solve(&rhs).ok_or(singular.clone())?;
         let lam = a * &w - c;
+        if !(w.iter().chain(lam.iter()).all(|x| x.is_finite())) {
+            return Err(singular);
+        }
         self.lambda.clear();
         let (mut fx, mut fy, mut tq) = (0.0, 0.0, 0.0);
         for (m, arm) in self.arm.iter().enumerate() {
@@ -316,19 +327,19 @@ impl ConstraintCoupling {
             lambda_force: [fx, fy],
             lambda_torque: tq,
             wall_force: f_ext,
+            wall_torque: t_ext,
         })
     }
 }
 
-/// The wall repulsion on `p` at its current pose (N/m), along y.
-fn wall_force(p: &Particle, grid: &Grid) -> [f64; 2] {
+/// The wall repulsion on `p` at its current pose, applied at the contact
+/// points ([`Particle::wall_load`]): force (N/m) and torque (N). None for a
+/// held (horizontal) particle, whose height the holding force keeps.
+fn wall_load(p: &Particle, grid: &Grid) -> ([f64; 2], f64) {
     if p.motion == Motion::Horizontal {
-        return [0.0; 2];
+        return ([0.0; 2], 0.0);
     }
-    match p.wall_gaps(grid) {
-        Some([db, dt]) => [0.0, p.repulsion.force(db) - p.repulsion.force(dt)],
-        None => [0.0; 2],
-    }
+    p.wall_load(grid)
 }
 
 impl Coupling<Particle> for ConstraintCoupling {
@@ -341,11 +352,11 @@ impl Coupling<Particle> for ConstraintCoupling {
     ) -> Result<bool, CouplingError> {
         let green = cx
             .green
-            .ok_or(RigidError::SingularProjection { points: 0 })?;
+            .ok_or(RigidError::SingularConstraint { markers: 0 })?;
         self.place(p, cx.grid, cx.dt);
         let n = self.world.len();
         self.ju.resize(n, [0.0; 2]);
-        let bad = |_| RigidError::SingularProjection { points: n };
+        let bad = |_| RigidError::SingularConstraint { markers: n };
         interpolate(
             cx.grid,
             self.kernel,
@@ -355,7 +366,7 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut self.ju,
         )
         .map_err(bad)?;
-        let res = self.solve(green, p.motion, wall_force(p, cx.grid))?;
+        let res = self.solve(green, p.motion, wall_load(p, cx.grid))?;
         spread(
             cx.grid,
             self.kernel,
@@ -377,16 +388,18 @@ impl Coupling<Particle> for ConstraintCoupling {
     ) -> Result<(), CouplingError> {
         let r = self
             .last
-            .ok_or(RigidError::SingularProjection { points: 0 })?;
+            .ok_or(RigidError::SingularConstraint { markers: 0 })?;
         let hold = [
             r.lambda_force[0] - r.wall_force[0],
             r.lambda_force[1] - r.wall_force[1],
         ];
-        p.take_motion(r.velocity, r.omega, (hold, r.lambda_torque), cx.rho, cx.dt);
-        // Newton's law gave M dV/dt (free: holding = 0); the hydrodynamic
-        // force is that less the wall's.
+        let hold_torque = r.lambda_torque - r.wall_torque;
+        p.take_motion(r.velocity, r.omega, (hold, hold_torque), cx.rho, cx.dt);
+        // Newton's law gave M dV/dt and I domega/dt (free: holding = 0); the
+        // hydrodynamic force and torque are those less the wall's.
         p.force[1] -= r.wall_force[1];
         p.force[0] -= r.wall_force[0];
+        p.torque -= r.wall_torque;
         p.wall_force = r.wall_force;
         p.advance(cx.grid, cx.dt);
         Ok(())

@@ -96,6 +96,15 @@ pub enum RigidError {
         /// Stencil entries with chi > 0.
         points: usize,
     },
+    /// The rigid constraint's marker system is singular or not finite.
+    #[error(
+        "rigid constraint: the system for the {markers} markers' forces is singular or not finite \
+         (the motion went unstable, or the body reached a wall); a smaller time.dt_ms may help"
+    )]
+    SingularConstraint {
+        /// Markers on the particle.
+        markers: usize,
+    },
     /// A projection asked for before any stencil was built.
     #[error("rigid projector used before its stencil was built")]
     NoStencil,

@@ -72,8 +72,13 @@ impl WallRepulsion {
 
     /// The default for a grid: `range = 2 h`, `stiffness = 5e-3 N/m`.
     pub fn for_grid(grid: &Grid) -> Self {
+        Self::with_range_h(grid, 2.0)
+    }
+
+    /// `range = range_h h` (`range_h` grid spacings), the default stiffness.
+    pub fn with_range_h(grid: &Grid, range_h: f64) -> Self {
         Self {
-            range: 2.0 * grid.h,
+            range: range_h * grid.h,
             stiffness: Self::DEFAULT_STIFFNESS,
         }
     }
@@ -203,6 +208,26 @@ impl Particle {
         motion: Motion,
         grid: &Grid,
     ) -> Result<Self, RigidError> {
+        Self::with_wall_repulsion(
+            shape,
+            center,
+            angle,
+            motion,
+            grid,
+            WallRepulsion::for_grid(grid),
+        )
+    }
+
+    /// As [`Particle::new`], with the wall repulsion `repulsion` (the
+    /// clearance check uses its range).
+    pub fn with_wall_repulsion(
+        shape: Shape,
+        center: [f64; 2],
+        angle: f64,
+        motion: Motion,
+        grid: &Grid,
+        repulsion: WallRepulsion,
+    ) -> Result<Self, RigidError> {
         finite("particle centre x", center[0])?;
         finite("particle centre y", center[1])?;
         finite("particle angle", angle)?;
@@ -224,7 +249,7 @@ impl Particle {
             holding_force: [0.0; 2],
             holding_torque: 0.0,
             wall_force: [0.0; 2],
-            repulsion: WallRepulsion::for_grid(grid),
+            repulsion,
             last_velocity: [0.0; 2],
             last_omega: 0.0,
         };
@@ -325,6 +350,21 @@ impl Particle {
         let db = self.center[1] + pb[1];
         let dt = grid.ly() - (self.center[1] + pt[1]);
         ([pb, pt], [db, dt])
+    }
+
+    /// The wall repulsion as a load at the boundary points nearest each
+    /// wall (the contact points `r_b`, `r_t`, offsets from the centre):
+    /// the force `F = (0, F(d_b) - F(d_t))` (N/m) and its torque about the
+    /// centre `T = r_b,x F(d_b) - r_t,x F(d_t)` (N), so that a turning body
+    /// is pushed where it meets the wall and its tip cannot swing into it.
+    /// Zero without walls.
+    pub fn wall_load(&self, grid: &Grid) -> ([f64; 2], f64) {
+        if grid.periodic_y {
+            return ([0.0; 2], 0.0);
+        }
+        let ([pb, pt], [db, dt]) = self.wall_contact(grid);
+        let (fb, ft) = (self.repulsion.force(db), self.repulsion.force(dt));
+        ([0.0, fb - ft], pb[0] * fb - pt[0] * ft)
     }
 
     /// Distances (m) from the outline to the bottom and top walls,
@@ -480,6 +520,83 @@ mod tests {
             g,
         )
         .unwrap()
+    }
+
+    /// The wall load acts at the boundary point nearest each wall: a tilted
+    /// ellipse 0.5 h above the bottom wall gets `F_y = F(d)` and the torque
+    /// `r_x F(d)` of its lowest outline point (found here by brute force over
+    /// 20000 outline points), which turns the tip away from the wall; near
+    /// the top wall the signs flip; out of range, nothing.
+    #[test]
+    fn wall_load_acts_at_the_contact_point() {
+        let g = grid();
+        let s = Shape::ellipse(3.4e-6, 2.0e-6).unwrap();
+        let tilt: f64 = -1.0;
+        let lo = s.support([-tilt.sin(), -tilt.cos()]);
+        let p = Particle::with_wall_repulsion(
+            s.clone(),
+            [0.5 * g.lx(), lo + 0.5 * H],
+            tilt,
+            Motion::Free,
+            &g,
+            WallRepulsion::new(0.25 * H, 5e-3).unwrap(),
+        )
+        .unwrap();
+        let (f, t) = p.wall_load(&g);
+        let pts = p.outline_world(20000);
+        let low = pts
+            .iter()
+            .fold(pts[0], |m, q| if q[1] < m[1] { *q } else { m });
+        let d = low[1];
+        let rx = low[0] - p.center[0];
+        // Not in range of a 0.25 h repulsion at 0.5 h: nothing.
+        assert_eq!((f, t), ([0.0, 0.0], 0.0));
+        let p = p.with_repulsion(WallRepulsion::new(2.0 * H, 5e-3).unwrap());
+        let (f, t) = p.wall_load(&g);
+        let fd = p.repulsion.force(d);
+        eprintln!("F_y {:e} vs {fd:e} N/m; T {t:e} vs {:e} N", f[1], rx * fd);
+        // The outline sampling puts `low` within one spacing (0.9 nm) of the
+        // exact support point along x: measured 2.9e-4 relative in T,
+        // 2.8e-7 in F.
+        assert!(
+            f[0] == 0.0 && (f[1] - fd).abs() < 1e-6 * fd,
+            "{f:?} vs {fd}"
+        );
+        assert!(
+            (t - rx * fd).abs() < 1e-3 * (rx * fd).abs(),
+            "{t} vs {}",
+            rx * fd
+        );
+        // Tilted by -1 rad (clockwise), the lowest point is on the +x side:
+        // a push up there turns the body counter-clockwise, tip off the wall.
+        assert!(rx > 0.0 && t > 0.0);
+        // The mirror image under the top wall: force down, torque of the other sign.
+        let q = Particle::new(
+            s,
+            [0.5 * g.lx(), g.ly() - lo - 0.5 * H],
+            -tilt,
+            Motion::Free,
+            &g,
+        );
+        assert!(
+            q.is_err(),
+            "0.5 h from the top wall is within the default 2 h"
+        );
+        let q = Particle::with_wall_repulsion(
+            Shape::ellipse(3.4e-6, 2.0e-6).unwrap(),
+            [0.5 * g.lx(), g.ly() - lo - 0.5 * H],
+            -tilt,
+            Motion::Free,
+            &g,
+            WallRepulsion::new(0.25 * H, 5e-3).unwrap(),
+        )
+        .unwrap()
+        .with_repulsion(WallRepulsion::new(2.0 * H, 5e-3).unwrap());
+        let (fq, tq) = q.wall_load(&g);
+        assert!(
+            (fq[1] + f[1]).abs() < 1e-12 * f[1] && (tq + t).abs() < 1e-12 * t.abs(),
+            "{fq:?} {tq}"
+        );
     }
 
     #[test]

@@ -3,14 +3,14 @@
 
 use super::bounds::*;
 use crate::config::{
-    CellConfig, ConfigError, InitialShape, KernelKind, ParticleConfig, ShapeKind, config_error,
-    finite, in_range, paper, positive,
+    CellConfig, ConfigError, InitialShape, KernelKind, ParticleConfig, ShapeKind,
+    WALL_RANGE_H_LIMITS, config_error, finite, in_range, paper, positive,
 };
 use crate::grid::Grid;
 use crate::ib::min_wall_distance;
 use crate::membrane::cell::Cell;
 use crate::membrane::{MembraneParams, rest_shape};
-use crate::rigid::{Particle, Shape};
+use crate::rigid::{Particle, Shape, WallRepulsion};
 
 /// Bodies may not overlap: no outline point of one inside another (x periodic).
 pub(super) fn check_overlaps(
@@ -210,7 +210,22 @@ pub fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Parti
     let key = |k: &str| format!("particle.{i}.{k}");
     let shape = particle_shape(i, p)?;
     finite(&key("angle_deg"), p.angle_deg)?;
+    let [lo, hi] = WALL_RANGE_H_LIMITS;
+    in_range(
+        &key("wall_repulsion_range_h"),
+        p.wall_repulsion_range_h,
+        lo,
+        hi,
+    )?;
     let center = [p.center_um[0] * 1e-6, p.center_um[1] * 1e-6];
-    Particle::new(shape, center, p.angle_deg.to_radians(), p.motion, grid)
-        .map_err(|e| config_error(key("center_um"), e.to_string()))
+    let repulsion = WallRepulsion::with_range_h(grid, p.wall_repulsion_range_h);
+    Particle::with_wall_repulsion(
+        shape,
+        center,
+        p.angle_deg.to_radians(),
+        p.motion,
+        grid,
+        repulsion,
+    )
+    .map_err(|e| config_error(key("center_um"), e.to_string()))
 }

@@ -1,7 +1,7 @@
 //! The time-step policy as typed limits: stability, accuracy, information.
 
 use super::Derived;
-use crate::config::{Config, ConfigError, config_error, ms_to_s, s_to_ms};
+use crate::config::{Config, ConfigError, ParticleCoupling, config_error, ms_to_s, s_to_ms};
 use crate::coupling::explicit_stable_dt;
 use crate::grid::Grid;
 use crate::membrane::cell::Cell;
@@ -9,11 +9,21 @@ use crate::rigid::Particle;
 use serde::Serialize;
 
 /// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
-/// particle (an accuracy limit). For the rigid projection the smearing sets
-/// it; the rigid constraint keeps it for now because its centreline
-/// oscillation converges at first order in dt (damped out within 30 ms at
-/// the advective step, K = 82; `docs/issue10.md`).
+/// particle coupled by the rigid projection (an accuracy limit: the
+/// smearing). The rigid constraint has no such limit: its step is the
+/// advective one (its first-order time error is measured in
+/// `docs/issue10.md`).
 pub const PARTICLE_MAX_K: f64 = 20.0;
+
+/// The rigid constraint's step as a fraction of the advective `h / u_max`
+/// (an accuracy limit; with `time.safety` 0.8 the step is 0.4 h/u_max).
+/// Measured on `particle-offcenter-elliptic` and `-biconcave` (tumbling at
+/// up to 9000 rad/s 0.5 um from a wall): at 0.8 h/u_max the motion goes
+/// unstable within 1.8 ms (the constraint's linear solve then fails), at
+/// 0.7 and 0.6 h/u_max it runs; with advection off it runs at 0.8. Half the
+/// advective step also halves the constraint's first-order time error
+/// (`docs/issue10.md`).
+pub const CONSTRAINT_ADVECTIVE_FRACTION: f64 = 0.5;
 
 /// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
 /// step may take (an accuracy limit).
@@ -109,7 +119,25 @@ pub fn dt_limits(
             false,
         ));
     }
-    if !particles.is_empty() {
+    let constrained = config
+        .particles
+        .iter()
+        .any(|p| p.coupling == ParticleCoupling::Constraint);
+    if constrained && derived.dt_advective.is_finite() {
+        limits.push(DtLimit::new(
+            LimitKind::Accuracy,
+            format!(
+                "rigid constraint {CONSTRAINT_ADVECTIVE_FRACTION} h/u_max (stable tumbling near a wall)"
+            ),
+            CONSTRAINT_ADVECTIVE_FRACTION * derived.dt_advective,
+            false,
+        ));
+    }
+    let projected = config
+        .particles
+        .iter()
+        .any(|p| p.coupling == ParticleCoupling::Projection);
+    if projected {
         // The implicit viscous step smears a projected particle over about
         // sqrt(K) cells, K = mu dt / (rho h^2). Measured on
         // particle-center-elliptic: at K = 82 the oscillation about the

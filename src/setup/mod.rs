@@ -159,7 +159,7 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         .map(|p| match p.coupling {
             ParticleCoupling::Projection => ParticleScheme::Projection(ProjectionCoupling::new()),
             ParticleCoupling::Constraint => {
-                ParticleScheme::Constraint(ConstraintCoupling::new(kernel))
+                ParticleScheme::Constraint(ConstraintCoupling::new(p.kernel))
             }
         })
         .collect();

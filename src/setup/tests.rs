@@ -124,6 +124,35 @@ fn body_errors_name_the_set_key() {
     assert_eq!(e.key, "particle.0.radius_um");
 }
 
+/// `particle.N.wall_repulsion_range_h`: the range is that many grid
+/// spacings (2 by default); outside [0.25, 8] it is refused naming the key
+/// and the range; a start closer to a wall than a larger range is refused.
+#[test]
+fn wall_repulsion_range_is_a_checked_key() {
+    let g = Grid::new(32, 16, 6.25e-7, false);
+    let mut p = crate::presets::paper_particle([5.0, 5.0], 0.0, 0.9, crate::config::Motion::Free);
+    let range =
+        |p: &crate::config::ParticleConfig| build_particle(0, p, &g).unwrap().repulsion.range;
+    assert_eq!(range(&p), 2.0 * g.h);
+    p.wall_repulsion_range_h = 1.0;
+    assert_eq!(range(&p), g.h);
+    for bad in [0.0, 0.1, 9.0, f64::NAN] {
+        p.wall_repulsion_range_h = bad;
+        let e = build_particle(0, &p, &g).err().unwrap();
+        assert_eq!(e.key, "particle.0.wall_repulsion_range_h");
+        assert!(e.to_string().contains("[0.25, 8]"), "{e}");
+    }
+    // The elliptic particle (half height 2.07 um at 0 deg) at y = 3 um in
+    // this 10 um channel (h = 0.625 um): 0.93 um of clearance fits 1 h,
+    // not 8 h.
+    p.center_um = [5.0, 3.0];
+    p.wall_repulsion_range_h = 1.0;
+    assert!(build_particle(0, &p, &g).is_ok());
+    p.wall_repulsion_range_h = 8.0;
+    let e = build_particle(0, &p, &g).err().unwrap();
+    assert_eq!(e.key, "particle.0.center_um");
+}
+
 /// The co-moving frame: its speed is the mean undisturbed speed over the
 /// body's start span, the walls and the fluid move at `-U`, the particle
 /// starts at `-U` (at rest in the lab); a frame speed in the lab frame is
