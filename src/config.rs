@@ -444,6 +444,11 @@ pub struct ParticleConfig {
     /// the outline is pushed off a wall it comes nearer than this.
     #[serde(default = "default_wall_range_h")]
     pub wall_repulsion_range_h: f64,
+    /// Force of the wall repulsion at contact, `F(0)` (N/m per unit depth;
+    /// `particle.N.wall_repulsion_stiffness_n_m`, default 5e-3, allowed
+    /// [1e-6, 10]); it falls as `((range - d)/range)^2` to 0 at the range.
+    #[serde(default = "default_wall_stiffness")]
+    pub wall_repulsion_stiffness_n_m: f64,
 }
 
 fn default_particle_kernel() -> KernelKind {
@@ -453,6 +458,15 @@ fn default_particle_kernel() -> KernelKind {
 fn default_wall_range_h() -> f64 {
     WALL_RANGE_H_DEFAULT
 }
+
+fn default_wall_stiffness() -> f64 {
+    WALL_STIFFNESS_DEFAULT
+}
+
+/// Default force of a particle's wall repulsion at contact (N/m).
+pub const WALL_STIFFNESS_DEFAULT: f64 = 5e-3;
+/// Allowed range of `particle.N.wall_repulsion_stiffness_n_m` (N/m).
+pub const WALL_STIFFNESS_LIMITS: [f64; 2] = [1e-6, 10.0];
 
 /// Default range of a particle's wall repulsion, in grid spacings.
 pub const WALL_RANGE_H_DEFAULT: f64 = 2.0;

@@ -76,6 +76,7 @@ pub fn paper_particle(
         coupling: ParticleCoupling::default(),
         kernel: KernelKind::Standard4,
         wall_repulsion_range_h: crate::config::WALL_RANGE_H_DEFAULT,
+        wall_repulsion_stiffness_n_m: crate::config::WALL_STIFFNESS_DEFAULT,
     }
 }
 
@@ -184,10 +185,20 @@ pub fn all() -> Vec<(String, String, Config)> {
         for (kind, height, center, motion, what) in cases {
             let name = format!("particle-{kind}-{shape}");
             let mut c = paper_channel(&name, height, 1500.0, 0.5);
-            // The constraint's time error is 4x smaller with the body held
-            // on the grid (docs/issue10.md, session 7).
-            c.fluid.frame = Frame::Particle;
-            c.particles.push(paper_particle(center, 45.0, s, motion));
+            let mut p = paper_particle(center, 45.0, s, motion);
+            if kind == "offcenter" {
+                // Off the centreline the tumbling body's tip reaches the
+                // wall every turn (its centre settles 3.3-3.4 um up, its half
+                // length is 3.41 um): the contact model decides, and the
+                // rigid constraint's contact fails at its default step
+                // (docs/issue10.md, session 8). These keep the projection.
+                p.coupling = ParticleCoupling::Projection;
+            } else {
+                // The constraint's time error is 4x smaller with the body
+                // held on the grid (docs/issue10.md, session 7).
+                c.fluid.frame = Frame::Particle;
+            }
+            c.particles.push(p);
             v.push((
                 name,
                 format!("rigid {shape} particle (s* = {s}), {what}, 45 deg, 1500 ms"),

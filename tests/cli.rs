@@ -239,6 +239,35 @@ fn bench_json_has_the_fields() {
     );
 }
 
+/// `bench --particle-ms`: both particle couplings of
+/// `particle-center-elliptic` timed in one process, each at its own step
+/// (the constraint's default 8.33e-7 s, the projection's K = 16 3.26e-7 s),
+/// with the ratios; a list of thread counts is refused.
+#[test]
+fn bench_particle_times_both_couplings() {
+    let o = rbcflow(&["bench", "--particle-ms", "0.005", "--reps", "1", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let rows = v["couplings"].as_array().expect("couplings");
+    assert_eq!(rows.len(), 2);
+    let dt: Vec<f64> = rows.iter().map(|r| r["dt_s"].as_f64().unwrap()).collect();
+    // The steps the couplings use (exact to the printed digits).
+    assert!(
+        (dt[0] - 8.3333e-7).abs() < 1e-11 && (dt[1] - 3.2552e-7).abs() < 1e-11,
+        "{dt:?}"
+    );
+    for r in rows {
+        let (per, fl) = (
+            r["wall_s_per_ms"].as_f64().unwrap(),
+            r["step_in_fluid_steps"].as_f64().unwrap(),
+        );
+        assert!(per > 0.0 && fl > 0.0, "{r}");
+    }
+    assert_eq!(rows[1]["speedup_vs_projection"].as_f64(), Some(1.0));
+    let o = rbcflow(&["bench", "--particle-ms", "0.005", "--threads", "1,2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
 #[test]
 fn bench_compares_thread_counts_in_one_run() {
     let o = rbcflow(&[

@@ -1,8 +1,9 @@
 //! `rbcflow bench --couplings-ms`: the headline cell with each membrane
-//! coupling, timed in one process against a bare fluid step.
+//! coupling, timed in one process against a bare fluid step; `--particle-ms`:
+//! the centreline elliptic particle with both particle couplings.
 
 use super::{CliError, thread_pool};
-use crate::config::MembraneCoupling;
+use crate::config::{Config, Frame, MembraneCoupling, ParticleCoupling};
 use crate::fluid::FluidSolver;
 use crate::presets;
 use crate::simulation::Simulation;
@@ -17,14 +18,6 @@ pub(super) fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32
         return Err(CliError::Input("--couplings-ms must be positive".into()).into());
     }
     let pool = thread_pool(Some(threads))?;
-    struct Row {
-        name: &'static str,
-        dt: f64,
-        per_ms: f64,
-        ms_step: f64,
-        ms_fluid: f64,
-        newton: Option<crate::coupling::CouplingSummary>,
-    }
     let mut rows = vec![];
     for (name, kind) in [
         ("explicit", MembraneCoupling::Explicit),
@@ -33,37 +26,7 @@ pub(super) fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32
     ] {
         let mut cfg = presets::get("rbc-center-s0.481-kb100").expect("preset exists");
         cfg.time.membrane_coupling = kind;
-        cfg.time.end_ms = ms;
-        cfg.time.output_every_ms = ms;
-        let row = pool.install(|| -> Result<Row> {
-            let mut sim = Simulation::new(cfg)?;
-            // The bare fluid step of this grid and dt (no body), median of 5 x 40.
-            let mut solver = FluidSolver::new(&sim.grid, sim.solver.params().clone());
-            let mut state = sim.state.clone();
-            let mut fl = vec![];
-            for _ in 0..5 {
-                let t0 = Instant::now();
-                for _ in 0..40 {
-                    solver.step(&mut state, None);
-                }
-                fl.push(t0.elapsed().as_secs_f64() * 1e3 / 40.0);
-            }
-            fl.sort_by(f64::total_cmp);
-            let t0 = Instant::now();
-            while sim.time < ms * 1e-3 - 0.5 * sim.dt() {
-                sim.step().map_err(anyhow::Error::msg)?;
-            }
-            let wall = t0.elapsed().as_secs_f64();
-            Ok(Row {
-                name,
-                dt: sim.dt(),
-                per_ms: wall / (sim.time * 1e3),
-                ms_step: wall * 1e3 / sim.state.steps as f64,
-                ms_fluid: fl[2],
-                newton: sim.cell_couplings()[0].summary(),
-            })
-        })?;
-        rows.push(row);
+        rows.push(pool.install(|| time_run(name, cfg, ms))?);
     }
     if json {
         let v: Vec<_> = rows
@@ -100,6 +63,114 @@ pub(super) fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32
                 r.dt,
                 r.per_ms,
                 rows[0].per_ms / r.per_ms,
+                r.ms_step,
+                r.ms_step / r.ms_fluid,
+                r.ms_fluid
+            );
+        }
+    }
+    Ok(0)
+}
+
+/// One timed run: wall seconds per simulated ms over `ms` simulated ms, ms
+/// per step, against the bare fluid step of the same grid and dt (no body,
+/// median of 5 x 40 steps, timed right before it).
+struct Row {
+    name: &'static str,
+    dt: f64,
+    per_ms: f64,
+    ms_step: f64,
+    ms_fluid: f64,
+    newton: Option<crate::coupling::CouplingSummary>,
+}
+
+fn time_run(name: &'static str, mut cfg: Config, ms: f64) -> Result<Row> {
+    cfg.time.end_ms = ms;
+    cfg.time.output_every_ms = ms;
+    let mut sim = Simulation::new(cfg)?;
+    let mut solver = FluidSolver::new(&sim.grid, sim.solver.params().clone());
+    let mut state = sim.state.clone();
+    let mut fl = vec![];
+    for _ in 0..5 {
+        let t0 = Instant::now();
+        for _ in 0..40 {
+            solver.step(&mut state, None);
+        }
+        fl.push(t0.elapsed().as_secs_f64() * 1e3 / 40.0);
+    }
+    fl.sort_by(f64::total_cmp);
+    let t0 = Instant::now();
+    while sim.time < ms * 1e-3 - 0.5 * sim.dt() {
+        sim.step().map_err(anyhow::Error::msg)?;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    Ok(Row {
+        name,
+        dt: sim.dt(),
+        per_ms: wall / (sim.time * 1e3),
+        ms_step: wall * 1e3 / sim.state.steps as f64,
+        ms_fluid: fl[2],
+        newton: sim.cell_couplings().first().and_then(|c| c.summary()),
+    })
+}
+
+/// `rbcflow bench --particle-ms`: `particle-center-elliptic` with the
+/// rigid constraint at its default step and with the projection at
+/// K = mu dt/(rho h^2) = 16, in one process, each against a bare fluid step
+/// of its own dt; `reps` runs of each, alternating, medians reported.
+pub(super) fn bench_particle(ms: f64, threads: usize, reps: usize, json: bool) -> Result<i32> {
+    if !(ms > 0.0 && ms.is_finite()) {
+        return Err(CliError::Input("--particle-ms must be positive".into()).into());
+    }
+    let pool = thread_pool(Some(threads))?;
+    let base = presets::get("particle-center-elliptic").expect("preset exists");
+    let mut projected = base.clone();
+    projected.particles[0].coupling = ParticleCoupling::Projection;
+    // The projection's own frame and its K = 16 step (the dt it needs, README).
+    projected.fluid.frame = Frame::Comoving;
+    let h = 1e-6 / base.channel.cells_per_um;
+    projected.time.dt_ms =
+        Some(16.0 * base.fluid.density_kg_m3 * h * h / base.fluid.viscosity_pa_s * 1e3);
+    let cases = [("constraint", base), ("projection K=16", projected)];
+    let mut runs: Vec<Vec<Row>> = vec![vec![], vec![]];
+    for _ in 0..reps.max(1) {
+        for (k, (name, cfg)) in cases.iter().enumerate() {
+            runs[k].push(pool.install(|| time_run(name, cfg.clone(), ms))?);
+        }
+    }
+    let median = |rs: &mut Vec<Row>| -> Row {
+        rs.sort_by(|a, b| a.per_ms.total_cmp(&b.per_ms));
+        rs.swap_remove(rs.len() / 2)
+    };
+    let rows: Vec<Row> = runs.iter_mut().map(median).collect();
+    if json {
+        let v: Vec<_> = rows
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "coupling": r.name, "dt_s": r.dt, "wall_s_per_ms": r.per_ms,
+                    "ms_per_step": r.ms_step, "bare_fluid_ms_per_step": r.ms_fluid,
+                    "step_in_fluid_steps": r.ms_step / r.ms_fluid,
+                    "speedup_vs_projection": rows[1].per_ms / r.per_ms,
+                })
+            })
+            .collect();
+        outln!(
+            "{}",
+            serde_json::json!({
+                "case": "particle-center-elliptic", "simulated_ms": ms, "threads": threads,
+                "reps": reps.max(1), "couplings": v,
+            })
+        );
+    } else {
+        for r in &rows {
+            outln!(
+                "{:16} dt = {:.4e} s: {:.3} wall s per simulated ms ({:.2}x the projection's); \
+                 {:.3} ms/step = {:.2} bare fluid steps ({:.3} ms)",
+                r.name,
+                r.dt,
+                r.per_ms,
+                rows[1].per_ms / r.per_ms,
                 r.ms_step,
                 r.ms_step / r.ms_fluid,
                 r.ms_fluid

@@ -43,7 +43,7 @@ mod resume;
 mod run;
 mod sweep;
 mod sweep_out;
-use couplings::bench_couplings;
+use couplings::{bench_couplings, bench_particle};
 
 /// rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.
 #[derive(Parser, Debug)]
@@ -182,6 +182,12 @@ enum Command {
         /// each, against a bare fluid step (same process, same threads).
         #[arg(long)]
         couplings_ms: Option<f64>,
+        /// Instead: time `particle-center-elliptic` with the rigid
+        /// constraint (its default step) and the projection (K = 16) over
+        /// this many simulated ms each, `--reps` times alternating, medians
+        /// (same process, same threads).
+        #[arg(long)]
+        particle_ms: Option<f64>,
     },
 }
 
@@ -269,6 +275,16 @@ fn dispatch(cli: Cli, command_line: Vec<String>) -> Result<i32> {
             }
             Ok(0)
         }
+        Command::Bench {
+            particle_ms: Some(ms),
+            threads,
+            reps,
+            json,
+            ..
+        } => match threads[..] {
+            [t] => bench_particle(ms, t, reps, json),
+            _ => Err(CliError::Input("--particle-ms takes a single --threads count".into()).into()),
+        },
         Command::Bench {
             couplings_ms: Some(ms),
             threads,

@@ -54,7 +54,7 @@ use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};
 use crate::fluid::FluidState;
 use crate::grid::Grid;
 use crate::ib::{KernelKind, interpolate, spread};
-use crate::rigid::{Motion, Particle, RigidError, Shape};
+use crate::rigid::{Motion, Particle, RigidError, Shape, WallLoad};
 use nalgebra::{DMatrix, DVector};
 
 /// Where the markers sit on a particle.
@@ -263,13 +263,13 @@ impl ConstraintCoupling {
     }
 
     /// Solve the saddle-point system for `lambda` and `W` given `J u*` in
-    /// `self.ju`; `green` is the step's Green's table, `(f_ext, t_ext)` the
-    /// wall's force and torque.
+    /// `self.ju`; `green` is the step's Green's table, `wall` the wall's
+    /// load, linear in `W` (`K_r^T lambda = L0 + C W`).
     fn solve(
         &mut self,
         green: &GreenMobility,
         motion: Motion,
-        (f_ext, t_ext): ([f64; 2], f64),
+        wall: WallLoad,
     ) -> Result<ConstraintResult, RigidError> {
         let n = self.world.len();
         let n2 = 2 * n;
@@ -299,9 +299,13 @@ impl ConstraintCoupling {
         let singular = RigidError::SingularConstraint { markers: n };
         let a = lu.solve(&kr).ok_or(singular.clone())?;
         let c = lu.solve(&ju).ok_or(singular.clone())?;
-        let schur = kr.transpose() * &a;
-        let ext_all = [f_ext[0], f_ext[1], t_ext];
-        let ext = DVector::from_iterator(nw, cols.iter().map(|&c| ext_all[c]));
+        let mut schur = kr.transpose() * &a;
+        for (i, &ci) in cols.iter().enumerate() {
+            for (j, &cj) in cols.iter().enumerate() {
+                schur[(i, j)] -= wall.c[ci][cj];
+            }
+        }
+        let ext = DVector::from_iterator(nw, cols.iter().map(|&c| wall.l0[c]));
         let rhs = ext + kr.transpose() * &c;
         let w = schur.lu().solve(&rhs).ok_or(singular.clone())?;
         let lam = a * &w - c;
@@ -321,25 +325,28 @@ impl ConstraintCoupling {
         for (k, &c) in cols.iter().enumerate() {
             full[c] = w[k];
         }
+        // The wall's load at the solved motion (in horizontal mode W_y = 0).
+        let load = wall.at(full);
         Ok(ConstraintResult {
             velocity: [full[0], full[1]],
             omega: full[2],
             lambda_force: [fx, fy],
             lambda_torque: tq,
-            wall_force: f_ext,
-            wall_torque: t_ext,
+            wall_force: [load[0], load[1]],
+            wall_torque: load[2],
         })
     }
 }
 
-/// The wall repulsion on `p` at its current pose, applied at the contact
-/// points ([`Particle::wall_load`]): force (N/m) and torque (N). None for a
-/// held (horizontal) particle, whose height the holding force keeps.
-fn wall_load(p: &Particle, grid: &Grid) -> ([f64; 2], f64) {
+/// The wall repulsion on `p` over the coming step of `dt` (s), applied at
+/// the contact points and implicit in the rigid velocity
+/// ([`Particle::wall_load`]). None for a held (horizontal) particle, whose
+/// height the holding force keeps.
+fn wall_load(p: &Particle, grid: &Grid, dt: f64) -> WallLoad {
     if p.motion == Motion::Horizontal {
-        return ([0.0; 2], 0.0);
+        return WallLoad::default();
     }
-    p.wall_load(grid)
+    p.wall_load(grid, dt)
 }
 
 impl Coupling<Particle> for ConstraintCoupling {
@@ -366,7 +373,7 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut self.ju,
         )
         .map_err(bad)?;
-        let res = self.solve(green, p.motion, wall_load(p, cx.grid))?;
+        let res = self.solve(green, p.motion, wall_load(p, cx.grid, cx.dt))?;
         spread(
             cx.grid,
             self.kernel,

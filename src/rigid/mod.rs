@@ -15,7 +15,7 @@
 pub mod particle;
 pub mod shape;
 
-pub use particle::{Motion, Particle, WallRepulsion};
+pub use particle::{Motion, Particle, WallLoad, WallRepulsion};
 pub use shape::Shape;
 
 /// Bad input to the rigid-particle module.

@@ -57,7 +57,7 @@ pub struct WallRepulsion {
 
 impl WallRepulsion {
     /// Default stiffness `F(0)` (N/m); see the type's documentation.
-    pub const DEFAULT_STIFFNESS: f64 = 5e-3;
+    pub const DEFAULT_STIFFNESS: f64 = crate::config::WALL_STIFFNESS_DEFAULT;
 
     /// Fraction of the range below which the kinematic safeguard lets no gap close.
     pub const SAFEGUARD_FLOOR: f64 = 0.05;
@@ -72,14 +72,23 @@ impl WallRepulsion {
 
     /// The default for a grid: `range = 2 h`, `stiffness = 5e-3 N/m`.
     pub fn for_grid(grid: &Grid) -> Self {
-        Self::with_range_h(grid, 2.0)
+        Self::with_range_h(grid, 2.0, Self::DEFAULT_STIFFNESS)
     }
 
-    /// `range = range_h h` (`range_h` grid spacings), the default stiffness.
-    pub fn with_range_h(grid: &Grid, range_h: f64) -> Self {
+    /// `range = range_h h` (`range_h` grid spacings) and `stiffness` (N/m).
+    pub fn with_range_h(grid: &Grid, range_h: f64, stiffness: f64) -> Self {
         Self {
             range: range_h * grid.h,
-            stiffness: Self::DEFAULT_STIFFNESS,
+            stiffness,
+        }
+    }
+
+    /// `dF/dd = -2 stiffness (range - d) / range^2` for `d < range`, else 0 (N/m^2).
+    pub fn slope(&self, d: f64) -> f64 {
+        if d >= self.range {
+            0.0
+        } else {
+            -2.0 * self.stiffness * (self.range - d) / (self.range * self.range)
         }
     }
 
@@ -129,6 +138,28 @@ pub struct Particle {
     /// Velocity and angular velocity at the last position update (`V^n`, `omega^n`).
     last_velocity: [f64; 2],
     last_omega: f64,
+}
+
+/// The wall repulsion's load linear in a step's rigid velocity
+/// `W = (U_x, U_y, omega)`: `L(W) = l0 + c W` (force x, y in N/m, torque in
+/// N; see [`Particle::wall_load`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct WallLoad {
+    /// The load at the start-of-step gaps.
+    pub l0: [f64; 3],
+    /// Its change with `W` (symmetric, negative semi-definite).
+    pub c: [[f64; 3]; 3],
+}
+
+impl WallLoad {
+    /// `l0 + c W`.
+    pub fn at(&self, w: [f64; 3]) -> [f64; 3] {
+        let mut out = self.l0;
+        for (o, row) in out.iter_mut().zip(&self.c) {
+            *o += row[0] * w[0] + row[1] * w[1] + row[2] * w[2];
+        }
+        out
+    }
 }
 
 /// What a [`Particle`] carries from step to step (its shape, motion mode
@@ -353,18 +384,38 @@ impl Particle {
     }
 
     /// The wall repulsion as a load at the boundary points nearest each
-    /// wall (the contact points `r_b`, `r_t`, offsets from the centre):
-    /// the force `F = (0, F(d_b) - F(d_t))` (N/m) and its torque about the
-    /// centre `T = r_b,x F(d_b) - r_t,x F(d_t)` (N), so that a turning body
-    /// is pushed where it meets the wall and its tip cannot swing into it.
-    /// Zero without walls.
-    pub fn wall_load(&self, grid: &Grid) -> ([f64; 2], f64) {
+    /// wall (the contact points `r_b`, `r_t`, offsets from the centre),
+    /// linear in the rigid velocity `W = (U_x, U_y, omega)` of the coming
+    /// step of `dt` (s): `L(W) = L0 + C W` with
+    ///
+    /// ```text
+    /// L0 = (0, F(d_b) - F(d_t), r_b,x F(d_b) - r_t,x F(d_t))       (N/m, N/m, N)
+    /// C  = dt [F'(d_b) a_b a_b^T + F'(d_t) a_t a_t^T],   a = (0, 1, r_x)
+    /// ```
+    ///
+    /// i.e. the force at the end of the step with the gaps `d` moved by the
+    /// contact points' wall-normal velocity `a . W` (backward Euler: the push
+    /// is implicit, so no stiffness or step makes it overshoot; `F' <= 0`).
+    /// Pushed where it meets the wall, a turning body's tip cannot swing
+    /// into it. Zero without walls.
+    pub fn wall_load(&self, grid: &Grid, dt: f64) -> WallLoad {
+        let mut load = WallLoad::default();
         if grid.periodic_y {
-            return ([0.0; 2], 0.0);
+            return load;
         }
-        let ([pb, pt], [db, dt]) = self.wall_contact(grid);
-        let (fb, ft) = (self.repulsion.force(db), self.repulsion.force(dt));
-        ([0.0, fb - ft], pb[0] * fb - pt[0] * ft)
+        let ([pb, pt], [db, dtop]) = self.wall_contact(grid);
+        let r = &self.repulsion;
+        for (rx, d, sign) in [(pb[0], db, 1.0), (pt[0], dtop, -1.0)] {
+            let (f, k) = (r.force(d), r.slope(d));
+            let a = [0.0, 1.0, rx];
+            for i in 0..3 {
+                load.l0[i] += sign * f * a[i];
+                for j in 0..3 {
+                    load.c[i][j] += dt * k * a[i] * a[j];
+                }
+            }
+        }
+        load
     }
 
     /// Distances (m) from the outline to the bottom and top walls,
@@ -525,77 +576,85 @@ mod tests {
     /// The wall load acts at the boundary point nearest each wall: a tilted
     /// ellipse 0.5 h above the bottom wall gets `F_y = F(d)` and the torque
     /// `r_x F(d)` of its lowest outline point (found here by brute force over
-    /// 20000 outline points), which turns the tip away from the wall; near
-    /// the top wall the signs flip; out of range, nothing.
+    /// 20000 outline points), which turns the tip away from the wall; its
+    /// change with the motion is the force at the gap the contact point's
+    /// velocity leaves after `dt` (against a moved particle's exact load);
+    /// near the top wall the signs flip; out of range, nothing.
     #[test]
     fn wall_load_acts_at_the_contact_point() {
         let g = grid();
         let s = Shape::ellipse(3.4e-6, 2.0e-6).unwrap();
         let tilt: f64 = -1.0;
         let lo = s.support([-tilt.sin(), -tilt.cos()]);
-        let p = Particle::with_wall_repulsion(
-            s.clone(),
-            [0.5 * g.lx(), lo + 0.5 * H],
-            tilt,
-            Motion::Free,
-            &g,
-            WallRepulsion::new(0.25 * H, 5e-3).unwrap(),
-        )
-        .unwrap();
-        let (f, t) = p.wall_load(&g);
+        let short = WallRepulsion::new(0.25 * H, 5e-3).unwrap();
+        let long = WallRepulsion::new(2.0 * H, 5e-3).unwrap();
+        let at = |y: f64, angle: f64| {
+            Particle::with_wall_repulsion(
+                s.clone(),
+                [0.5 * g.lx(), y],
+                angle,
+                Motion::Free,
+                &g,
+                short,
+            )
+            .unwrap()
+        };
+        let p = at(lo + 0.5 * H, tilt);
+        // Not in range of a 0.25 h repulsion at 0.5 h: nothing.
+        assert_eq!(p.wall_load(&g, DT), WallLoad::default());
+        let p = p.with_repulsion(long);
+        let l = p.wall_load(&g, DT);
         let pts = p.outline_world(20000);
         let low = pts
             .iter()
             .fold(pts[0], |m, q| if q[1] < m[1] { *q } else { m });
-        let d = low[1];
-        let rx = low[0] - p.center[0];
-        // Not in range of a 0.25 h repulsion at 0.5 h: nothing.
-        assert_eq!((f, t), ([0.0, 0.0], 0.0));
-        let p = p.with_repulsion(WallRepulsion::new(2.0 * H, 5e-3).unwrap());
-        let (f, t) = p.wall_load(&g);
+        let (d, rx) = (low[1], low[0] - p.center[0]);
         let fd = p.repulsion.force(d);
-        eprintln!("F_y {:e} vs {fd:e} N/m; T {t:e} vs {:e} N", f[1], rx * fd);
+        eprintln!(
+            "F_y {:e} vs {fd:e} N/m; T {:e} vs {:e} N",
+            l.l0[1],
+            l.l0[2],
+            rx * fd
+        );
         // The outline sampling puts `low` within one spacing (0.9 nm) of the
         // exact support point along x: measured 2.9e-4 relative in T,
         // 2.8e-7 in F.
         assert!(
-            f[0] == 0.0 && (f[1] - fd).abs() < 1e-6 * fd,
-            "{f:?} vs {fd}"
+            l.l0[0] == 0.0 && (l.l0[1] - fd).abs() < 1e-6 * fd,
+            "{l:?} vs {fd}"
         );
         assert!(
-            (t - rx * fd).abs() < 1e-3 * (rx * fd).abs(),
-            "{t} vs {}",
+            (l.l0[2] - rx * fd).abs() < 1e-3 * (rx * fd).abs(),
+            "{l:?} vs {}",
             rx * fd
         );
         // Tilted by -1 rad (clockwise), the lowest point is on the +x side:
         // a push up there turns the body counter-clockwise, tip off the wall.
-        assert!(rx > 0.0 && t > 0.0);
+        assert!(rx > 0.0 && l.l0[2] > 0.0);
+        // The linear part: the load of the particle moved by W dt, small W.
+        let w = [0.0, -2e-4, -50.0];
+        let moved = at(lo + 0.5 * H + w[1] * DT, tilt + w[2] * DT).with_repulsion(long);
+        let exact = moved.wall_load(&g, DT).l0;
+        let lin = l.at(w);
+        let change = (exact[1] - l.l0[1]).abs();
+        eprintln!(
+            "linearised {:e}, moved {:e} N/m (change {change:e})",
+            lin[1], exact[1]
+        );
+        // Second order in the move (the quadratic F and the turning arm):
+        // measured 5.4e-4 of the change.
+        assert!(
+            (lin[1] - exact[1]).abs() < 1e-2 * change,
+            "{lin:?} vs {exact:?}"
+        );
+        assert!(l.c[1][1] < 0.0 && (l.c[1][2] - rx * l.c[1][1]).abs() < 1e-3 * l.c[1][2].abs());
         // The mirror image under the top wall: force down, torque of the other sign.
-        let q = Particle::new(
-            s,
-            [0.5 * g.lx(), g.ly() - lo - 0.5 * H],
-            -tilt,
-            Motion::Free,
-            &g,
-        );
+        let q = at(g.ly() - lo - 0.5 * H, -tilt).with_repulsion(long);
+        let lq = q.wall_load(&g, DT);
         assert!(
-            q.is_err(),
-            "0.5 h from the top wall is within the default 2 h"
-        );
-        let q = Particle::with_wall_repulsion(
-            Shape::ellipse(3.4e-6, 2.0e-6).unwrap(),
-            [0.5 * g.lx(), g.ly() - lo - 0.5 * H],
-            -tilt,
-            Motion::Free,
-            &g,
-            WallRepulsion::new(0.25 * H, 5e-3).unwrap(),
-        )
-        .unwrap()
-        .with_repulsion(WallRepulsion::new(2.0 * H, 5e-3).unwrap());
-        let (fq, tq) = q.wall_load(&g);
-        assert!(
-            (fq[1] + f[1]).abs() < 1e-12 * f[1] && (tq + t).abs() < 1e-12 * t.abs(),
-            "{fq:?} {tq}"
+            (lq.l0[1] + l.l0[1]).abs() < 1e-12 * l.l0[1]
+                && (lq.l0[2] + l.l0[2]).abs() < 1e-12 * l.l0[2],
+            "{lq:?}"
         );
     }
 

@@ -4,7 +4,7 @@
 use super::bounds::*;
 use crate::config::{
     CellConfig, ConfigError, InitialShape, KernelKind, ParticleConfig, ShapeKind,
-    WALL_RANGE_H_LIMITS, config_error, finite, in_range, paper, positive,
+    WALL_RANGE_H_LIMITS, WALL_STIFFNESS_LIMITS, config_error, finite, in_range, paper, positive,
 };
 use crate::grid::Grid;
 use crate::ib::min_wall_distance;
@@ -218,7 +218,10 @@ pub fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Parti
         hi,
     )?;
     let center = [p.center_um[0] * 1e-6, p.center_um[1] * 1e-6];
-    let repulsion = WallRepulsion::with_range_h(grid, p.wall_repulsion_range_h);
+    let [lo, hi] = WALL_STIFFNESS_LIMITS;
+    let stiffness = p.wall_repulsion_stiffness_n_m;
+    in_range(&key("wall_repulsion_stiffness_n_m"), stiffness, lo, hi)?;
+    let repulsion = WallRepulsion::with_range_h(grid, p.wall_repulsion_range_h, stiffness);
     Particle::with_wall_repulsion(
         shape,
         center,
