@@ -197,10 +197,21 @@ impl Simulation {
             .filter(|(_, k)| k.kind().is_implicit())
             .map(|(c, _)| c.nodes.len())
             .collect();
+        let markers: Vec<usize> = self
+            .particles
+            .iter()
+            .zip(&self.particle_couplings)
+            .filter_map(|(p, k)| {
+                let c = k.constraint()?;
+                Some(crate::coupling::body_markers(&p.shape, self.grid.h, c.layout()).len())
+            })
+            .collect();
+        let projected = self.particles.len() - markers.len();
         let wall = crate::setup::estimate_wall_seconds(
             self.grid.nx * self.grid.ny,
             &semi,
-            self.particles.len(),
+            projected,
+            &markers,
             steps,
         );
         (steps, wall)

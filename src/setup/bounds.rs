@@ -65,11 +65,15 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 /// development machine (2-core Xeon): 12 ns per grid cell per fluid step
 /// (twice that with a semi-implicit cell: two fluid solves), plus the dense
 /// work of each semi-implicit cell, `~ 1 ns x (2N)^3` per step, plus 0.3 ms per
-/// particle step. For planning, not a promise.
+/// projected particle step, plus for each constrained particle with `M`
+/// markers its response solve (12 ns per cell) and the assembly of its
+/// mobility, `1e-7 s x (2M)^2` per step (measured: 2.3 ms of a 5.9 ms step
+/// at 76 markers, `particle-center-elliptic`). For planning, not a promise.
 pub fn estimate_wall_seconds(
     grid_cells: usize,
     semi_implicit_nodes: &[usize],
-    particles: usize,
+    projected_particles: usize,
+    constraint_markers: &[usize],
     steps: f64,
 ) -> f64 {
     let semi = !semi_implicit_nodes.is_empty();
@@ -78,5 +82,9 @@ pub fn estimate_wall_seconds(
         .iter()
         .map(|&n| 1e-9 * (2.0 * n as f64).powi(3))
         .sum();
-    steps * (fluid + dense + 3e-4 * particles as f64)
+    let constraint: f64 = constraint_markers
+        .iter()
+        .map(|&m| 12e-9 * grid_cells as f64 + 1e-7 * (2.0 * m as f64).powi(2))
+        .sum();
+    steps * (fluid + dense + 3e-4 * projected_particles as f64 + constraint)
 }
