@@ -161,6 +161,7 @@ fn ellipse_tumbles_with_jeffery_period_wide_channel() {
 }
 
 /// The second Jeffery check: 12.8 cells/um with `dt_ms = 2.5e-3`.
+/// Measured: T/T_J = 1.01344 (45 s); the bound is the 2 %.
 #[test]
 #[ignore]
 fn ellipse_tumbles_with_jeffery_period_fine_grid() {
