@@ -83,6 +83,61 @@ fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
     );
 }
 
+/// A `--only` call reports every case that has runs in OUT, not only its
+/// selection: with a committed cell run (dt and dt/2) copied into a fresh
+/// OUT, `--report-only --only particle-center-elliptic` keeps the cell case
+/// in results.json (at both of its levels) besides the selected one, and no
+/// case without runs.
+#[test]
+fn only_keeps_the_other_cases_with_runs_in_the_report() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path();
+    let case = "rbc-center-s0.481-kb0.1";
+    for level in ["dt1", "dt2"] {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("docs/reproduction/runs")
+            .join(case)
+            .join(level);
+        let dst = out.join("runs").join(case).join(level);
+        std::fs::create_dir_all(&dst).unwrap();
+        for f in ["history.csv", "shapes.csv", "summary.json", "config.toml"] {
+            std::fs::copy(src.join(f), dst.join(f)).unwrap();
+        }
+    }
+    let o = rbcflow(&[
+        "reproduce",
+        "--out",
+        out.to_str().unwrap(),
+        "--report-only",
+        "--only",
+        "particle-center-elliptic",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = results(out);
+    let names: Vec<&str> = v["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert!(
+        names.contains(&case) && names.contains(&"particle-center-elliptic"),
+        "{names:?}"
+    );
+    let cell = v["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == case)
+        .unwrap();
+    assert_eq!(
+        cell["levels"].as_array().map(|l| l.len()),
+        Some(2),
+        "{cell}"
+    );
+}
+
 #[test]
 fn bad_reproduce_options_are_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();

@@ -143,6 +143,50 @@ pub(super) fn plan(req: &ReproduceRequest, cases: &[PaperCase]) -> Result<Vec<Pl
     Ok(runs)
 }
 
+/// The cases and runs the report covers: with `--only`, every paper case
+/// that has a run folder with a history in `out` at any level (1, 2, 4),
+/// each with the levels it has, besides the selected ones at the levels
+/// asked; without it, the plan itself.
+fn report_plan(
+    req: &ReproduceRequest,
+    cases: Vec<PaperCase>,
+    runs: Vec<PlannedRun>,
+) -> Result<(Vec<PaperCase>, Vec<PlannedRun>)> {
+    if req.only.is_empty() {
+        return Ok((cases, runs));
+    }
+    let mut all = req.clone();
+    all.only.clear();
+    all.levels = 3;
+    let all_cases = select_cases(&all)?;
+    let all_runs = plan(&all, &all_cases)?;
+    let selected = |name: &str| cases.iter().any(|c| c.name == name);
+    let asked = |name: &str, divisor: u32| {
+        runs.iter()
+            .any(|r| r.divisor == divisor && cases[r.case].name == name)
+    };
+    let mut out_cases = Vec::new();
+    let mut out_runs = Vec::new();
+    for (k, c) in all_cases.into_iter().enumerate() {
+        let keep: Vec<PlannedRun> = all_runs
+            .iter()
+            .filter(|r| r.case == k)
+            .filter(|r| asked(&c.name, r.divisor) || r.dir.join("history.csv").exists())
+            .cloned()
+            .collect();
+        if keep.is_empty() && !selected(&c.name) {
+            continue;
+        }
+        let idx = out_cases.len();
+        out_runs.extend(keep.into_iter().map(|mut r| {
+            r.case = idx;
+            r
+        }));
+        out_cases.push(c);
+    }
+    Ok((out_cases, out_runs))
+}
+
 /// Where a run folder stands.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) enum RunState {
@@ -405,6 +449,10 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
             .collect();
     }
     let wall = started.elapsed().as_secs_f64();
+    // The report covers every case with runs in OUT, not only this call's
+    // selection: a `--only` run into a full reproduction must not drop the
+    // other cases from results.json, tables.md and report.html.
+    let (cases, runs) = report_plan(&req, cases, runs)?;
     let results: Vec<CaseResult> = cases
         .iter()
         .enumerate()
