@@ -417,55 +417,52 @@ fn particle_frame_keeps_the_particle_in_place_and_agrees_with_the_comoving_frame
     // Measured: 0.0683 h after the second step (the start-up transient's
     // acceleration), 5.1e-4 h from the 30th step on (at the earlier K <= 20
     // step 0.0155 h and 1.6e-4 h).
-    let (bounds, drift_bounds) = (FRAME_FOLLOW, (0.2, 1.5e-3));
-    {
-        let cfg = case(&format!(
-            "{}\ncoupling = \"constraint\"",
-            particle(3.8, 30.0)
-        ));
-        let mut fol = cfg.clone();
-        fol.fluid.frame = rbcflow::config::Frame::Particle;
-        let mut a = Simulation::new(cfg).expect("builds");
-        let mut b = Simulation::new(fol).expect("builds");
-        assert_eq!(a.frame_velocity(), b.frame_velocity());
-        let h = b.grid.h;
-        let (xa0, xb0) = (a.particles[0].x_unwrapped, b.particles[0].x_unwrapped);
-        let (mut ey, mut ea, mut drift, mut late) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-        for step in 0..150 {
-            a.step().expect("step");
-            b.step().expect("step");
-            let (pa, pb) = (body_pose(&a), body_pose(&b));
-            ey = ey.max((pa.0 - pb.0).abs());
-            ea = ea.max((pa.1 - pb.1).abs());
-            let d = (b.particles[0].x_unwrapped - xb0).abs() / h;
-            if step > 0 {
-                drift = drift.max(d);
-            }
-            if step >= 30 {
-                late = late.max(d);
-            }
+    let cfg = case(&format!(
+        "{}\ncoupling = \"constraint\"",
+        particle(3.8, 30.0)
+    ));
+    let mut fol = cfg.clone();
+    fol.fluid.frame = rbcflow::config::Frame::Particle;
+    let mut a = Simulation::new(cfg).expect("builds");
+    let mut b = Simulation::new(fol).expect("builds");
+    assert_eq!(a.frame_velocity(), b.frame_velocity());
+    let h = b.grid.h;
+    let (xa0, xb0) = (a.particles[0].x_unwrapped, b.particles[0].x_unwrapped);
+    let (mut ey, mut ea, mut drift, mut late) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for step in 0..150 {
+        a.step().expect("step");
+        b.step().expect("step");
+        let (pa, pb) = (body_pose(&a), body_pose(&b));
+        ey = ey.max((pa.0 - pb.0).abs());
+        ea = ea.max((pa.1 - pb.1).abs());
+        let d = (b.particles[0].x_unwrapped - xb0).abs() / h;
+        if step > 0 {
+            drift = drift.max(d);
         }
-        let slid = (a.particles[0].x_unwrapped - xa0).abs() / h;
-        let (ex, moved) = lab_x_gap(&a, &b);
-        eprintln!(
-            "particle frame vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved \
-             {moved:.3} um); drift {drift:e} h, from step 30 {late:e} h (co-moving: {slid:.3} h)"
-        );
-        assert!(moved > 2.0 && slid > 1.0, "the particle must travel");
-        assert!(
-            drift < drift_bounds.0 && late < drift_bounds.1,
-            "drift {drift:e} h, {late:e} h"
-        );
-        assert!(
-            ey < bounds.0 && ea < bounds.1 && ex < bounds.2,
-            "{ey:e} um, {ea:e} deg, x {ex:e} um"
-        );
+        if step >= 30 {
+            late = late.max(d);
+        }
     }
+    let slid = (a.particles[0].x_unwrapped - xa0).abs() / h;
+    let (ex, moved) = lab_x_gap(&a, &b);
+    eprintln!(
+        "particle frame vs co-moving: {ey:e} um, {ea:e} deg, x {ex:e} um (moved \
+         {moved:.3} um); drift {drift:e} h, from step 30 {late:e} h (co-moving: {slid:.3} h)"
+    );
+    assert!(moved > 2.0 && slid > 1.0, "the particle must travel");
+    assert!(
+        drift < 0.2 && late < 1.5e-3,
+        "drift {drift:e} h, {late:e} h"
+    );
+    assert!(
+        ey < FRAME_FOLLOW.0 && ea < FRAME_FOLLOW.1 && ex < FRAME_FOLLOW.2,
+        "{ey:e} um, {ea:e} deg, x {ex:e} um"
+    );
 }
 
 /// The paper's biconcave particle (a non-convex polygon, the
-/// `particle-center-biconcave` preset as it stands: projection coupling,
-/// 640 x 64), 60 steps from its start at 45 deg and from its mirror image
+/// `particle-center-biconcave` preset as it stands: rigid constraint in the
+/// particle-following frame, 640 x 64), 60 steps from its start at 45 deg and from its mirror image
 /// (the polygon's own vertices reflected, at -45 deg): the histories are
 /// mirror images to rounding (the polygon's signed distance, stencil and
 /// moments in a run), and the particle moves. The rest polygon is not
@@ -484,7 +481,8 @@ fn biconcave_particle_preset_runs_mirror_symmetric() {
         (last.1 - cfg.particles[0].angle_deg).abs(),
     );
     eprintln!("biconcave preset: mirror {ey:e} um, {ea:e} deg; moved {dy:e} um, turned {da:e} deg");
-    // Measured: 1.35e-3 um, 1.64e-3 deg in 60 steps (about 20 us of flow).
+    // Measured: 1.60e-2 um, 6.20e-2 deg in 60 steps (50 us of flow; with the
+    // projection at its K-limited step 1.35e-3 um, 1.64e-3 deg).
     assert!(
         dy > 1e-4 && da > 1e-4,
         "it must move: {dy:e} um, {da:e} deg"

@@ -28,17 +28,14 @@ pub(super) fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32
         cfg.time.membrane_coupling = kind;
         rows.push(pool.install(|| time_run(name, cfg, ms))?);
     }
+    let base = rows[0].per_ms;
     if json {
         let v: Vec<_> = rows
             .iter()
             .map(|r| {
-                serde_json::json!({
-                    "coupling": r.name, "dt_s": r.dt, "wall_s_per_ms": r.per_ms,
-                    "ms_per_step": r.ms_step, "bare_fluid_ms_per_step": r.ms_fluid,
-                    "step_in_fluid_steps": r.ms_step / r.ms_fluid,
-                    "speedup_vs_explicit": rows[0].per_ms / r.per_ms,
-                    "coupling_summary": r.newton,
-                })
+                let mut o = r.json("speedup_vs_explicit", base);
+                o["coupling_summary"] = serde_json::json!(r.newton);
+                o
             })
             .collect();
         outln!(
@@ -56,17 +53,7 @@ pub(super) fn bench_couplings(ms: f64, threads: usize, json: bool) -> Result<i32
                     n.newton_iterations_mean, n.newton_iterations_max
                 )
             });
-            outln!(
-                "{:14} dt = {:.4e} s: {:.3} wall s per simulated ms ({:.2}x explicit); \
-                 {:.3} ms/step = {:.2} bare fluid steps ({:.3} ms){newton}",
-                r.name,
-                r.dt,
-                r.per_ms,
-                rows[0].per_ms / r.per_ms,
-                r.ms_step,
-                r.ms_step / r.ms_fluid,
-                r.ms_fluid
-            );
+            outln!("{}{newton}", r.line(14, base, "explicit"));
         }
     }
     Ok(0)
@@ -82,6 +69,36 @@ struct Row {
     ms_step: f64,
     ms_fluid: f64,
     newton: Option<crate::coupling::CouplingSummary>,
+}
+
+impl Row {
+    /// The row as JSON, with its speed-up over `base` (wall s per simulated
+    /// ms) under `speedup_key`.
+    fn json(&self, speedup_key: &str, base: f64) -> serde_json::Value {
+        let mut o = serde_json::json!({
+            "coupling": self.name, "dt_s": self.dt, "wall_s_per_ms": self.per_ms,
+            "ms_per_step": self.ms_step, "bare_fluid_ms_per_step": self.ms_fluid,
+            "step_in_fluid_steps": self.ms_step / self.ms_fluid,
+        });
+        o[speedup_key] = serde_json::json!(base / self.per_ms);
+        o
+    }
+
+    /// The row as a line: the name padded to `width`, the speed against
+    /// `base` (wall s per simulated ms) named `base_name`.
+    fn line(&self, width: usize, base: f64, base_name: &str) -> String {
+        format!(
+            "{:width$} dt = {:.4e} s: {:.3} wall s per simulated ms ({:.2}x {base_name}); \
+             {:.3} ms/step = {:.2} bare fluid steps ({:.3} ms)",
+            self.name,
+            self.dt,
+            self.per_ms,
+            base / self.per_ms,
+            self.ms_step,
+            self.ms_step / self.ms_fluid,
+            self.ms_fluid
+        )
+    }
 }
 
 fn time_run(name: &'static str, mut cfg: Config, ms: f64) -> Result<Row> {
@@ -143,17 +160,11 @@ pub(super) fn bench_particle(ms: f64, threads: usize, reps: usize, json: bool) -
         rs.swap_remove(rs.len() / 2)
     };
     let rows: Vec<Row> = runs.iter_mut().map(median).collect();
+    let base = rows[1].per_ms;
     if json {
         let v: Vec<_> = rows
             .iter()
-            .map(|r| {
-                serde_json::json!({
-                    "coupling": r.name, "dt_s": r.dt, "wall_s_per_ms": r.per_ms,
-                    "ms_per_step": r.ms_step, "bare_fluid_ms_per_step": r.ms_fluid,
-                    "step_in_fluid_steps": r.ms_step / r.ms_fluid,
-                    "speedup_vs_projection": rows[1].per_ms / r.per_ms,
-                })
-            })
+            .map(|r| r.json("speedup_vs_projection", base))
             .collect();
         outln!(
             "{}",
@@ -164,17 +175,7 @@ pub(super) fn bench_particle(ms: f64, threads: usize, reps: usize, json: bool) -
         );
     } else {
         for r in &rows {
-            outln!(
-                "{:16} dt = {:.4e} s: {:.3} wall s per simulated ms ({:.2}x the projection's); \
-                 {:.3} ms/step = {:.2} bare fluid steps ({:.3} ms)",
-                r.name,
-                r.dt,
-                r.per_ms,
-                rows[1].per_ms / r.per_ms,
-                r.ms_step,
-                r.ms_step / r.ms_fluid,
-                r.ms_fluid
-            );
+            outln!("{}", r.line(16, base, "the projection's"));
         }
     }
     Ok(0)

@@ -35,19 +35,20 @@
 //! external load of the balance, applied where the body meets each wall
 //! ([`Particle::wall_load`]): `F_ext = (0, F(d_bottom) - F(d_top))` and its
 //! torque about the centre `T_ext = r_b,x F(d_bottom) - r_t,x F(d_top)`
-//! (`r` the nearest boundary points), evaluated at the start of the step,
+//! (`r` the nearest boundary points), linearised in the step's rigid
+//! velocity (`K_r^T lambda = L0 + C W`, backward Euler in the gaps),
 //! transmitted to the fluid through `lambda` (its net force and torque are
-//! then `F_ext`, `T_ext`), so the written field stays divergence-free; no
-//! kinematic safeguard is applied. (Applied at the centre alone, without
-//! the torque, it let a tumbling ellipse swing its tip into the wall:
-//! `particle-offcenter-elliptic` crossed the wall at 17 ms.)
+//! the wall's), so the written field stays divergence-free; no kinematic
+//! safeguard is applied. A tumbling body whose tip sweeps the sub-grid gap
+//! (`particle-offcenter-*`) still reaches the wall at the default step with
+//! every form tried (`docs/issue10.md`, session 8).
 //!
 //! Accuracy (measured, `docs/issue10.md`): Jeffery's period and a disk's
-//! `-G/2` within 2 % at the advective step; but the centreline oscillation
-//! of `particle-center-elliptic` converges at first order in dt (damped
-//! out within 30 ms at the advective step), independent of the marker time
-//! level and of the kernel: the constraint force found for, and acting at,
-//! the end of the step is backward-Euler-like. Hence not the default yet.
+//! `-G/2` within 2 % at the advective step; the growth of the centreline
+//! oscillation of `particle-center-elliptic` converges at first order in dt
+//! (at the default 0.4 h/u_max, in the particle-following frame, 70-80 %
+//! above its dt -> 0 limit): the body's boundary moving over the grid
+//! within a step, not the marker time level or the kernel.
 
 use super::green::AssemblyScratch;
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};

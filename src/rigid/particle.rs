@@ -72,7 +72,11 @@ impl WallRepulsion {
 
     /// The default for a grid: `range = 2 h`, `stiffness = 5e-3 N/m`.
     pub fn for_grid(grid: &Grid) -> Self {
-        Self::with_range_h(grid, 2.0, Self::DEFAULT_STIFFNESS)
+        Self::with_range_h(
+            grid,
+            crate::config::WALL_RANGE_H_DEFAULT,
+            Self::DEFAULT_STIFFNESS,
+        )
     }
 
     /// `range = range_h h` (`range_h` grid spacings) and `stiffness` (N/m).

@@ -10,9 +10,8 @@ use serde::Serialize;
 
 /// Largest `K = mu dt / (rho h^2)` the automatic time step allows for a
 /// particle coupled by the rigid projection (an accuracy limit: the
-/// smearing). The rigid constraint has no such limit: its step is the
-/// advective one (its first-order time error is measured in
-/// `docs/issue10.md`).
+/// smearing). The rigid constraint has no K limit: its step is a fraction
+/// of the advective one ([`CONSTRAINT_ADVECTIVE_FRACTION`]).
 pub const PARTICLE_MAX_K: f64 = 20.0;
 
 /// The rigid constraint's step as a fraction of the advective `h / u_max`
