@@ -405,73 +405,9 @@ fn default_ks() -> f64 {
     paper::K_S
 }
 
-/// One `[[particle]]`: a rigid, neutrally buoyant particle (fictitious domain).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ParticleConfig {
-    /// "disk", "ellipse" or "cell-rest" (a cell's resting shape taken rigid).
-    pub shape: ShapeKind,
-    /// Disk radius (um).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub radius_um: Option<f64>,
-    /// Ellipse semi-axes [a, b] (um), a along the body's long axis.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub semi_axes_um: Option<[f64; 2]>,
-    /// For "cell-rest": swelling ratio of the resting shape (0.481 biconcave, 0.9 elliptic).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub swelling_ratio: Option<f64>,
-    /// Initial mass centre (um).
-    pub center_um: [f64; 2],
-    /// Initial inclination (degrees).
-    #[serde(default)]
-    pub angle_deg: f64,
-    /// "free" or "horizontal" (x-translation and rotation only).
-    #[serde(default)]
-    pub motion: Motion,
-    /// "constraint" (default): the rigid constraint solved with the step
-    /// mobility; "projection": the rigid projection after each fluid step.
-    #[serde(default)]
-    pub coupling: ParticleCoupling,
-    /// The delta kernel of the constraint's markers (`particle.N.kernel`;
-    /// the projection has no markers and ignores it). Default `standard4`:
-    /// its marker shell depends 10x less on where it sits on the grid than
-    /// the cosine kernel's (angle of `particle-center-elliptic` at 1 ms over
-    /// four sub-cell start positions: 0.075 deg spread against 0.885).
-    #[serde(default = "default_particle_kernel")]
-    pub kernel: KernelKind,
-    /// Range of the wall repulsion in grid spacings h
-    /// (`particle.N.wall_repulsion_range_h`, default 2, allowed [0.25, 8]):
-    /// the outline is pushed off a wall it comes nearer than this.
-    #[serde(default = "default_wall_range_h")]
-    pub wall_repulsion_range_h: f64,
-    /// Force of the wall repulsion at contact, `F(0)` (N/m per unit depth;
-    /// `particle.N.wall_repulsion_stiffness_n_m`, default 5e-3, allowed
-    /// [1e-6, 10]); it falls as `((range - d)/range)^2` to 0 at the range.
-    #[serde(default = "default_wall_stiffness")]
-    pub wall_repulsion_stiffness_n_m: f64,
-}
-
-fn default_particle_kernel() -> KernelKind {
-    KernelKind::Standard4
-}
-
-fn default_wall_range_h() -> f64 {
-    WALL_RANGE_H_DEFAULT
-}
-
-fn default_wall_stiffness() -> f64 {
-    WALL_STIFFNESS_DEFAULT
-}
-
-/// Default force of a particle's wall repulsion at contact (N/m).
-pub const WALL_STIFFNESS_DEFAULT: f64 = 5e-3;
-/// Allowed range of `particle.N.wall_repulsion_stiffness_n_m` (N/m).
-pub const WALL_STIFFNESS_LIMITS: [f64; 2] = [1e-6, 10.0];
-
-/// Default range of a particle's wall repulsion, in grid spacings.
-pub const WALL_RANGE_H_DEFAULT: f64 = 2.0;
-/// Allowed range of `particle.N.wall_repulsion_range_h`.
-pub const WALL_RANGE_H_LIMITS: [f64; 2] = [0.25, 8.0];
+#[path = "config_particle.rs"]
+mod particle;
+pub use particle::*;
 
 /// The whole run configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -39,9 +39,16 @@
 //! velocity (`K_r^T lambda = L0 + C W`, backward Euler in the gaps),
 //! transmitted to the fluid through `lambda` (its net force and torque are
 //! the wall's), so the written field stays divergence-free; no kinematic
-//! safeguard is applied. A tumbling body whose tip sweeps the sub-grid gap
-//! (`particle-offcenter-*`) still reaches the wall at the default step with
-//! every form tried (`docs/issue10.md`, session 8).
+//! safeguard is applied. With `particle.N.lubrication = "squeeze"` the load
+//! also carries the unresolved squeeze-film resistance of the sub-grid gap
+//! at each contact point ([`crate::rigid::Lubrication`], in `C`, implicit
+//! in W). A tumbling body whose tip sweeps that gap (`particle-offcenter-*`):
+//! without it the elliptic one crosses the wall at 17 ms at the default
+//! step (session 8), with it it runs; the biconcave one's flips near the
+//! wall go unstable at 0.4 h/u_max with or without it (an oscillation of
+//! `V_y` with a period of about 8 steps that grows from 0.5 um off the wall,
+//! also with advection off), run at 0.3 and 0.2 h/u_max, so its presets take
+//! 0.2 h/u_max (`docs/issue10.md`, session 9).
 //!
 //! Accuracy (measured, `docs/issue10.md`): Jeffery's period and a disk's
 //! `-G/2` within 2 % at the advective step; the growth of the centreline

@@ -4,7 +4,8 @@
 //! * [`shape`]: body-frame geometry (signed distance and its bounds, area,
 //!   second moment, outline);
 //! * [`particle`]: the particle's state, motion modes, Newton's law for the
-//!   hydrodynamic force, the motion update and the wall repulsion.
+//!   hydrodynamic force, the motion update and the wall repulsion;
+//! * [`lubrication`]: the squeeze-film correction in a sub-grid wall gap.
 //!
 //! Its coupling to the fluid (the distributed Lagrange (DLM) /
 //! fictitious-domain method, as the rigid projection) lives in
@@ -12,9 +13,11 @@
 //!
 //! SI units throughout; areas, masses, forces and torques are per unit depth.
 
+pub mod lubrication;
 pub mod particle;
 pub mod shape;
 
+pub use lubrication::Lubrication;
 pub use particle::{Motion, Particle, WallLoad, WallRepulsion};
 pub use shape::Shape;
 

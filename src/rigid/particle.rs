@@ -11,7 +11,7 @@
 //! 3. [`Particle::advance`]: move the centre and the angle with the
 //!    trapezoidal rule `G^{n+1} = G^n + dt (V^n + V^{n+1}) / 2` (second order).
 
-use super::{RigidError, Shape, finite, positive};
+use super::{Lubrication, RigidError, Shape, finite, positive};
 pub use crate::config::Motion;
 use crate::grid::Grid;
 
@@ -139,6 +139,9 @@ pub struct Particle {
     pub wall_force: [f64; 2],
     /// Wall repulsion parameters.
     pub repulsion: WallRepulsion,
+    /// The squeeze-film correction at the walls (the constraint's
+    /// [`Particle::wall_load`]; `None`: off).
+    pub lubrication: Option<Lubrication>,
     /// Velocity and angular velocity at the last position update (`V^n`, `omega^n`).
     last_velocity: [f64; 2],
     last_omega: f64,
@@ -285,11 +288,18 @@ impl Particle {
             holding_torque: 0.0,
             wall_force: [0.0; 2],
             repulsion,
+            lubrication: None,
             last_velocity: [0.0; 2],
             last_omega: 0.0,
         };
         p.fits_in_channel(grid)?;
         Ok(p)
+    }
+
+    /// Set the squeeze-film correction at the walls (`None`: off).
+    pub fn with_lubrication(mut self, lubrication: Option<Lubrication>) -> Self {
+        self.lubrication = lubrication;
+        self
     }
 
     /// Replace the wall repulsion parameters.
@@ -401,21 +411,30 @@ impl Particle {
     /// contact points' wall-normal velocity `a . W` (backward Euler: the push
     /// is implicit, so no stiffness or step makes it overshoot; `F' <= 0`).
     /// Pushed where it meets the wall, a turning body's tip cannot swing
-    /// into it. Zero without walls.
+    /// into it. With the squeeze-film correction ([`Lubrication`]) each
+    /// contact also resists its wall-normal velocity: `C -= zeta_c(d, R)
+    /// a a^T`, `R` the boundary's radius of curvature at the contact point
+    /// ([`Shape::curvature_radius`]), implicit in `W` like the push. Zero
+    /// without walls.
     pub fn wall_load(&self, grid: &Grid, dt: f64) -> WallLoad {
         let mut load = WallLoad::default();
         if grid.periodic_y {
             return load;
         }
         let ([pb, pt], [db, dtop]) = self.wall_contact(grid);
+        let (s, c) = self.angle.sin_cos();
         let r = &self.repulsion;
-        for (rx, d, sign) in [(pb[0], db, 1.0), (pt[0], dtop, -1.0)] {
+        // Body-frame directions of world -e_y (bottom) and +e_y (top).
+        for (rx, d, sign, dir) in [(pb[0], db, 1.0, [-s, -c]), (pt[0], dtop, -1.0, [s, c])] {
             let (f, k) = (r.force(d), r.slope(d));
+            let zeta = self
+                .lubrication
+                .map_or(0.0, |l| l.resistance(d, self.shape.curvature_radius(dir)));
             let a = [0.0, 1.0, rx];
             for i in 0..3 {
                 load.l0[i] += sign * f * a[i];
                 for j in 0..3 {
-                    load.c[i][j] += dt * k * a[i] * a[j];
+                    load.c[i][j] += (dt * k - zeta) * a[i] * a[j];
                 }
             }
         }

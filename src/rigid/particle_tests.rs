@@ -102,6 +102,63 @@ fn wall_load_acts_at_the_contact_point() {
     );
 }
 
+/// The squeeze-film correction resists the contact point's wall-normal
+/// velocity, implicitly: for a tilted ellipse 0.5 h above the bottom wall
+/// (the repulsion out of range), `L(W) = C W` with `C = -zeta_c a a^T`,
+/// `a = (0, 1, r_x)`: a body moving towards the wall (or turning its tip
+/// into it) is pushed back in proportion, one moving along it feels
+/// nothing, and `zeta_c` is the [`Lubrication`] law at the exact gap and
+/// the ellipse's radius of curvature there; off, nothing.
+#[test]
+fn lubrication_resists_the_contact_points_normal_velocity() {
+    let g = grid();
+    let s = Shape::ellipse(3.4e-6, 2.0e-6).unwrap();
+    let tilt: f64 = -1.0;
+    let lo = s.support([-tilt.sin(), -tilt.cos()]);
+    let short = WallRepulsion::new(0.25 * H, 5e-3).unwrap();
+    let lub = Lubrication::new(1.2e-3, 2.0 * H).unwrap();
+    let p = Particle::with_wall_repulsion(
+        s.clone(),
+        [0.5 * g.lx(), lo + 0.5 * H],
+        tilt,
+        Motion::Free,
+        &g,
+        short,
+    )
+    .unwrap();
+    assert_eq!(p.wall_load(&g, DT), WallLoad::default());
+    let p = p.with_lubrication(Some(lub));
+    let l = p.wall_load(&g, DT);
+    let [d, _] = p.wall_gaps(&g).unwrap();
+    assert!((d - 0.5 * H).abs() < 1e-9 * H, "{d}");
+    let radius = s.curvature_radius([-tilt.sin(), -tilt.cos()]);
+    let zeta = lub.resistance(d, radius);
+    let pts = p.outline_world(20000);
+    let low = pts
+        .iter()
+        .fold(pts[0], |m, q| if q[1] < m[1] { *q } else { m });
+    let rx = low[0] - p.center[0];
+    eprintln!(
+        "zeta {zeta:e} N s/m^2 at d = {d:e} m, R = {radius:e} m; C {:?}",
+        l.c
+    );
+    assert_eq!(l.l0, [0.0; 3]);
+    assert!(zeta > 0.0);
+    // C = -zeta a a^T (the contact arm from the outline: 2.9e-4 as above).
+    assert!((l.c[1][1] + zeta).abs() < 1e-12 * zeta);
+    assert!((l.c[1][2] + zeta * rx).abs() < 1e-3 * zeta * rx.abs());
+    assert!((l.c[2][2] + zeta * rx * rx).abs() < 2e-3 * zeta * rx * rx);
+    assert!(l.c[0].iter().all(|&c| c == 0.0));
+    // Towards the wall: pushed back; along it: nothing.
+    assert!(l.at([0.0, -1e-3, 0.0])[1] > 0.0);
+    assert_eq!(l.at([1e-3, 0.0, 0.0]), [0.0; 3]);
+    // Out of the cutoff: nothing.
+    let far = Particle::new(s, [0.5 * g.lx(), 0.5 * g.ly()], tilt, Motion::Free, &g)
+        .unwrap()
+        .with_lubrication(Some(lub));
+    assert_eq!(far.wall_load(&g, DT), WallLoad::default());
+}
+
 #[test]
 fn tumbling_angle_is_unwrapped_and_motion_is_second_order() {
     let g = Grid::new(96, 96, H, true);

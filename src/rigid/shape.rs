@@ -212,6 +212,76 @@ impl Shape {
         }
     }
 
+    /// Radius of curvature (m) of the boundary at [`Shape::support_point`]
+    /// in direction `dir` (body frame): the disk's radius; the ellipse's
+    /// `a^2 b^2 / (a^2 n_x^2 + b^2 n_y^2)^{3/2}` (`n = dir / |dir|`, so
+    /// `b^2 / a` at the tip); a polygon's path length over its turning
+    /// angle, from the middle of the edge into its support vertex at
+    /// `phi - eps` to the middle of the edge out of the one at `phi + eps`
+    /// (exact for a regular polygon; a single vertex gets half its two
+    /// edges over its exterior angle; `eps` =
+    /// [`Shape::CURVATURE_WINDOW`], doubled where the path does not turn).
+    pub fn curvature_radius(&self, dir: [f64; 2]) -> f64 {
+        let norm = dir[0].hypot(dir[1]);
+        let n = if norm > 0.0 {
+            [dir[0] / norm, dir[1] / norm]
+        } else {
+            [1.0, 0.0]
+        };
+        match self {
+            Shape::Disk { radius } => *radius,
+            Shape::Ellipse { a, b } => {
+                let s = (a * a * n[0] * n[0] + b * b * n[1] * n[1]).powf(1.5);
+                a * a * b * b / s
+            }
+            Shape::Polygon { points } => {
+                let phi = n[1].atan2(n[0]);
+                let support = |t: f64| {
+                    let (c, s) = (t.cos(), t.sin());
+                    (0..points.len())
+                        .max_by(|&i, &j| {
+                            let vi = points[i][0] * c + points[i][1] * s;
+                            let vj = points[j][0] * c + points[j][1] * s;
+                            vi.total_cmp(&vj)
+                        })
+                        .unwrap_or(0)
+                };
+                let count = points.len();
+                let edge = |i: usize| {
+                    let (p, q) = (points[i % count], points[(i + 1) % count]);
+                    [q[0] - p[0], q[1] - p[1]]
+                };
+                let mut eps = Self::CURVATURE_WINDOW;
+                for _ in 0..8 {
+                    // Counter-clockwise: the support index grows with the angle.
+                    let (lo, hi) = (support(phi - eps), support(phi + eps));
+                    let span = (hi + count - lo) % count;
+                    // The path from the middle of the edge into `lo` to the
+                    // middle of the edge out of `hi`, and the angle it turns.
+                    let (e_in, e_out) = (edge(lo + count - 1), edge(hi));
+                    let turn = (e_in[0] * e_out[1] - e_in[1] * e_out[0])
+                        .atan2(e_in[0] * e_out[0] + e_in[1] * e_out[1]);
+                    if turn > 0.0 && 2 * span < count {
+                        let inner: f64 = (0..span)
+                            .map(|k| {
+                                let e = edge(lo + k);
+                                e[0].hypot(e[1])
+                            })
+                            .sum();
+                        let path =
+                            0.5 * e_in[0].hypot(e_in[1]) + inner + 0.5 * e_out[0].hypot(e_out[1]);
+                        return path / turn;
+                    }
+                    eps *= 2.0;
+                }
+                0.0
+            }
+        }
+    }
+
+    /// Half-window (rad) of a polygon's [`Shape::curvature_radius`].
+    pub const CURVATURE_WINDOW: f64 = 0.02;
+
     /// Largest distance from the centroid to the boundary (m).
     pub fn bounding_radius(&self) -> f64 {
         match self {

@@ -458,3 +458,47 @@ fn cell_rest_polygon_support() {
     // Measured 2.8e-17 R; tolerance 1e-16 R (3.6x).
     assert!((shape.inner_radius() - inner).abs() < 1e-16 * rmax);
 }
+
+/// `curvature_radius`: the disk's radius; the ellipse's exact
+/// `a^2 b^2 / (a^2 n_x^2 + b^2 n_y^2)^{3/2}` (`b^2/a` at the tip, `a^2/b`
+/// at the side) against a fine polygon of it (the windowed estimate); the
+/// paper's 76-node resting shapes: positive and finite at every direction,
+/// tightest at the rim (long-axis tip).
+#[test]
+fn curvature_radius_of_disk_ellipse_and_polygons() {
+    assert_eq!(
+        Shape::disk(2e-6).unwrap().curvature_radius([0.3, -1.0]),
+        2e-6
+    );
+    let (a, b) = (3.4e-6, 2.0e-6);
+    let e = Shape::ellipse(a, b).unwrap();
+    assert!((e.curvature_radius([1.0, 0.0]) - b * b / a).abs() < 1e-12 * a);
+    assert!((e.curvature_radius([0.0, -2.0]) - a * a / b).abs() < 1e-12 * a);
+    let poly = fine_ellipse_polygon(a, b, 4000);
+    let mut worst = 0.0_f64;
+    for k in 0..16 {
+        let t = 2.0 * PI * k as f64 / 16.0;
+        let dir = [t.cos(), t.sin()];
+        let (re, rp) = (e.curvature_radius(dir), poly.curvature_radius(dir));
+        worst = worst.max((rp - re).abs() / re);
+    }
+    eprintln!("fine polygon vs exact ellipse radius of curvature: worst {worst:e}");
+    // The path over +-0.02 rad: measured 7.8e-4.
+    assert!(worst < 3e-3, "{worst}");
+    for s in [0.481, 0.9] {
+        let (shape, _) = cell_rest_polygon(s);
+        let tip = shape.curvature_radius([1.0, 0.0]);
+        let mut smallest = f64::INFINITY;
+        for k in 0..64 {
+            let t = 2.0 * PI * k as f64 / 64.0;
+            let r = shape.curvature_radius([t.cos(), t.sin()]);
+            assert!(r.is_finite() && r > 0.0, "s = {s}, direction {t}: {r}");
+            smallest = smallest.min(r);
+        }
+        eprintln!("s = {s}: tip radius {tip:e} m, smallest {smallest:e} m");
+        assert!(
+            tip < 1.5 * smallest && tip < 2e-6,
+            "s = {s}: {tip} vs {smallest}"
+        );
+    }
+}

@@ -3,14 +3,15 @@
 
 use super::bounds::*;
 use crate::config::{
-    CellConfig, ConfigError, InitialShape, KernelKind, ParticleConfig, ShapeKind,
-    WALL_RANGE_H_LIMITS, WALL_STIFFNESS_LIMITS, config_error, finite, in_range, paper, positive,
+    CellConfig, ConfigError, InitialShape, KernelKind, LUBRICATION_CUTOFF_H_LIMITS,
+    LubricationModel, ParticleConfig, ShapeKind, WALL_RANGE_H_LIMITS, WALL_STIFFNESS_LIMITS,
+    config_error, finite, in_range, paper, positive,
 };
 use crate::grid::Grid;
 use crate::ib::min_wall_distance;
 use crate::membrane::cell::Cell;
 use crate::membrane::{MembraneParams, rest_shape};
-use crate::rigid::{Particle, Shape, WallRepulsion};
+use crate::rigid::{Lubrication, Particle, Shape, WallRepulsion};
 
 /// Bodies may not overlap: no outline point of one inside another (x periodic).
 pub(super) fn check_overlaps(
@@ -206,7 +207,14 @@ pub fn particle_shape(i: usize, p: &ParticleConfig) -> Result<Shape, ConfigError
     }
 }
 
-pub fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Particle, ConfigError> {
+/// The particle of `[[particle]]` number `i` on `grid`, in a fluid of
+/// viscosity `viscosity` (Pa s, for the lubrication correction).
+pub fn build_particle(
+    i: usize,
+    p: &ParticleConfig,
+    grid: &Grid,
+    viscosity: f64,
+) -> Result<Particle, ConfigError> {
     let key = |k: &str| format!("particle.{i}.{k}");
     let shape = particle_shape(i, p)?;
     finite(&key("angle_deg"), p.angle_deg)?;
@@ -221,6 +229,15 @@ pub fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Parti
     let [lo, hi] = WALL_STIFFNESS_LIMITS;
     let stiffness = p.wall_repulsion_stiffness_n_m;
     in_range(&key("wall_repulsion_stiffness_n_m"), stiffness, lo, hi)?;
+    let [lo, hi] = LUBRICATION_CUTOFF_H_LIMITS;
+    in_range(&key("lubrication_cutoff_h"), p.lubrication_cutoff_h, lo, hi)?;
+    let lubrication = match p.lubrication {
+        LubricationModel::Off => None,
+        LubricationModel::Squeeze => Some(
+            Lubrication::new(viscosity, p.lubrication_cutoff_h * grid.h)
+                .map_err(|e| config_error("fluid.viscosity_pa_s", e.to_string()))?,
+        ),
+    };
     let repulsion = WallRepulsion::with_range_h(grid, p.wall_repulsion_range_h, stiffness);
     Particle::with_wall_repulsion(
         shape,
@@ -230,5 +247,6 @@ pub fn build_particle(i: usize, p: &ParticleConfig, grid: &Grid) -> Result<Parti
         grid,
         repulsion,
     )
+    .map(|q| q.with_lubrication(lubrication))
     .map_err(|e| config_error(key("center_um"), e.to_string()))
 }

@@ -88,7 +88,7 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         .particles
         .iter()
         .enumerate()
-        .map(|(i, p)| build_particle(i, p, &grid))
+        .map(|(i, p)| build_particle(i, p, &grid, config.fluid.viscosity_pa_s))
         .collect::<Result<Vec<_>, _>>()?;
     check_overlaps(&grid, &cells, &particles)?;
     let spans: Vec<[f64; 2]> = cells

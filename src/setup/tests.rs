@@ -120,7 +120,7 @@ fn body_errors_name_the_set_key() {
     let mut p = crate::presets::paper_particle([5.0, 5.0], 0.0, 0.9, crate::config::Motion::Free);
     p.radius_um = Some(1.0);
     let g = Grid::new(32, 16, 6.25e-7, false);
-    let e = build_particle(0, &p, &g).err().unwrap();
+    let e = build_particle(0, &p, &g, 1.2e-3).err().unwrap();
     assert_eq!(e.key, "particle.0.radius_um");
 }
 
@@ -131,14 +131,15 @@ fn body_errors_name_the_set_key() {
 fn wall_repulsion_range_is_a_checked_key() {
     let g = Grid::new(32, 16, 6.25e-7, false);
     let mut p = crate::presets::paper_particle([5.0, 5.0], 0.0, 0.9, crate::config::Motion::Free);
-    let range =
-        |p: &crate::config::ParticleConfig| build_particle(0, p, &g).unwrap().repulsion.range;
+    let range = |p: &crate::config::ParticleConfig| {
+        build_particle(0, p, &g, 1.2e-3).unwrap().repulsion.range
+    };
     assert_eq!(range(&p), 2.0 * g.h);
     p.wall_repulsion_range_h = 1.0;
     assert_eq!(range(&p), g.h);
     for bad in [0.0, 0.1, 9.0, f64::NAN] {
         p.wall_repulsion_range_h = bad;
-        let e = build_particle(0, &p, &g).err().unwrap();
+        let e = build_particle(0, &p, &g, 1.2e-3).err().unwrap();
         assert_eq!(e.key, "particle.0.wall_repulsion_range_h");
         assert!(e.to_string().contains("[0.25, 8]"), "{e}");
     }
@@ -147,10 +148,43 @@ fn wall_repulsion_range_is_a_checked_key() {
     // not 8 h.
     p.center_um = [5.0, 3.0];
     p.wall_repulsion_range_h = 1.0;
-    assert!(build_particle(0, &p, &g).is_ok());
+    assert!(build_particle(0, &p, &g, 1.2e-3).is_ok());
     p.wall_repulsion_range_h = 8.0;
-    let e = build_particle(0, &p, &g).err().unwrap();
+    let e = build_particle(0, &p, &g, 1.2e-3).err().unwrap();
     assert_eq!(e.key, "particle.0.center_um");
+}
+
+/// `particle.N.lubrication` / `lubrication_cutoff_h`: off by default (no
+/// correction); "squeeze" gives the correction with the fluid's viscosity
+/// and the cutoff in grid spacings; a cutoff outside [0.25, 8] is refused
+/// naming the key and the range (even with the correction off); a
+/// non-positive viscosity names `fluid.viscosity_pa_s`.
+#[test]
+fn lubrication_keys_are_checked() {
+    use crate::config::LubricationModel;
+    let g = Grid::new(32, 16, 6.25e-7, false);
+    let mut p = crate::presets::paper_particle([5.0, 5.0], 0.0, 0.9, crate::config::Motion::Free);
+    assert_eq!(build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication, None);
+    p.lubrication = LubricationModel::Squeeze;
+    p.lubrication_cutoff_h = 1.5;
+    let l = build_particle(0, &p, &g, 1.2e-3)
+        .unwrap()
+        .lubrication
+        .unwrap();
+    assert_eq!((l.viscosity, l.cutoff), (1.2e-3, 1.5 * g.h));
+    for bad in [0.0, 0.2, 8.5, f64::NAN, f64::INFINITY] {
+        for model in [LubricationModel::Squeeze, LubricationModel::Off] {
+            p.lubrication = model;
+            p.lubrication_cutoff_h = bad;
+            let e = build_particle(0, &p, &g, 1.2e-3).err().unwrap();
+            assert_eq!(e.key, "particle.0.lubrication_cutoff_h");
+            assert!(e.to_string().contains("[0.25, 8]"), "{e}");
+        }
+    }
+    p.lubrication = LubricationModel::Squeeze;
+    p.lubrication_cutoff_h = 2.0;
+    let e = build_particle(0, &p, &g, 0.0).err().unwrap();
+    assert_eq!(e.key, "fluid.viscosity_pa_s");
 }
 
 /// The co-moving frame: its speed is the mean undisturbed speed over the

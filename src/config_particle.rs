@@ -1,0 +1,119 @@
+//! `[[particle]]`: a rigid particle's configuration, its defaults and the
+//! allowed ranges of its keys (split from `config.rs` for length).
+
+use super::{KernelKind, Motion, ParticleCoupling, ShapeKind};
+use serde::{Deserialize, Serialize};
+
+/// One `[[particle]]`: a rigid, neutrally buoyant particle (fictitious domain).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleConfig {
+    /// "disk", "ellipse" or "cell-rest" (a cell's resting shape taken rigid).
+    pub shape: ShapeKind,
+    /// Disk radius (um).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radius_um: Option<f64>,
+    /// Ellipse semi-axes [a, b] (um), a along the body's long axis.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub semi_axes_um: Option<[f64; 2]>,
+    /// For "cell-rest": swelling ratio of the resting shape (0.481 biconcave, 0.9 elliptic).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub swelling_ratio: Option<f64>,
+    /// Initial mass centre (um).
+    pub center_um: [f64; 2],
+    /// Initial inclination (degrees).
+    #[serde(default)]
+    pub angle_deg: f64,
+    /// "free" or "horizontal" (x-translation and rotation only).
+    #[serde(default)]
+    pub motion: Motion,
+    /// "constraint" (default): the rigid constraint solved with the step
+    /// mobility; "projection": the rigid projection after each fluid step.
+    #[serde(default)]
+    pub coupling: ParticleCoupling,
+    /// The delta kernel of the constraint's markers (`particle.N.kernel`;
+    /// the projection has no markers and ignores it). Default `standard4`:
+    /// its marker shell depends 10x less on where it sits on the grid than
+    /// the cosine kernel's (angle of `particle-center-elliptic` at 1 ms over
+    /// four sub-cell start positions: 0.075 deg spread against 0.885).
+    #[serde(default = "default_particle_kernel")]
+    pub kernel: KernelKind,
+    /// Range of the wall repulsion in grid spacings h
+    /// (`particle.N.wall_repulsion_range_h`, default 2, allowed [0.25, 8]):
+    /// the outline is pushed off a wall it comes nearer than this.
+    #[serde(default = "default_wall_range_h")]
+    pub wall_repulsion_range_h: f64,
+    /// Force of the wall repulsion at contact, `F(0)` (N/m per unit depth;
+    /// `particle.N.wall_repulsion_stiffness_n_m`, default 5e-3, allowed
+    /// [1e-6, 10]); it falls as `((range - d)/range)^2` to 0 at the range.
+    #[serde(default = "default_wall_stiffness")]
+    pub wall_repulsion_stiffness_n_m: f64,
+    /// The squeeze-film correction in a sub-grid wall gap
+    /// (`particle.N.lubrication`: "off" (default) or "squeeze"; the
+    /// constraint coupling's, the projection has none): below the cutoff
+    /// gap the contact point's wall-normal velocity meets the unresolved
+    /// part of the 2D squeeze-film resistance (`rigid::lubrication`).
+    /// Not written when off, so older configs keep their checkpoints' hash.
+    #[serde(default, skip_serializing_if = "LubricationModel::is_off")]
+    pub lubrication: LubricationModel,
+    /// Its cutoff gap in grid spacings (`particle.N.lubrication_cutoff_h`,
+    /// default 2, allowed [0.25, 8]).
+    #[serde(
+        default = "default_lubrication_cutoff_h",
+        skip_serializing_if = "is_default_cutoff"
+    )]
+    pub lubrication_cutoff_h: f64,
+}
+
+/// The wall-gap lubrication model of a particle (`particle.N.lubrication`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LubricationModel {
+    /// None: the gap's flow is what the grid resolves, the repulsion the contact.
+    #[default]
+    Off,
+    /// The unresolved squeeze-film resistance below the cutoff gap.
+    Squeeze,
+}
+
+impl LubricationModel {
+    /// Whether it is [`LubricationModel::Off`].
+    pub fn is_off(&self) -> bool {
+        *self == LubricationModel::Off
+    }
+}
+
+fn default_lubrication_cutoff_h() -> f64 {
+    LUBRICATION_CUTOFF_H_DEFAULT
+}
+
+fn is_default_cutoff(v: &f64) -> bool {
+    *v == LUBRICATION_CUTOFF_H_DEFAULT
+}
+
+/// Default cutoff gap of the lubrication correction, in grid spacings.
+pub const LUBRICATION_CUTOFF_H_DEFAULT: f64 = 2.0;
+/// Allowed range of `particle.N.lubrication_cutoff_h`.
+pub const LUBRICATION_CUTOFF_H_LIMITS: [f64; 2] = [0.25, 8.0];
+
+fn default_particle_kernel() -> KernelKind {
+    KernelKind::Standard4
+}
+
+fn default_wall_range_h() -> f64 {
+    WALL_RANGE_H_DEFAULT
+}
+
+fn default_wall_stiffness() -> f64 {
+    WALL_STIFFNESS_DEFAULT
+}
+
+/// Default force of a particle's wall repulsion at contact (N/m).
+pub const WALL_STIFFNESS_DEFAULT: f64 = 5e-3;
+/// Allowed range of `particle.N.wall_repulsion_stiffness_n_m` (N/m).
+pub const WALL_STIFFNESS_LIMITS: [f64; 2] = [1e-6, 10.0];
+
+/// Default range of a particle's wall repulsion, in grid spacings.
+pub const WALL_RANGE_H_DEFAULT: f64 = 2.0;
+/// Allowed range of `particle.N.wall_repulsion_range_h`.
+pub const WALL_RANGE_H_LIMITS: [f64; 2] = [0.25, 8.0];
