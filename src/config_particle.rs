@@ -49,19 +49,15 @@ pub struct ParticleConfig {
     #[serde(default = "default_wall_stiffness")]
     pub wall_repulsion_stiffness_n_m: f64,
     /// The squeeze-film correction in a sub-grid wall gap
-    /// (`particle.N.lubrication`: "off" (default) or "squeeze"; the
+    /// (`particle.N.lubrication`: "squeeze" (default) or "off"; the
     /// constraint coupling's, the projection has none): below the cutoff
     /// gap the contact point's wall-normal velocity meets the unresolved
     /// part of the 2D squeeze-film resistance (`rigid::lubrication`).
-    /// Not written when off, so older configs keep their checkpoints' hash.
-    #[serde(default, skip_serializing_if = "LubricationModel::is_off")]
+    #[serde(default)]
     pub lubrication: LubricationModel,
     /// Its cutoff gap in grid spacings (`particle.N.lubrication_cutoff_h`,
     /// default 2, allowed [0.25, 8]).
-    #[serde(
-        default = "default_lubrication_cutoff_h",
-        skip_serializing_if = "is_default_cutoff"
-    )]
+    #[serde(default = "default_lubrication_cutoff_h")]
     pub lubrication_cutoff_h: f64,
 }
 
@@ -70,25 +66,14 @@ pub struct ParticleConfig {
 #[serde(rename_all = "lowercase")]
 pub enum LubricationModel {
     /// None: the gap's flow is what the grid resolves, the repulsion the contact.
-    #[default]
     Off,
-    /// The unresolved squeeze-film resistance below the cutoff gap.
+    /// The unresolved squeeze-film resistance below the cutoff gap (the default).
+    #[default]
     Squeeze,
-}
-
-impl LubricationModel {
-    /// Whether it is [`LubricationModel::Off`].
-    pub fn is_off(&self) -> bool {
-        *self == LubricationModel::Off
-    }
 }
 
 fn default_lubrication_cutoff_h() -> f64 {
     LUBRICATION_CUTOFF_H_DEFAULT
-}
-
-fn is_default_cutoff(v: &f64) -> bool {
-    *v == LUBRICATION_CUTOFF_H_DEFAULT
 }
 
 /// Default cutoff gap of the lubrication correction, in grid spacings.

@@ -6,11 +6,6 @@ use crate::config::{
     ShapeKind, Time, paper,
 };
 
-/// The step of the off-centre particle presets (ms): 0.2 h/u_max on the
-/// paper's grid (h = 0.15625 um, u_max = 0.075 m/s), half the constraint's
-/// automatic step (see the presets' comment).
-pub const OFFCENTRE_PARTICLE_DT_MS: f64 = 0.2 * 0.15625e-6 / 0.075 * 1e3;
-
 /// The paper's channel: 100 x `height_um` um, 64 points per 10 um, plasma.
 fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) -> Config {
     Config {
@@ -82,7 +77,7 @@ pub fn paper_particle(
         kernel: KernelKind::Standard4,
         wall_repulsion_range_h: crate::config::WALL_RANGE_H_DEFAULT,
         wall_repulsion_stiffness_n_m: crate::config::WALL_STIFFNESS_DEFAULT,
-        lubrication: LubricationModel::Off,
+        lubrication: LubricationModel::Squeeze,
         lubrication_cutoff_h: crate::config::LUBRICATION_CUTOFF_H_DEFAULT,
     }
 }
@@ -192,21 +187,10 @@ pub fn all() -> Vec<(String, String, Config)> {
         for (kind, height, center, motion, what) in cases {
             let name = format!("particle-{kind}-{shape}");
             let mut c = paper_channel(&name, height, 1500.0, 0.5);
-            let mut p = paper_particle(center, 45.0, s, motion);
+            let p = paper_particle(center, 45.0, s, motion);
             // The constraint's time error is 4x smaller with the body held
             // on the grid (docs/issue10.md, session 7).
             c.fluid.frame = Frame::Particle;
-            if kind == "offcenter" {
-                // Off the centreline the tumbling body's tip passes within
-                // 2 h of the wall every turn (half length 3.41 / 3.83 um):
-                // the squeeze-film correction resists the sub-grid gap, and
-                // the step is 0.2 h/u_max, half the constraint's default,
-                // at which the biconcave body's flips near the wall are
-                // stable (at 0.4 h/u_max it goes unstable at 3.8 ms, at 0.3
-                // it runs; docs/issue10.md, session 9).
-                p.lubrication = LubricationModel::Squeeze;
-                c.time.dt_ms = Some(OFFCENTRE_PARTICLE_DT_MS);
-            }
             c.particles.push(p);
             v.push((
                 name,

@@ -241,7 +241,7 @@ fn bench_json_has_the_fields() {
 
 /// `bench --particle-ms`: both particle couplings of
 /// `particle-center-elliptic` timed in one process, each at its own step
-/// (the constraint's default 8.33e-7 s, the projection's K = 16 3.26e-7 s),
+/// (the constraint's default 4.17e-7 s, the projection's K = 16 3.26e-7 s),
 /// with the ratios; a list of thread counts is refused.
 #[test]
 fn bench_particle_times_both_couplings() {
@@ -253,7 +253,7 @@ fn bench_particle_times_both_couplings() {
     let dt: Vec<f64> = rows.iter().map(|r| r["dt_s"].as_f64().unwrap()).collect();
     // The steps the couplings use (exact to the printed digits).
     assert!(
-        (dt[0] - 8.3333e-7).abs() < 1e-11 && (dt[1] - 3.2552e-7).abs() < 1e-11,
+        (dt[0] - 4.1667e-7).abs() < 1e-11 && (dt[1] - 3.2552e-7).abs() < 1e-11,
         "{dt:?}"
     );
     for r in rows {

@@ -15,14 +15,17 @@ use serde::Serialize;
 pub const PARTICLE_MAX_K: f64 = 20.0;
 
 /// The rigid constraint's step as a fraction of the advective `h / u_max`
-/// (an accuracy limit; with `time.safety` 0.8 the step is 0.4 h/u_max).
-/// Measured on `particle-offcenter-elliptic` and `-biconcave` (tumbling at
-/// up to 9000 rad/s 0.5 um from a wall): at 0.8 h/u_max the motion goes
-/// unstable within 1.8 ms (the constraint's linear solve then fails), at
-/// 0.7 and 0.6 h/u_max it runs; with advection off it runs at 0.8. Half the
-/// advective step also halves the constraint's first-order time error
-/// (`docs/issue10.md`).
-pub const CONSTRAINT_ADVECTIVE_FRACTION: f64 = 0.5;
+/// (a stability and accuracy limit; with `time.safety` 0.8 the step is
+/// 0.2 h/u_max). Measured on the paper's particles tumbling near a wall
+/// (`docs/issue10-contact.md`): at 0.8 h/u_max `particle-offcenter-elliptic`
+/// goes unstable within 1.8 ms; at 0.4 h/u_max `particle-offcenter-biconcave`
+/// goes unstable at 3.8 ms (a growing oscillation of `V_y` from 0.5 um off
+/// the wall, with or without lubrication, in Stokes flow too, whatever the
+/// marker pose's time level) and `particle-center-elliptic` at 709 ms,
+/// tumbling 3.4-3.9 um high after its breakaway; at 0.3 and 0.2 h/u_max
+/// both off-centre bodies run (40 ms). The smaller step also halves the
+/// constraint's first-order time error.
+pub const CONSTRAINT_ADVECTIVE_FRACTION: f64 = 0.25;
 
 /// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
 /// step may take (an accuracy limit).

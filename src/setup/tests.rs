@@ -154,24 +154,24 @@ fn wall_repulsion_range_is_a_checked_key() {
     assert_eq!(e.key, "particle.0.center_um");
 }
 
-/// `particle.N.lubrication` / `lubrication_cutoff_h`: off by default (no
-/// correction); "squeeze" gives the correction with the fluid's viscosity
-/// and the cutoff in grid spacings; a cutoff outside [0.25, 8] is refused
-/// naming the key and the range (even with the correction off); a
-/// non-positive viscosity names `fluid.viscosity_pa_s`.
+/// `particle.N.lubrication` / `lubrication_cutoff_h`: "squeeze" by default,
+/// with the fluid's viscosity and the cutoff in grid spacings (2 by
+/// default); "off": none; a cutoff outside [0.25, 8] is refused naming the
+/// key and the range (even with the correction off); a non-positive
+/// viscosity names `fluid.viscosity_pa_s`.
 #[test]
 fn lubrication_keys_are_checked() {
-    use crate::config::LubricationModel;
+    use crate::config::{LubricationModel, ParticleConfig};
     let g = Grid::new(32, 16, 6.25e-7, false);
-    let mut p = crate::presets::paper_particle([5.0, 5.0], 0.0, 0.9, crate::config::Motion::Free);
-    assert_eq!(build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication, None);
-    p.lubrication = LubricationModel::Squeeze;
+    let toml = "shape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [5.0, 5.0]\n";
+    let mut p: ParticleConfig = toml::from_str(toml).unwrap();
+    let l = build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication.unwrap();
+    assert_eq!((l.viscosity, l.cutoff), (1.2e-3, 2.0 * g.h));
     p.lubrication_cutoff_h = 1.5;
-    let l = build_particle(0, &p, &g, 1.2e-3)
-        .unwrap()
-        .lubrication
-        .unwrap();
+    let l = build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication.unwrap();
     assert_eq!((l.viscosity, l.cutoff), (1.2e-3, 1.5 * g.h));
+    p.lubrication = LubricationModel::Off;
+    assert_eq!(build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication, None);
     for bad in [0.0, 0.2, 8.5, f64::NAN, f64::INFINITY] {
         for model in [LubricationModel::Squeeze, LubricationModel::Off] {
             p.lubrication = model;
