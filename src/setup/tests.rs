@@ -165,10 +165,16 @@ fn lubrication_keys_are_checked() {
     let g = Grid::new(32, 16, 6.25e-7, false);
     let toml = "shape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [5.0, 5.0]\n";
     let mut p: ParticleConfig = toml::from_str(toml).unwrap();
-    let l = build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication.unwrap();
+    let l = build_particle(0, &p, &g, 1.2e-3)
+        .unwrap()
+        .lubrication
+        .unwrap();
     assert_eq!((l.viscosity, l.cutoff), (1.2e-3, 2.0 * g.h));
     p.lubrication_cutoff_h = 1.5;
-    let l = build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication.unwrap();
+    let l = build_particle(0, &p, &g, 1.2e-3)
+        .unwrap()
+        .lubrication
+        .unwrap();
     assert_eq!((l.viscosity, l.cutoff), (1.2e-3, 1.5 * g.h));
     p.lubrication = LubricationModel::Off;
     assert_eq!(build_particle(0, &p, &g, 1.2e-3).unwrap().lubrication, None);
