@@ -427,9 +427,10 @@ impl Particle {
         // Body-frame directions of world -e_y (bottom) and +e_y (top).
         for (rx, d, sign, dir) in [(pb[0], db, 1.0, [-s, -c]), (pt[0], dtop, -1.0, [s, c])] {
             let (f, k) = (r.force(d), r.slope(d));
-            let zeta = self
-                .lubrication
-                .map_or(0.0, |l| l.resistance(d, self.shape.curvature_radius(dir)));
+            let zeta = match self.lubrication {
+                Some(l) if d < l.cutoff => l.resistance(d, self.shape.curvature_radius(dir)),
+                _ => 0.0,
+            };
             let a = [0.0, 1.0, rx];
             for i in 0..3 {
                 load.l0[i] += sign * f * a[i];

@@ -252,7 +252,9 @@ impl Shape {
                     [q[0] - p[0], q[1] - p[1]]
                 };
                 let mut eps = Self::CURVATURE_WINDOW;
-                for _ in 0..8 {
+                // At most 0.02 x 2^6 = 1.28 rad each side, so the path turns
+                // by less than pi and its angle is unambiguous.
+                for _ in 0..7 {
                     // Counter-clockwise: the support index grows with the angle.
                     let (lo, hi) = (support(phi - eps), support(phi + eps));
                     let span = (hi + count - lo) % count;

@@ -22,7 +22,8 @@ pub const PARTICLE_MAX_K: f64 = 20.0;
 /// goes unstable at 3.8 ms (a growing oscillation of `V_y` from 0.5 um off
 /// the wall, with or without lubrication, in Stokes flow too, whatever the
 /// marker pose's time level) and `particle-center-elliptic` at 709 ms,
-/// tumbling 3.4-3.9 um high after its breakaway; at 0.3 and 0.2 h/u_max
+/// tumbling 3.4-3.9 um high after its breakaway (in the co-moving frame
+/// too, at 7.5 / 3.8 ms off the centreline); at 0.3 and 0.2 h/u_max
 /// both off-centre bodies run (40 ms). The smaller step also halves the
 /// constraint's first-order time error.
 pub const CONSTRAINT_ADVECTIVE_FRACTION: f64 = 0.25;
