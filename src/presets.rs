@@ -77,7 +77,7 @@ pub fn paper_particle(
         kernel: KernelKind::Standard4,
         wall_repulsion_range_h: crate::config::WALL_RANGE_H_DEFAULT,
         wall_repulsion_stiffness_n_m: crate::config::WALL_STIFFNESS_DEFAULT,
-        lubrication: LubricationModel::Squeeze,
+        lubrication: LubricationModel::default(),
         lubrication_cutoff_h: crate::config::LUBRICATION_CUTOFF_H_DEFAULT,
     }
 }

@@ -43,19 +43,19 @@
 //! also carries the unresolved squeeze-film resistance of the sub-grid gap
 //! at each contact point ([`crate::rigid::Lubrication`], in `C`, implicit
 //! in W). A tumbling body whose tip sweeps that gap (`particle-offcenter-*`):
-//! without it the elliptic one crosses the wall at 17 ms at the default
-//! step (session 8), with it it runs; the biconcave one's flips near the
-//! wall go unstable at 0.4 h/u_max with or without it (an oscillation of
-//! `V_y` with a period of about 8 steps that grows from 0.5 um off the wall,
-//! also with advection off), run at 0.3 and 0.2 h/u_max, so its presets take
-//! 0.2 h/u_max (`docs/issue10.md`, session 9).
+//! without it the elliptic one crosses the wall at 17 ms at 0.4 h/u_max
+//! (session 8), with it it runs; the biconcave one's flips near the wall
+//! go unstable at 0.4 h/u_max with or without it (an oscillation of `V_y`
+//! with a period of about 8 steps that grows from 0.5 um off the wall, also
+//! with advection off) and run at 0.3 and 0.2 h/u_max, hence the automatic
+//! step of 0.2 h/u_max (`setup::limits`, `docs/issue10-contact.md`).
 //!
 //! Accuracy (measured, `docs/issue10.md`): Jeffery's period and a disk's
 //! `-G/2` within 2 % at the advective step; the growth of the centreline
 //! oscillation of `particle-center-elliptic` converges at first order in dt
-//! (at the default 0.4 h/u_max, in the particle-following frame, 70-80 %
-//! above its dt -> 0 limit): the body's boundary moving over the grid
-//! within a step, not the marker time level or the kernel.
+//! (in the particle-following frame, 27-30 % above its dt -> 0 limit at the
+//! default 0.2 h/u_max, 70-80 % at 0.4): the body's boundary moving over
+//! the grid within a step, not the marker time level or the kernel.
 
 use super::green::AssemblyScratch;
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};

@@ -24,6 +24,22 @@ fn centred_disk(g: &Grid) -> Particle {
     .unwrap()
 }
 
+/// A free particle of shape `s` at height `y` (m) and angle `angle` (rad)
+/// in the middle of `g`, with a repulsion of range 0.25 h (out of range
+/// 0.5 h from a wall).
+fn with_short_repulsion(g: &Grid, s: &Shape, y: f64, angle: f64) -> Particle {
+    let short = WallRepulsion::new(0.25 * H, 5e-3).unwrap();
+    Particle::with_wall_repulsion(s.clone(), [0.5 * g.lx(), y], angle, Motion::Free, g, short)
+        .unwrap()
+}
+
+/// The lowest of 20000 outline points of `p` (brute force).
+fn lowest_outline_point(p: &Particle) -> [f64; 2] {
+    let pts = p.outline_world(20000);
+    pts.iter()
+        .fold(pts[0], |m, q| if q[1] < m[1] { *q } else { m })
+}
+
 /// The wall load acts at the boundary point nearest each wall: a tilted
 /// ellipse 0.5 h above the bottom wall gets `F_y = F(d)` and the torque
 /// `r_x F(d)` of its lowest outline point (found here by brute force over
@@ -37,21 +53,14 @@ fn wall_load_acts_at_the_contact_point() {
     let s = Shape::ellipse(3.4e-6, 2.0e-6).unwrap();
     let tilt: f64 = -1.0;
     let lo = s.support([-tilt.sin(), -tilt.cos()]);
-    let short = WallRepulsion::new(0.25 * H, 5e-3).unwrap();
     let long = WallRepulsion::new(2.0 * H, 5e-3).unwrap();
-    let at = |y: f64, angle: f64| {
-        Particle::with_wall_repulsion(s.clone(), [0.5 * g.lx(), y], angle, Motion::Free, &g, short)
-            .unwrap()
-    };
+    let at = |y: f64, angle: f64| with_short_repulsion(&g, &s, y, angle);
     let p = at(lo + 0.5 * H, tilt);
     // Not in range of a 0.25 h repulsion at 0.5 h: nothing.
     assert_eq!(p.wall_load(&g, DT), WallLoad::default());
     let p = p.with_repulsion(long);
     let l = p.wall_load(&g, DT);
-    let pts = p.outline_world(20000);
-    let low = pts
-        .iter()
-        .fold(pts[0], |m, q| if q[1] < m[1] { *q } else { m });
+    let low = lowest_outline_point(&p);
     let (d, rx) = (low[1], low[0] - p.center[0]);
     let fd = p.repulsion.force(d);
     eprintln!(
@@ -115,17 +124,8 @@ fn lubrication_resists_the_contact_points_normal_velocity() {
     let s = Shape::ellipse(3.4e-6, 2.0e-6).unwrap();
     let tilt: f64 = -1.0;
     let lo = s.support([-tilt.sin(), -tilt.cos()]);
-    let short = WallRepulsion::new(0.25 * H, 5e-3).unwrap();
     let lub = Lubrication::new(1.2e-3, 2.0 * H).unwrap();
-    let p = Particle::with_wall_repulsion(
-        s.clone(),
-        [0.5 * g.lx(), lo + 0.5 * H],
-        tilt,
-        Motion::Free,
-        &g,
-        short,
-    )
-    .unwrap();
+    let p = with_short_repulsion(&g, &s, lo + 0.5 * H, tilt);
     assert_eq!(p.wall_load(&g, DT), WallLoad::default());
     let p = p.with_lubrication(Some(lub));
     let l = p.wall_load(&g, DT);
@@ -133,11 +133,7 @@ fn lubrication_resists_the_contact_points_normal_velocity() {
     assert!((d - 0.5 * H).abs() < 1e-9 * H, "{d}");
     let radius = s.curvature_radius([-tilt.sin(), -tilt.cos()]);
     let zeta = lub.resistance(d, radius);
-    let pts = p.outline_world(20000);
-    let low = pts
-        .iter()
-        .fold(pts[0], |m, q| if q[1] < m[1] { *q } else { m });
-    let rx = low[0] - p.center[0];
+    let rx = lowest_outline_point(&p)[0] - p.center[0];
     eprintln!(
         "zeta {zeta:e} N s/m^2 at d = {d:e} m, R = {radius:e} m; C {:?}",
         l.c

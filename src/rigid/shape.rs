@@ -197,18 +197,7 @@ impl Shape {
                     [*a, 0.0]
                 }
             }
-            Shape::Polygon { points } => {
-                let mut best = points[0];
-                let mut bv = f64::NEG_INFINITY;
-                for p in points {
-                    let v = p[0] * dir[0] + p[1] * dir[1];
-                    if v > bv {
-                        bv = v;
-                        best = *p;
-                    }
-                }
-                best
-            }
+            Shape::Polygon { points } => points[polygon_support_index(points, dir)],
         }
     }
 
@@ -236,16 +225,7 @@ impl Shape {
             }
             Shape::Polygon { points } => {
                 let phi = n[1].atan2(n[0]);
-                let support = |t: f64| {
-                    let (c, s) = (t.cos(), t.sin());
-                    (0..points.len())
-                        .max_by(|&i, &j| {
-                            let vi = points[i][0] * c + points[i][1] * s;
-                            let vj = points[j][0] * c + points[j][1] * s;
-                            vi.total_cmp(&vj)
-                        })
-                        .unwrap_or(0)
-                };
+                let support = |t: f64| polygon_support_index(points, [t.cos(), t.sin()]);
                 let count = points.len();
                 let edge = |i: usize| {
                     let (p, q) = (points[i % count], points[(i + 1) % count]);
@@ -417,6 +397,21 @@ impl DistanceBounds {
         let w = (dx * dx + dy * dy).sqrt() * (1.0 + 1e-9) + 1e-9 * (self.g + dq.abs());
         Some((dq - w, dq + w))
     }
+}
+
+/// Index of the vertex of `points` with the largest `p . dir` (the first
+/// of equals): the polygon's support vertex in direction `dir`.
+fn polygon_support_index(points: &[[f64; 2]], dir: [f64; 2]) -> usize {
+    let mut best = 0;
+    let mut bv = f64::NEG_INFINITY;
+    for (k, p) in points.iter().enumerate() {
+        let v = p[0] * dir[0] + p[1] * dir[1];
+        if v > bv {
+            bv = v;
+            best = k;
+        }
+    }
+    best
 }
 
 fn param_outline(a: f64, b: f64, n: usize) -> Vec<[f64; 2]> {
