@@ -500,48 +500,56 @@ mod conditioning {
         }
     }
 
-    /// Cost of one assembly and one LU for the elliptic cell's markers at
-    /// 6.4 cells/um (spacing 1.5 h), run by hand. Ignored: an exploration
-    /// tool, not a check: it prints a table and asserts nothing.
+    /// Cost of one assembly (scalar and vectorised) and one LU for the
+    /// elliptic particle's markers at 6.4 cells/um (the default spacing),
+    /// with the table half width a particle run uses. Run by hand
+    /// (`cargo test --release explore_cost -- --ignored --nocapture`).
+    /// Ignored: an exploration tool, not a check: it prints a table and
+    /// asserts nothing (the vectorised assembly's equality with the scalar
+    /// one is `fast_assembly_equals_the_scalar_one` in `tests/cell.rs`).
     #[test]
     #[ignore]
     fn explore_cost() {
         use std::time::Instant;
         let h = 1e-6 / 6.4;
         let grid = Grid::new(640, 64, h, false);
-        let mut mob = StepMobility::new(&grid, 1000.0, 1.2e-3, 1.6667e-6);
-        let green = GreenMobility::new(&grid, &mut mob, 50);
+        let mut mob = StepMobility::new(&grid, 1000.0, 1.2e-3, 4.1667e-7);
         let shape = Shape::ellipse(3.41e-6, 1.2e-6).unwrap();
-        for sp in [1.5, 2.0] {
-            let lay = MarkerLayout {
-                spacing_h: sp,
-                offset_h: 0.0,
-            };
-            let body = body_markers(&shape, h, lay);
-            let nodes: Vec<[f64; 2]> = body
-                .iter()
-                .map(|p| [p[0] + 20.03e-6, p[1] + 5.01e-6])
-                .collect();
-            let n2 = 2 * nodes.len();
-            let mut m = vec![0.0; n2 * n2];
-            let mut sc = AssemblyScratch::default();
-            let t = Instant::now();
-            for _ in 0..20 {
-                green.assemble(&nodes, KernelKind::Cosine4, &mut sc, &mut m);
+        let green = GreenMobility::new(
+            &grid,
+            &mut mob,
+            ConstraintCoupling::table_half_width(&grid, &shape),
+        );
+        let body = body_markers(&shape, h, MarkerLayout::DEFAULT);
+        let nodes: Vec<[f64; 2]> = body
+            .iter()
+            .map(|p| [p[0] + 20.03e-6, p[1] + 5.01e-6])
+            .collect();
+        let n2 = 2 * nodes.len();
+        let mut m = vec![0.0; n2 * n2];
+        let mut sc = AssemblyScratch::default();
+        let reps = 40;
+        let time = |f: &mut dyn FnMut()| {
+            let mut t = vec![];
+            for _ in 0..5 {
+                let s = Instant::now();
+                for _ in 0..reps {
+                    f();
+                }
+                t.push(s.elapsed().as_secs_f64() / reps as f64 * 1e3);
             }
-            let ta = t.elapsed().as_secs_f64() / 20.0;
-            let t = Instant::now();
-            for _ in 0..20 {
-                let mm = DMatrix::from_row_slice(n2, n2, &m);
-                std::hint::black_box(mm.lu());
-            }
-            let tl = t.elapsed().as_secs_f64() / 20.0;
-            eprintln!(
-                "spacing {sp} h, {} markers: assembly {:.3} ms, LU {:.3} ms",
-                nodes.len(),
-                ta * 1e3,
-                tl * 1e3
-            );
-        }
+            t.sort_by(f64::total_cmp);
+            t[2]
+        };
+        let ts = time(&mut || green.assemble(&nodes, KernelKind::Standard4, &mut sc, &mut m));
+        let tf = time(&mut || green.assemble_fast(&nodes, KernelKind::Standard4, &mut sc, &mut m));
+        let tl = time(&mut || {
+            let mm = DMatrix::from_row_slice(n2, n2, &m);
+            std::hint::black_box(mm.lu());
+        });
+        eprintln!(
+            "{} markers: assembly scalar {ts:.3} ms, vectorised {tf:.3} ms, LU {tl:.3} ms (medians of 5 x {reps})",
+            nodes.len()
+        );
     }
 }

@@ -131,6 +131,27 @@ impl RhsInputs<'_> {
     }
 }
 
+/// The change of one periodic row of the advection history under a frame
+/// boost by `c` (m/s): `o_i -= c (r_{i+1} - r_{i-1}) inv2h`, `inv2h = 1/(2h)`
+/// (1/m). The two end cells wrap; the interior loop has no index
+/// arithmetic (the `% nx` of the plain loop made `boost` about 7 % of a
+/// particle step, perf on `particle-center-elliptic`). Same operations in
+/// the same order as that loop, so the same bits.
+fn shift_advection_row(r: &[f64], o: &mut [f64], c: f64, inv2h: f64) {
+    let nx = r.len();
+    if nx < 3 {
+        for i in 0..nx {
+            o[i] -= c * (r[(i + 1) % nx] - r[(i + nx - 1) % nx]) * inv2h;
+        }
+        return;
+    }
+    o[0] -= c * (r[1] - r[nx - 1]) * inv2h;
+    for i in 1..nx - 1 {
+        o[i] -= c * (r[i + 1] - r[i - 1]) * inv2h;
+    }
+    o[nx - 1] -= c * (r[0] - r[nx - 2]) * inv2h;
+}
+
 impl FluidSolver {
     /// Plans and factors everything for `grid` and `params`.
     pub fn new(grid: &Grid, params: FluidParams) -> Self {
@@ -222,10 +243,7 @@ impl FluidSolver {
                 let nx = f.nx;
                 for j in 0..f.rows {
                     let (r, o) = (f.row(j), n.row_mut(j));
-                    for i in 0..nx {
-                        let d = r[(i + 1) % nx] - r[(i + nx - 1) % nx];
-                        o[i] -= c * d * inv2h;
-                    }
+                    shift_advection_row(&r[..nx], &mut o[..nx], c, inv2h);
                 }
             }
         }
