@@ -528,27 +528,38 @@ mod conditioning {
         let n2 = 2 * nodes.len();
         let mut m = vec![0.0; n2 * n2];
         let mut sc = AssemblyScratch::default();
-        let reps = 40;
-        let time = |f: &mut dyn FnMut()| {
-            let mut t = vec![];
-            for _ in 0..5 {
+        // Alternating rounds, the fastest of each: robust to other load.
+        // Before each timed call a 32 MB sweep evicts the caches, as the
+        // fluid step does between two assemblies in a run (a warm table
+        // times 2-4x faster than it runs).
+        let reps = 10;
+        let (mut ts, mut tf, mut tl) = (f64::MAX, f64::MAX, f64::MAX);
+        let mut evict = vec![0.0f64; 4 << 20];
+        let mut time = |f: &mut dyn FnMut()| {
+            let mut t = 0.0;
+            for _ in 0..reps {
+                evict.iter_mut().for_each(|x| *x += 1.0);
+                std::hint::black_box(&evict);
                 let s = Instant::now();
-                for _ in 0..reps {
-                    f();
-                }
-                t.push(s.elapsed().as_secs_f64() / reps as f64 * 1e3);
+                f();
+                t += s.elapsed().as_secs_f64();
             }
-            t.sort_by(f64::total_cmp);
-            t[2]
+            t / reps as f64 * 1e3
         };
-        let ts = time(&mut || green.assemble(&nodes, KernelKind::Standard4, &mut sc, &mut m));
-        let tf = time(&mut || green.assemble_fast(&nodes, KernelKind::Standard4, &mut sc, &mut m));
-        let tl = time(&mut || {
-            let mm = DMatrix::from_row_slice(n2, n2, &m);
-            std::hint::black_box(mm.lu());
-        });
+        for _ in 0..15 {
+            ts = ts.min(time(&mut || {
+                green.assemble(&nodes, KernelKind::Standard4, &mut sc, &mut m)
+            }));
+            tf = tf.min(time(&mut || {
+                green.assemble_fast(&nodes, KernelKind::Standard4, &mut sc, &mut m)
+            }));
+            tl = tl.min(time(&mut || {
+                let mm = DMatrix::from_row_slice(n2, n2, &m);
+                std::hint::black_box(mm.lu());
+            }));
+        }
         eprintln!(
-            "{} markers: assembly scalar {ts:.3} ms, vectorised {tf:.3} ms, LU {tl:.3} ms (medians of 5 x {reps})",
+            "{} markers: assembly scalar {ts:.3} ms, vectorised {tf:.3} ms, LU {tl:.3} ms (fastest of 15 alternating rounds of {reps})",
             nodes.len()
         );
     }
