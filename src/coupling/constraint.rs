@@ -459,6 +459,15 @@ mod conditioning {
     use super::*;
     use crate::coupling::StepMobility;
 
+    /// The markers of `shape` (layout `lay`, grid spacing `h`, m) with the
+    /// body's centre at `at` (m), unrotated.
+    fn placed_markers(shape: &Shape, h: f64, lay: MarkerLayout, at: [f64; 2]) -> Vec<[f64; 2]> {
+        body_markers(shape, h, lay)
+            .iter()
+            .map(|p| [p[0] + at[0], p[1] + at[1]])
+            .collect()
+    }
+
     /// Condition number of M for a disk of radius 5h (5 cells/um) at marker
     /// spacings 1 - 2 h, at the default dt of the disk test (run by hand).
     /// Ignored: an exploration tool, not a check: it prints a table and
@@ -476,11 +485,7 @@ mod conditioning {
                 spacing_h: sp,
                 offset_h: 0.0,
             };
-            let body = body_markers(&shape, h, lay);
-            let nodes: Vec<[f64; 2]> = body
-                .iter()
-                .map(|p| [p[0] + 8.03e-6, p[1] + 7.91e-6])
-                .collect();
+            let nodes = placed_markers(&shape, h, lay, [8.03e-6, 7.91e-6]);
             let n2 = 2 * nodes.len();
             let mut m = vec![0.0; n2 * n2];
             green.assemble(
@@ -520,11 +525,7 @@ mod conditioning {
             &mut mob,
             ConstraintCoupling::table_half_width(&grid, &shape),
         );
-        let body = body_markers(&shape, h, MarkerLayout::DEFAULT);
-        let nodes: Vec<[f64; 2]> = body
-            .iter()
-            .map(|p| [p[0] + 20.03e-6, p[1] + 5.01e-6])
-            .collect();
+        let nodes = placed_markers(&shape, h, MarkerLayout::DEFAULT, [20.03e-6, 5.01e-6]);
         let n2 = 2 * nodes.len();
         let mut m = vec![0.0; n2 * n2];
         let mut sc = AssemblyScratch::default();

@@ -136,15 +136,11 @@ impl RhsInputs<'_> {
 /// (1/m). The two end cells wrap; the interior loop has no index
 /// arithmetic (the `% nx` of the plain loop made `boost` about 7 % of a
 /// particle step, perf on `particle-center-elliptic`). Same operations in
-/// the same order as that loop, so the same bits.
+/// the same order as that loop, so the same bits. Needs `nx >= 3` (a
+/// [`Grid`] has at least 4 cells along x).
 fn shift_advection_row(r: &[f64], o: &mut [f64], c: f64, inv2h: f64) {
     let nx = r.len();
-    if nx < 3 {
-        for i in 0..nx {
-            o[i] -= c * (r[(i + 1) % nx] - r[(i + nx - 1) % nx]) * inv2h;
-        }
-        return;
-    }
+    debug_assert!(nx >= 3, "a periodic row of {nx} cells");
     o[0] -= c * (r[1] - r[nx - 1]) * inv2h;
     for i in 1..nx - 1 {
         o[i] -= c * (r[i + 1] - r[i - 1]) * inv2h;
