@@ -59,6 +59,13 @@ pub struct ParticleConfig {
     /// default 2, allowed [0.25, 8]).
     #[serde(default = "default_lubrication_cutoff_h")]
     pub lubrication_cutoff_h: f64,
+    /// Arc-length spacing of the constraint's boundary markers in grid
+    /// spacings (`particle.N.marker_spacing_h`, default
+    /// [`MARKER_SPACING_H_DEFAULT`], allowed [0.5, 4]; the projection has
+    /// no markers and ignores it). Always written to the resolved config,
+    /// so that it enters a checkpoint's config hash.
+    #[serde(default = "default_marker_spacing_h")]
+    pub marker_spacing_h: f64,
 }
 
 /// The wall-gap lubrication model of a particle (`particle.N.lubrication`).
@@ -71,6 +78,21 @@ pub enum LubricationModel {
     #[default]
     Squeeze,
 }
+
+fn default_marker_spacing_h() -> f64 {
+    MARKER_SPACING_H_DEFAULT
+}
+
+/// Default spacing of a constrained particle's markers, in grid spacings.
+/// 1.5 h: a disk in shear rotates at 0.786 / 0.989 / 0.967 of -G/2 at
+/// 1.0 / 1.5 / 2.0 h (before the confinement correction), and at 1 - 1.25 h
+/// its rotation depends strongly on where it sits on the grid
+/// (`docs/issue10.md`); 1.75 h passes the same checks (`docs/issue10-contact.md`).
+pub const MARKER_SPACING_H_DEFAULT: f64 = 1.5;
+/// Allowed range of `particle.N.marker_spacing_h`: below 0.5 h the
+/// markers' step mobility is singular in practice (ill-conditioned already
+/// at 1 h), above 4 h the shell leaks (a disk wobbles by +-2.5 % at 2 h).
+pub const MARKER_SPACING_H_LIMITS: [f64; 2] = [0.5, 4.0];
 
 fn default_lubrication_cutoff_h() -> f64 {
     LUBRICATION_CUTOFF_H_DEFAULT

@@ -79,6 +79,7 @@ pub fn paper_particle(
         wall_repulsion_stiffness_n_m: crate::config::WALL_STIFFNESS_DEFAULT,
         lubrication: LubricationModel::default(),
         lubrication_cutoff_h: crate::config::LUBRICATION_CUTOFF_H_DEFAULT,
+        marker_spacing_h: crate::config::MARKER_SPACING_H_DEFAULT,
     }
 }
 

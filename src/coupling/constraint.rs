@@ -59,6 +59,7 @@
 
 use super::green::AssemblyScratch;
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};
+use crate::config::MARKER_SPACING_H_DEFAULT;
 use crate::fluid::FluidState;
 use crate::grid::Grid;
 use crate::ib::{KernelKind, interpolate, spread};
@@ -82,13 +83,13 @@ pub struct MarkerLayout {
 }
 
 impl MarkerLayout {
-    /// The default, spacing 1.5 h and no offset: at 1 - 1.25 h a disk's
-    /// rotation depends strongly on its position on the grid, at 2 h the
-    /// shell leaks and wobbles by +-2.5 %; with no offset the 2:1 ellipse's
-    /// Jeffery period matches the grid-converged one at 6.4 cells/um to
-    /// 0.1 h of offset (measured, `docs/issue10.md`).
+    /// The default, spacing [`MARKER_SPACING_H_DEFAULT`] (the config's
+    /// `particle.N.marker_spacing_h`, where the choice is measured) and no
+    /// offset: with no offset the 2:1 ellipse's Jeffery period matches the
+    /// grid-converged one at 6.4 cells/um to 0.1 h of offset (measured,
+    /// `docs/issue10.md`).
     pub const DEFAULT: MarkerLayout = MarkerLayout {
-        spacing_h: 1.5,
+        spacing_h: MARKER_SPACING_H_DEFAULT,
         offset_h: 0.0,
     };
 }

@@ -57,14 +57,38 @@ const MIN_LATE_EXTREMA: usize = 5;
 /// Tumbling rates are measured over this long at the start of the
 /// tumbling and at the end (ms; 0.2–0.5 turns per ms: 2–5 turns).
 const TUMBLE_RATE_WINDOW_MS: f64 = 10.0;
-/// A particle broke away from the centreline: |height - H/2| above this (um).
+/// A particle broke away from the centreline: |height - H/2| above this (um)
+/// after its last crossing of the centreline ...
 const BREAKAWAY_UM: f64 = 0.5;
+/// ... with at least this long (ms) of the run after it without crossing
+/// back: more than two periods of the slowest centreline oscillation seen
+/// (13 ms in the 20 um channel), so that a grown oscillation of amplitude
+/// above `BREAKAWAY_UM` (`particle-center-elliptic`: 0.5–0.59 um at
+/// 185–263 ms, crossing every 2.6–3.4 ms) is not taken for a breakaway.
+const BREAKAWAY_CONFIRM_MS: f64 = 30.0;
 /// A particle tumbles: it turns by more than this over the end window (deg).
 const TUMBLING_DEG: f64 = 180.0;
 
 #[cfg(test)]
 #[path = "rules_tests.rs"]
 mod tests;
+
+/// When a particle left the centreline `centre` (um) for good: the last
+/// sample before its last crossing of it (where its oscillation ends) and
+/// the first time after that at which `|y - centre|`
+/// exceeds [`BREAKAWAY_UM`], if the run goes on [`BREAKAWAY_CONFIRM_MS`]
+/// past it (times `t` in ms, heights `y` in um); `None` while it still
+/// crosses or the excursion is too recent to tell.
+pub fn breakaway_time(t: &[f64], y: &[f64], centre: f64) -> Option<(f64, f64)> {
+    let end = *t.last()?;
+    let side = |v: f64| (v - centre).signum();
+    let last_crossing = (1..y.len())
+        .rev()
+        .find(|&i| side(y[i]) != side(y[i - 1]))
+        .unwrap_or(0);
+    let i = (last_crossing..y.len()).find(|&i| (y[i] - centre).abs() > BREAKAWAY_UM)?;
+    (end - t[i] >= BREAKAWAY_CONFIRM_MS).then_some((t[last_crossing.saturating_sub(1)], t[i]))
+}
 
 /// Fold an axis angle into (-90, 90].
 pub fn fold_axis_deg(a: f64) -> f64 {
@@ -368,16 +392,13 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
     // Breakaway from the centreline (for a start within BREAKAWAY_UM of it).
     let started_central = (s.y_um[0] - centre).abs() < BREAKAWAY_UM;
     let breakaway = started_central
-        .then(|| {
-            s.y_um
-                .iter()
-                .position(|y| (y - centre).abs() > BREAKAWAY_UM)
-        })
-        .flatten()
-        .map(|i| t[i]);
+        .then(|| breakaway_time(t, &s.y_um, centre))
+        .flatten();
+    let (last_crossing, breakaway) = (breakaway.map(|b| b.0), breakaway.map(|b| b.1));
     m.opt("breakaway_ms", breakaway);
     if started_central {
-        let until = breakaway.unwrap_or(end);
+        // The oscillation: up to its last crossing of the centreline.
+        let until = last_crossing.unwrap_or(end);
         let d: Vec<f64> = s.y_um.iter().map(|y| y - centre).collect();
         let f = oscillation::fit(t, &d, t0, until);
         m.opt("height_growth_rate_per_ms", f.growth_rate);

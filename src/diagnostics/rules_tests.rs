@@ -156,20 +156,22 @@ fn a_tilted_steady_oscillation_is_sustained() {
 #[test]
 fn a_particle_whose_oscillation_grows_breaks_away_and_tumbles() {
     // Growth 0.02 / ms from 0.05 um: |y - 5| passes 0.5 um at
-    // ln(10) / 0.02 = 115 ms (within a period), then it sits at 3.6 um
-    // turning at 0.25 turns per ms.
+    // ln(10) / 0.02 = 115 ms, but it goes on crossing the centreline until
+    // its downward crossing at 132 ms, then sits at 3.6 um turning at 0.25
+    // turns per ms: it broke away at 132 ms (the first sample beyond 0.5 um
+    // after its last crossing).
     let y = |t: f64| {
-        if t < 130.0 {
+        if t < 132.0 {
             5.0 + 0.05 * (0.02 * t).exp() * (2.0 * PI * t / 8.0).sin()
         } else {
             3.6
         }
     };
     let a = |t: f64| {
-        if t < 130.0 {
+        if t < 132.0 {
             45.0
         } else {
-            45.0 - 90.0 * (t - 130.0)
+            45.0 - 90.0 * (t - 132.0)
         }
     };
     let s = series("particle0", 300.0, y, a, |_| 0.0);
@@ -177,7 +179,7 @@ fn a_particle_whose_oscillation_grows_breaks_away_and_tumbles() {
     eprintln!("{:?}", c.metrics);
     assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
     let b = c.metrics["breakaway_ms"];
-    assert!((100.0..=130.0).contains(&b), "{c:?}");
+    assert!((b - 132.0).abs() < 0.011, "{c:?}");
     // Recovered exactly by construction: measured growth 2.7e-17 (8 ulp of
     // 0.02), tumble rate 0 and height 1.6e-13 um (the rounding of a mean over
     // the window's ~6000 samples). Bounds 1e-15 (~290 ulp), 1e-14 (~180 ulp
@@ -236,4 +238,35 @@ fn a_run_too_short_to_show_a_settled_state_is_unsettled() {
     let c = classify(&s, &ctx(true));
     assert_eq!(c.outcome, Outcome::Unsettled, "{c:?}");
     assert!(c.description.contains("too short"));
+}
+
+/// Breakaway is leaving the centreline for good, not a grown oscillation:
+/// amplitude 0.55 um (above the 0.5 um threshold) still crossing every
+/// 2.6 ms, as `particle-center-elliptic` at 185–263 ms: none; the same,
+/// then from its downward crossing at 200.2 ms drifting down at 0.05 um/ms
+/// to 3.6 um: that crossing and the first sample beyond 0.5 um after it
+/// (210.2 ms); the same drift from 273.0 ms (beyond 0.5 um 17 ms before
+/// the end of the run): too recent, none.
+#[test]
+fn breakaway_needs_no_later_crossing() {
+    let t: Vec<f64> = (0..=30000).map(|i| i as f64 * 0.01).collect();
+    let osc = |t: f64| 5.0 + 0.55 * (2.0 * PI * t / 5.2).sin();
+    let y: Vec<f64> = t.iter().map(|&t| osc(t)).collect();
+    assert_eq!(breakaway_time(&t, &y, 5.0), None);
+    // Downward crossings at 5.2 (m + 1/2) ms: 200.2 (m = 38), 273.0 (m = 52).
+    let drift = |t0: f64| {
+        move |t: f64| {
+            if t < t0 {
+                osc(t)
+            } else {
+                (5.0 - (t - t0) * 0.05).max(3.6)
+            }
+        }
+    };
+    let y: Vec<f64> = t.iter().map(|&t| drift(200.2)(t)).collect();
+    let (cross, b) = breakaway_time(&t, &y, 5.0).unwrap();
+    assert!((cross - 200.2).abs() <= 0.011, "{cross}");
+    assert!((b - 210.2).abs() <= 0.011, "{b}");
+    let y: Vec<f64> = t.iter().map(|&t| drift(273.0)(t)).collect();
+    assert_eq!(breakaway_time(&t, &y, 5.0), None);
 }

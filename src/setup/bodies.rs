@@ -4,8 +4,8 @@
 use super::bounds::*;
 use crate::config::{
     CellConfig, ConfigError, InitialShape, KernelKind, LUBRICATION_CUTOFF_H_LIMITS,
-    LubricationModel, ParticleConfig, ShapeKind, WALL_RANGE_H_LIMITS, WALL_STIFFNESS_LIMITS,
-    config_error, finite, in_range, paper, positive,
+    LubricationModel, MARKER_SPACING_H_LIMITS, ParticleConfig, ShapeKind, WALL_RANGE_H_LIMITS,
+    WALL_STIFFNESS_LIMITS, config_error, finite, in_range, paper, positive,
 };
 use crate::grid::Grid;
 use crate::ib::min_wall_distance;
@@ -231,6 +231,8 @@ pub fn build_particle(
     in_range(&key("wall_repulsion_stiffness_n_m"), stiffness, lo, hi)?;
     let [lo, hi] = LUBRICATION_CUTOFF_H_LIMITS;
     in_range(&key("lubrication_cutoff_h"), p.lubrication_cutoff_h, lo, hi)?;
+    let [lo, hi] = MARKER_SPACING_H_LIMITS;
+    in_range(&key("marker_spacing_h"), p.marker_spacing_h, lo, hi)?;
     let lubrication = match p.lubrication {
         LubricationModel::Off => None,
         LubricationModel::Squeeze => Some(

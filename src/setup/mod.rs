@@ -24,8 +24,8 @@ pub use limits::*;
 
 use crate::config::{Config, ConfigError, Frame, ParticleCoupling, config_error, ms_to_s, s_to_ms};
 use crate::coupling::{
-    CellCoupling, ConstraintCoupling, GreenMobility, ParticleScheme, ProjectionCoupling,
-    StepMobility,
+    CellCoupling, ConstraintCoupling, GreenMobility, MarkerLayout, ParticleScheme,
+    ProjectionCoupling, StepMobility,
 };
 use crate::fluid::{FluidParams, FluidSolver, FluidState};
 use crate::grid::Grid;
@@ -159,7 +159,11 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         .map(|p| match p.coupling {
             ParticleCoupling::Projection => ParticleScheme::Projection(ProjectionCoupling::new()),
             ParticleCoupling::Constraint => {
-                ParticleScheme::Constraint(ConstraintCoupling::new(p.kernel))
+                let layout = MarkerLayout {
+                    spacing_h: p.marker_spacing_h,
+                    ..MarkerLayout::DEFAULT
+                };
+                ParticleScheme::Constraint(ConstraintCoupling::with_layout(p.kernel, layout))
             }
         })
         .collect();

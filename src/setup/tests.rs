@@ -262,3 +262,35 @@ fn comoving_frame_is_set_up_from_the_bodies() {
         );
     }
 }
+
+/// `particle.N.marker_spacing_h`: 1.5 h by default, written to the resolved
+/// config (so it enters the checkpoint hash), handed to the constraint's
+/// marker layout as given; values outside [0.5, 4] (and NaN, inf) refused
+/// naming the key and the range, before any work.
+#[test]
+fn marker_spacing_key_is_checked() {
+    let with = |extra: &str| {
+        let mut t = small().to_toml();
+        t.push_str(
+            "\n[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [10.0, 5.0]\n",
+        );
+        t.push_str(extra);
+        Config::from_toml_with_overrides(&t, &[]).unwrap()
+    };
+    let spacing = |m: &Model| match &m.particle_couplings[0] {
+        ParticleScheme::Constraint(c) => c.layout().spacing_h,
+        ParticleScheme::Projection(_) => panic!("the default coupling is the constraint"),
+    };
+    let m = build(with("")).unwrap();
+    assert_eq!(spacing(&m), 1.5);
+    assert!(m.config.to_toml().contains("marker_spacing_h = 1.5"));
+    let m = build(with("marker_spacing_h = 1.75\n")).unwrap();
+    assert_eq!(spacing(&m), 1.75);
+    for bad in ["0.4", "4.5", "nan", "inf", "-1.0"] {
+        let e = build(with(&format!("marker_spacing_h = {bad}\n")))
+            .err()
+            .unwrap();
+        assert_eq!(e.key, "particle.0.marker_spacing_h", "{bad}");
+        assert!(e.to_string().contains("[0.5, 4]"), "{e}");
+    }
+}
