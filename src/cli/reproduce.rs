@@ -13,7 +13,7 @@ use crate::config::Config;
 use crate::diagnostics::classify::Outcome;
 use crate::io::atomic_write;
 use crate::io::checkpoint::{CHECKPOINT_FILE, PREVIOUS_FILE};
-use crate::reproduce::cases::{PaperCase, WideDrive, paper_cases};
+use crate::reproduce::cases::{BREAKAWAY_CHUNK_MS, PaperCase, WideDrive, paper_cases};
 use crate::reproduce::outputs::{CaseResult, collect_case, write_outputs};
 use crate::simulation::Simulation;
 use anyhow::{Context, Result};
@@ -296,7 +296,10 @@ fn job_for(
 }
 
 /// The end a case must reach: its `run_ms`, or `max_ms` once its dt run
-/// has finished unsettled (neither settled nor a recognised oscillation).
+/// has finished unsettled (neither settled nor a recognised oscillation);
+/// for a case with a breakaway margin, its dt run's breakaway plus the
+/// margin (within `run_ms`..`max_ms`), or [`BREAKAWAY_CHUNK_MS`] past where
+/// the run stands while it has not broken away.
 fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     let c = &cases[k];
     let Some(r) = runs.iter().find(|r| r.case == k && r.divisor == 1) else {
@@ -310,10 +313,22 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     else {
         return c.run_ms;
     };
-    let unsettled = || {
+    let classified = || {
         crate::io::run_data::classify_run(&r.dir)
             .ok()
-            .and_then(|(_, cl)| cl.first().map(|x| x.outcome == Outcome::Unsettled))
+            .and_then(|(_, cl)| cl.into_iter().next())
+    };
+    if let Some(margin) = c.breakaway_margin_ms {
+        let breakaway = classified().and_then(|x| x.metrics.get("breakaway_ms").copied());
+        let end = match breakaway {
+            Some(b) => b + margin,
+            None => reached_ms + BREAKAWAY_CHUNK_MS,
+        };
+        return end.clamp(c.run_ms, c.max_ms).max(reached_ms.min(c.max_ms));
+    }
+    let unsettled = || {
+        classified()
+            .map(|x| x.outcome == Outcome::Unsettled)
             .unwrap_or(false)
     };
     if reached_ms < c.max_ms * (1.0 - 1e-9) && unsettled() {
@@ -528,6 +543,61 @@ mod tests {
                 checkpoint: true
             }
         );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A centreline particle case runs to its dt run's breakaway plus
+    /// 200 ms: first to 400 ms; a finished run still crossing the
+    /// centreline is extended 250 ms past where it stands; one that left it
+    /// at 299 ms (the first sample beyond 0.5 um after its last crossing)
+    /// to 499 ms, and at or past that it is done; never past 1500 ms.
+    #[test]
+    fn a_centreline_particle_runs_to_its_breakaway_plus_the_margin() {
+        use super::{PlannedRun, target_of};
+        use crate::reproduce::cases::{WideDrive, paper_cases};
+        use std::fmt::Write;
+        let dir = std::env::temp_dir().join(format!("rbcflow-target-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cases: Vec<_> = paper_cases(&[WideDrive::SameMaxVelocity])
+            .into_iter()
+            .filter(|c| c.name == "particle-center-elliptic")
+            .collect();
+        let runs = vec![PlannedRun {
+            case: 0,
+            divisor: 1,
+            dt_ms: 4e-4,
+            dir: dir.clone(),
+            input: dir.join("input.toml"),
+            estimate_s: 0.0,
+        }];
+        assert_eq!(target_of(&cases, &runs, 0), 400.0);
+        // A history to `end` ms every 0.1 ms: an oscillation of 0.3 um and
+        // period 5.2 ms; when `leaves`, at 3.5 um from 299 ms (crossing the
+        // centreline from 5.04 um there).
+        let write = |end: f64, leaves: bool| {
+            let mut h = String::from("time_ms,body,x_um,y_um,angle_deg\n");
+            for i in 0..=(end * 10.0).round() as usize {
+                let t = i as f64 * 0.1;
+                let y = if leaves && t >= 299.0 {
+                    3.5
+                } else {
+                    5.0 + 0.3 * (2.0 * std::f64::consts::PI * t / 5.2).sin()
+                };
+                writeln!(h, "{t},particle0,{t},{y},45.0").unwrap();
+            }
+            std::fs::write(dir.join("history.csv"), h).unwrap();
+            let summary = format!("{{\"status\": \"completed\", \"time_ms\": {end}}}");
+            std::fs::write(dir.join("summary.json"), summary).unwrap();
+        };
+        write(400.0, false);
+        assert_eq!(target_of(&cases, &runs, 0), 650.0);
+        write(1400.0, false);
+        assert_eq!(target_of(&cases, &runs, 0), 1500.0);
+        write(400.0, true);
+        let t = target_of(&cases, &runs, 0);
+        assert!((t - 499.0).abs() < 1e-9, "{t}");
+        write(520.0, true);
+        assert_eq!(target_of(&cases, &runs, 0), 520.0);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -87,6 +87,11 @@ pub struct PaperCase {
     pub run_ms: f64,
     /// Longest extension when the run has not settled (ms).
     pub max_ms: f64,
+    /// For a particle that may break away from the centreline: the run
+    /// ends this long (ms) after its breakaway (`diagnostics::breakaway_time`),
+    /// or at `max_ms` (the "1500 ms or breakaway plus 200 ms"); it
+    /// is extended from `run_ms` by [`BREAKAWAY_CHUNK_MS`] at a time until then.
+    pub breakaway_margin_ms: Option<f64>,
     /// What the paper says.
     pub paper: &'static str,
     /// Outcomes that agree with it.
@@ -94,6 +99,16 @@ pub struct PaperCase {
     /// Outcomes that agree in part.
     pub partly: &'static [Outcome],
 }
+
+/// Simulated time after a particle's breakaway that a centreline or wide
+/// case runs on (ms): its turn into tumbling (10 ms after the breakaway in
+/// `docs/runs/i10-center-elliptic-dt1200`) and the start of its migration.
+pub const BREAKAWAY_MARGIN_MS: f64 = 200.0;
+/// How far a centreline or wide particle run without a breakaway yet is
+/// extended at a time (ms); each extension resumes from the checkpoint.
+pub const BREAKAWAY_CHUNK_MS: f64 = 250.0;
+/// The first look at a centreline or wide particle run (ms).
+const BREAKAWAY_FIRST_MS: f64 = 400.0;
 
 const PARACHUTE: &str = "stays in the central region and takes a parachute shape";
 
@@ -268,12 +283,18 @@ pub fn paper_cases(drives: &[WideDrive]) -> Vec<PaperCase> {
                 n.push_str("-same-gradient");
                 c.case.name = n.clone();
             }
+            let breakaway = matches!(group, Group::ParticleCentre | Group::ParticleWide);
             out.push(PaperCase {
                 name: n,
                 group,
                 config: c,
-                run_ms,
+                run_ms: if breakaway {
+                    BREAKAWAY_FIRST_MS
+                } else {
+                    run_ms
+                },
                 max_ms,
+                breakaway_margin_ms: breakaway.then_some(BREAKAWAY_MARGIN_MS),
                 paper,
                 agrees,
                 partly,
