@@ -299,7 +299,8 @@ fn job_for(
 /// has finished unsettled (neither settled nor a recognised oscillation);
 /// for a case with a breakaway margin, its dt run's breakaway plus the
 /// margin (within `run_ms`..`max_ms`), or [`BREAKAWAY_CHUNK_MS`] past where
-/// the run stands while it has not broken away.
+/// the run stands while it has not broken away (finished or interrupted);
+/// an interrupted run of another case goes on to the end it was started for.
 fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     let c = &cases[k];
     let Some(r) = runs.iter().find(|r| r.case == k && r.divisor == 1) else {
@@ -307,7 +308,7 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     };
     let RunState::Resumable {
         reached_ms,
-        completed: true,
+        completed,
         ..
     } = run_state(&r.dir)
     else {
@@ -326,6 +327,10 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
         };
         return end.clamp(c.run_ms, c.max_ms).max(reached_ms.min(c.max_ms));
     }
+    if !completed {
+        // Interrupted: on to the end it was started for (at least run_ms).
+        return planned_end(&r.dir).unwrap_or(c.run_ms).max(c.run_ms);
+    }
     let unsettled = || {
         classified()
             .map(|x| x.outcome == Outcome::Unsettled)
@@ -336,6 +341,14 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     } else {
         reached_ms.max(c.run_ms)
     }
+}
+
+/// `time.end_ms` of the run in `dir` (its `config.toml`), if readable.
+fn planned_end(dir: &Path) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join("config.toml")).ok()?;
+    let table: toml::Table = toml::from_str(&text).ok()?;
+    let v = table.get("time")?.get("end_ms")?;
+    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
 }
 
 /// The wall time of all `reproduce` calls on `out` (kept in
@@ -550,7 +563,8 @@ mod tests {
     /// 200 ms: first to 400 ms; a finished run still crossing the
     /// centreline is extended 250 ms past where it stands; one that left it
     /// at 299 ms (the first sample beyond 0.5 um after its last crossing)
-    /// to 499 ms, and at or past that it is done; never past 1500 ms.
+    /// to 499 ms, and at or past that it is done; never past 1500 ms; an
+    /// interrupted run by the same rules from where it stands.
     #[test]
     fn a_centreline_particle_runs_to_its_breakaway_plus_the_margin() {
         use super::{PlannedRun, target_of};
@@ -574,7 +588,7 @@ mod tests {
         // A history to `end` ms every 0.1 ms: an oscillation of 0.3 um and
         // period 5.2 ms; when `leaves`, at 3.5 um from 299 ms (crossing the
         // centreline from 5.04 um there).
-        let write = |end: f64, leaves: bool| {
+        let write_status = |end: f64, leaves: bool, status: &str| {
             let mut h = String::from("time_ms,body,x_um,y_um,angle_deg\n");
             for i in 0..=(end * 10.0).round() as usize {
                 let t = i as f64 * 0.1;
@@ -586,9 +600,10 @@ mod tests {
                 writeln!(h, "{t},particle0,{t},{y},45.0").unwrap();
             }
             std::fs::write(dir.join("history.csv"), h).unwrap();
-            let summary = format!("{{\"status\": \"completed\", \"time_ms\": {end}}}");
+            let summary = format!("{{\"status\": \"{status}\", \"time_ms\": {end}}}");
             std::fs::write(dir.join("summary.json"), summary).unwrap();
         };
+        let write = |end: f64, leaves: bool| write_status(end, leaves, "completed");
         write(400.0, false);
         assert_eq!(target_of(&cases, &runs, 0), 650.0);
         write(1400.0, false);
@@ -598,6 +613,48 @@ mod tests {
         assert!((t - 499.0).abs() < 1e-9, "{t}");
         write(520.0, true);
         assert_eq!(target_of(&cases, &runs, 0), 520.0);
+        // Interrupted (with its checkpoint): the same rules from where it stands.
+        std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
+        write_status(450.0, false, "running");
+        assert_eq!(target_of(&cases, &runs, 0), 700.0);
+        write_status(430.0, true, "running");
+        let t = target_of(&cases, &runs, 0);
+        assert!((t - 499.0).abs() < 1e-9, "{t}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// An interrupted run of a case without a breakaway rule goes on to the
+    /// end it was started for (its `config.toml`), not back to `run_ms`
+    /// (which may lie behind it: resuming there would be refused).
+    #[test]
+    fn an_interrupted_run_goes_on_to_its_planned_end() {
+        use super::{PlannedRun, target_of};
+        use crate::reproduce::cases::{WideDrive, paper_cases};
+        let dir = std::env::temp_dir().join(format!("rbcflow-planned-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cases: Vec<_> = paper_cases(&[WideDrive::SameMaxVelocity])
+            .into_iter()
+            .filter(|c| c.name == "rbc-center-s0.481-kb0.1")
+            .collect();
+        let run_ms = cases[0].run_ms;
+        let runs = vec![PlannedRun {
+            case: 0,
+            divisor: 1,
+            dt_ms: 1e-3,
+            dir: dir.clone(),
+            input: dir.join("input.toml"),
+            estimate_s: 0.0,
+        }];
+        std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
+        let summary = format!(
+            "{{\"status\": \"running\", \"time_ms\": {}}}",
+            run_ms + 20.0
+        );
+        std::fs::write(dir.join("summary.json"), summary).unwrap();
+        assert_eq!(target_of(&cases, &runs, 0), run_ms);
+        let planned = format!("[time]\nend_ms = {}\n", run_ms + 50.0);
+        std::fs::write(dir.join("config.toml"), planned).unwrap();
+        assert_eq!(target_of(&cases, &runs, 0), run_ms + 50.0);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
