@@ -559,6 +559,32 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    /// The paper case `name` alone, its dt run planned in a fresh folder.
+    fn one_case(
+        name: &str,
+    ) -> (
+        Vec<crate::reproduce::cases::PaperCase>,
+        Vec<super::PlannedRun>,
+        std::path::PathBuf,
+    ) {
+        use crate::reproduce::cases::{WideDrive, paper_cases};
+        let dir = std::env::temp_dir().join(format!("rbcflow-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let cases: Vec<_> = paper_cases(&[WideDrive::SameMaxVelocity])
+            .into_iter()
+            .filter(|c| c.name == name)
+            .collect();
+        let runs = vec![super::PlannedRun {
+            case: 0,
+            divisor: 1,
+            dt_ms: 4e-4,
+            dir: dir.clone(),
+            input: dir.join("input.toml"),
+            estimate_s: 0.0,
+        }];
+        (cases, runs, dir)
+    }
+
     /// A centreline particle case runs to its dt run's breakaway plus
     /// 200 ms: first to 400 ms; a finished run still crossing the
     /// centreline is extended 250 ms past where it stands; one that left it
@@ -567,23 +593,9 @@ mod tests {
     /// interrupted run by the same rules from where it stands.
     #[test]
     fn a_centreline_particle_runs_to_its_breakaway_plus_the_margin() {
-        use super::{PlannedRun, target_of};
-        use crate::reproduce::cases::{WideDrive, paper_cases};
+        use super::target_of;
         use std::fmt::Write;
-        let dir = std::env::temp_dir().join(format!("rbcflow-target-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let cases: Vec<_> = paper_cases(&[WideDrive::SameMaxVelocity])
-            .into_iter()
-            .filter(|c| c.name == "particle-center-elliptic")
-            .collect();
-        let runs = vec![PlannedRun {
-            case: 0,
-            divisor: 1,
-            dt_ms: 4e-4,
-            dir: dir.clone(),
-            input: dir.join("input.toml"),
-            estimate_s: 0.0,
-        }];
+        let (cases, runs, dir) = one_case("particle-center-elliptic");
         assert_eq!(target_of(&cases, &runs, 0), 400.0);
         // A history to `end` ms every 0.1 ms: an oscillation of 0.3 um and
         // period 5.2 ms; when `leaves`, at 3.5 um from 299 ms (crossing the
@@ -628,23 +640,9 @@ mod tests {
     /// (which may lie behind it: resuming there would be refused).
     #[test]
     fn an_interrupted_run_goes_on_to_its_planned_end() {
-        use super::{PlannedRun, target_of};
-        use crate::reproduce::cases::{WideDrive, paper_cases};
-        let dir = std::env::temp_dir().join(format!("rbcflow-planned-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let cases: Vec<_> = paper_cases(&[WideDrive::SameMaxVelocity])
-            .into_iter()
-            .filter(|c| c.name == "rbc-center-s0.481-kb0.1")
-            .collect();
+        use super::target_of;
+        let (cases, runs, dir) = one_case("rbc-center-s0.481-kb0.1");
         let run_ms = cases[0].run_ms;
-        let runs = vec![PlannedRun {
-            case: 0,
-            divisor: 1,
-            dt_ms: 1e-3,
-            dir: dir.clone(),
-            input: dir.join("input.toml"),
-            estimate_s: 0.0,
-        }];
         std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
         let summary = format!(
             "{{\"status\": \"running\", \"time_ms\": {}}}",
