@@ -343,12 +343,12 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     }
 }
 
-/// `time.end_ms` of the run in `dir` (its `config.toml`), if readable.
+/// `time.end_ms` of the run in `dir` (its resolved `config.toml`), if readable.
 fn planned_end(dir: &Path) -> Option<f64> {
     let text = std::fs::read_to_string(dir.join("config.toml")).ok()?;
-    let table: toml::Table = toml::from_str(&text).ok()?;
-    let v = table.get("time")?.get("end_ms")?;
-    v.as_float().or_else(|| v.as_integer().map(|i| i as f64))
+    Config::from_toml_with_overrides(&text, &[])
+        .ok()
+        .map(|c| c.time.end_ms)
 }
 
 /// The wall time of all `reproduce` calls on `out` (kept in
@@ -650,8 +650,9 @@ mod tests {
         );
         std::fs::write(dir.join("summary.json"), summary).unwrap();
         assert_eq!(target_of(&cases, &runs, 0), run_ms);
-        let planned = format!("[time]\nend_ms = {}\n", run_ms + 50.0);
-        std::fs::write(dir.join("config.toml"), planned).unwrap();
+        let mut planned = cases[0].config.clone();
+        planned.time.end_ms = run_ms + 50.0;
+        std::fs::write(dir.join("config.toml"), planned.to_toml()).unwrap();
         assert_eq!(target_of(&cases, &runs, 0), run_ms + 50.0);
         std::fs::remove_dir_all(&dir).unwrap();
     }

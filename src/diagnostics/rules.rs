@@ -394,7 +394,7 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
     let breakaway = started_central
         .then(|| breakaway_time(t, &s.y_um, centre))
         .flatten();
-    let (last_crossing, breakaway) = (breakaway.map(|b| b.0), breakaway.map(|b| b.1));
+    let (last_crossing, breakaway) = breakaway.unzip();
     m.opt("breakaway_ms", breakaway);
     if started_central {
         // The oscillation: up to its last crossing of the centreline.
