@@ -245,6 +245,26 @@ pub struct Fluid {
     /// "lab"`; with `"particle"` the frame's starting speed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frame_velocity_m_s: Option<f64>,
+    /// The pressure in the fluid step's predictor (`fluid.pressure_predictor`);
+    /// left out, `extrapolated` with a constraint-coupled particle, else
+    /// `previous` (`setup` fills it into the resolved config).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pressure_predictor: Option<PressurePredictor>,
+}
+
+/// The pressure gradient the fluid step's momentum predictor uses
+/// (`fluid.pressure_predictor`); the projection then corrects it, so both
+/// give a divergence-free field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PressurePredictor {
+    /// The stored `p^{n-1/2}` (incremental pressure correction).
+    #[default]
+    Previous,
+    /// `2 p^{n-1/2} - p^{n-3/2}` (the first step: `p^{n-1/2}`): the pressure
+    /// jump across a moving rigid shell is not left a step behind, which cuts
+    /// the constraint's time error 3-4x (docs/issue10-first-order-analysis.md).
+    Extrapolated,
 }
 
 /// The reference frame of the flow solve (`fluid.frame`).

@@ -26,6 +26,7 @@ fn paper_channel(name: &str, height_um: f64, end_ms: f64, output_every_ms: f64) 
             advection: true,
             frame: Frame::default(),
             frame_velocity_m_s: None,
+            pressure_predictor: None,
         },
         time: Time {
             dt_ms: None,

@@ -9,7 +9,7 @@
 use rbcflow::coupling::{
     ConstraintCoupling, Coupling, ForceDensity, GreenMobility, StepContext, StepMobility,
 };
-use rbcflow::fluid::{FluidParams, FluidSolver, FluidState};
+use rbcflow::fluid::{FluidParams, FluidSolver, FluidState, PressurePredictor};
 use rbcflow::grid::Grid;
 use rbcflow::ib::KernelKind;
 use rbcflow::rigid::{Motion, Particle, Shape};
@@ -36,6 +36,7 @@ fn angle_at(t_end: f64, dt: f64, u0: f64, advection: bool) -> [f64; 2] {
         wall_bottom: 0.0,
         wall_top: 0.0,
         advection,
+        pressure_predictor: PressurePredictor::Previous,
     };
     let mut solver = FluidSolver::new(&grid, params);
     let mut state = FluidState::at_rest(&grid);

@@ -4,7 +4,7 @@
 //! failure (for `sweep`: a point failed or diverged).
 
 use crate::config::{Config, ConfigError, ms_to_s, s_to_ms};
-use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::fluid::{FluidParams, FluidSolver, FluidState, PressurePredictor};
 use crate::grid::Grid;
 use crate::io::{atomic_write, ensure_dir, write_json};
 use crate::presets;
@@ -526,6 +526,7 @@ fn bench(
         wall_bottom: 0.0,
         wall_top: 0.0,
         advection: true,
+        pressure_predictor: PressurePredictor::Previous,
     };
     // One pool, solver and state per thread count, all warmed up first.
     let mut cases = Vec::with_capacity(threads.len());

@@ -13,7 +13,7 @@
 //! is the fixed point `dt = 2 / |lambda_max(M(dt) K)|`, found by a few power
 //! iterations at each trial dt.
 
-use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::fluid::{FluidParams, FluidSolver, FluidState, PressurePredictor};
 use crate::grid::{Field, Grid};
 use crate::ib::{KernelKind, interpolate, spread};
 use crate::membrane::cell::Cell;
@@ -52,6 +52,7 @@ impl StepMobility {
             wall_bottom: 0.0,
             wall_top: 0.0,
             advection: false,
+            pressure_predictor: PressurePredictor::Previous,
         };
         Self {
             solver: FluidSolver::new(grid, params),

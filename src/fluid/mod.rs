@@ -34,4 +34,7 @@ pub use diagnostics::{
     cell_centre_velocity, divergence_max, mean_profile, vorticity_centres, zero_mean_cells,
 };
 pub use solver::FluidSolver;
-pub use types::{FluidParams, FluidSnapshot, FluidState, body_force_for_u_max, poiseuille_u_max};
+pub use types::{
+    FluidParams, FluidSnapshot, FluidState, PressurePredictor, body_force_for_u_max,
+    poiseuille_u_max,
+};

@@ -8,6 +8,12 @@
 //! u^{n+1} = u* - (dt/rho) grad phi,    p^{n+1/2} = p^{n-1/2} + phi - (mu dt/(2 rho)) lap phi
 //! ```
 //!
+//! With [`super::PressurePredictor::Extrapolated`] the predictor's
+//! `p^{n-1/2}` (in both lines) is `2 p^{n-1/2} - p^{n-3/2}` after the first
+//! step (`FluidSolver::step` substitutes it before the passes): the
+//! correction `phi` then carries only the pressure's second difference, and
+//! a pressure jump that moves with a rigid shell is not left a step behind.
+//!
 //! Everything between the two pairs of transforms happens in Fourier space
 //! along x: the right-hand sides of u and v are assembled in physical space
 //! and transformed (2 forward FFTs), the two Helmholtz solves, the divergence,

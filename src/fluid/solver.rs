@@ -12,7 +12,7 @@ use super::fast_solver::{
 use super::fused::WallSweeps;
 use super::kernels::DxPlanes;
 use super::split::SplitFactors;
-use super::types::{FluidParams, FluidState};
+use super::types::{FluidParams, FluidState, PressurePredictor};
 use crate::grid::{Field, Grid};
 use realfft::num_complex::Complex64;
 
@@ -266,6 +266,7 @@ impl FluidSolver {
                 wall_bottom: 0.0,
                 wall_top: 0.0,
                 advection: false,
+                pressure_predictor: PressurePredictor::Previous,
                 ..self.params.clone()
             },
         )
@@ -313,7 +314,14 @@ impl FluidSolver {
     /// With walls this runs the fused sweeps (`step_walls` in `fused.rs`, on
     /// two threads the two-band step of `split.rs`); periodic y takes the
     /// pass-by-pass reference step (`step_passes` in `reference.rs`).
+    ///
+    /// With [`PressurePredictor::Extrapolated`] the predictor's pressure is
+    /// `2 p^{n-1/2} - p^{n-3/2}` (after the first step), and the step's
+    /// increment is added to it.
     pub fn step(&mut self, state: &mut FluidState, force: Option<(&Field, &Field)>) {
+        if self.params.pressure_predictor == PressurePredictor::Extrapolated {
+            extrapolate_pressure(state);
+        }
         if self.sweeps.is_some() {
             self.step_walls(state, force);
         } else {
@@ -427,5 +435,22 @@ impl FluidSolver {
             1.0,
             &mut self.buf_v,
         );
+    }
+}
+
+/// `p_hat <- 2 p_hat - p_hat_prev` and `p_hat_prev <- ` the old `p_hat`
+/// (Pa, unnormalised transforms); on the first call only the copy, so the
+/// first step uses `p^{n-1/2}`.
+fn extrapolate_pressure(state: &mut FluidState) {
+    if state.has_p_prev {
+        for (p, q) in state.p_hat.iter_mut().zip(state.p_hat_prev.iter_mut()) {
+            let now = *p;
+            *p = 2.0 * now - *q;
+            *q = now;
+        }
+    } else {
+        state.p_hat_prev.clear();
+        state.p_hat_prev.extend_from_slice(&state.p_hat);
+        state.has_p_prev = true;
     }
 }

@@ -2,7 +2,7 @@
 //! reference, the two-band parallel step with the serial one, and
 //! concurrent parallel steps with a step alone.
 
-use super::{FluidParams, FluidSolver, FluidState};
+use super::{FluidParams, FluidSolver, FluidState, PressurePredictor};
 use crate::grid::{Field, Grid};
 use crate::testutil::with_timeout;
 
@@ -35,6 +35,7 @@ fn fused_sweeps_match_the_pass_by_pass_step() {
             wall_bottom: -0.05,
             wall_top: 0.1,
             advection: true,
+            pressure_predictor: PressurePredictor::Previous,
         };
         let mut fu = g.new_u();
         let mut fv = g.new_v();
@@ -90,6 +91,7 @@ fn walled_blob_case(ny: usize, amp: f64) -> (Grid, FluidParams, Field, Field) {
         wall_bottom: 0.02,
         wall_top: -0.03,
         advection: true,
+        pressure_predictor: PressurePredictor::Previous,
     };
     let mut fu = g.new_u();
     let mut fv = g.new_v();
@@ -198,6 +200,7 @@ fn concurrent_split_steps_are_independent() {
             wall_bottom: 0.0,
             wall_top: 0.05,
             advection: true,
+            pressure_predictor: PressurePredictor::Previous,
         };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)

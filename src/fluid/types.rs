@@ -1,6 +1,7 @@
 //! The fluid's data: its parameters, its state, and the Poiseuille flow
 //! that a constant body force drives between walls at rest.
 
+pub use crate::config::PressurePredictor;
 use crate::grid::{Field, Grid};
 use realfft::num_complex::Complex64;
 
@@ -21,6 +22,8 @@ pub struct FluidParams {
     pub wall_top: f64,
     /// Whether the nonlinear advection term is included.
     pub advection: bool,
+    /// The predictor's pressure: `p^{n-1/2}` or `2 p^{n-1/2} - p^{n-3/2}`.
+    pub pressure_predictor: PressurePredictor,
 }
 
 /// The evolving fluid state: velocities in physical space, pressure in
@@ -33,6 +36,11 @@ pub struct FluidState {
     pub v: Field,
     /// Pressure p^{n-1/2}, row-wise real FFT (unnormalised), `ny * (nx/2+1)`.
     pub p_hat: Vec<Complex64>,
+    /// Pressure p^{n-3/2} as `p_hat`, kept for the extrapolated predictor
+    /// (empty with [`PressurePredictor::Previous`] until a step needs it).
+    pub p_hat_prev: Vec<Complex64>,
+    /// Whether `p_hat_prev` holds the previous step's pressure.
+    pub has_p_prev: bool,
     /// Advection term N(u^{n-1}) at u points.
     pub nu_prev: Field,
     /// Advection term N(u^{n-1}) at v points.
@@ -51,6 +59,8 @@ impl FluidState {
             u: grid.new_u(),
             v: grid.new_v(),
             p_hat: vec![Complex64::new(0.0, 0.0); grid.ny * nk],
+            p_hat_prev: Vec::new(),
+            has_p_prev: false,
             nu_prev: grid.new_u(),
             nv_prev: grid.new_v(),
             has_prev: false,
@@ -69,6 +79,10 @@ pub struct FluidSnapshot {
     pub v: Vec<f64>,
     /// `p_hat` as (re, im).
     pub p_hat: Vec<[f64; 2]>,
+    /// `p_hat_prev` as (re, im); empty where `has_p_prev` is false.
+    pub p_hat_prev: Vec<[f64; 2]>,
+    /// `has_p_prev`.
+    pub has_p_prev: bool,
     /// `nu_prev.data`.
     pub nu_prev: Vec<f64>,
     /// `nv_prev.data`.
@@ -86,6 +100,12 @@ impl FluidState {
             u: self.u.data.clone(),
             v: self.v.data.clone(),
             p_hat: self.p_hat.iter().map(|c| [c.re, c.im]).collect(),
+            p_hat_prev: if self.has_p_prev {
+                self.p_hat_prev.iter().map(|c| [c.re, c.im]).collect()
+            } else {
+                Vec::new()
+            },
+            has_p_prev: self.has_p_prev,
             nu_prev: self.nu_prev.data.clone(),
             nv_prev: self.nv_prev.data.clone(),
             has_prev: self.has_prev,
@@ -107,11 +127,22 @@ impl FluidState {
                 return Err(format!("fluid {what}: {got} values, the grid has {have}"));
             }
         }
+        let want_prev = if s.has_p_prev { s.p_hat.len() } else { 0 };
+        if s.p_hat_prev.len() != want_prev {
+            return Err(format!(
+                "fluid p_hat_prev: {} values, the grid has {want_prev}",
+                s.p_hat_prev.len()
+            ));
+        }
         self.u.data.copy_from_slice(&s.u);
         self.v.data.copy_from_slice(&s.v);
         for (c, p) in self.p_hat.iter_mut().zip(&s.p_hat) {
             *c = Complex64::new(p[0], p[1]);
         }
+        self.p_hat_prev.clear();
+        self.p_hat_prev
+            .extend(s.p_hat_prev.iter().map(|p| Complex64::new(p[0], p[1])));
+        self.has_p_prev = s.has_p_prev;
         self.nu_prev.data.copy_from_slice(&s.nu_prev);
         self.nv_prev.data.copy_from_slice(&s.nv_prev);
         self.has_prev = s.has_prev;

@@ -27,7 +27,7 @@ use crate::coupling::{
     CellCoupling, ConstraintCoupling, GreenMobility, MarkerLayout, ParticleScheme,
     ProjectionCoupling, StepMobility,
 };
-use crate::fluid::{FluidParams, FluidSolver, FluidState};
+use crate::fluid::{FluidParams, FluidSolver, FluidState, PressurePredictor};
 use crate::grid::Grid;
 use crate::membrane::cell::Cell;
 use crate::membrane::geometry;
@@ -104,6 +104,10 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
     if config.fluid.frame != Frame::Lab {
         config.fluid.frame_velocity_m_s = Some(frame_velocity);
     }
+    let pressure_predictor = *config
+        .fluid
+        .pressure_predictor
+        .get_or_insert_with(|| default_pressure_predictor(&config.particles));
     let limits = dt_limits(&config, &derived, &grid, &cells, &particles)?;
     let dt = match (exact_dt, config.time.dt_ms) {
         // The run was accepted at this dt (its stability estimates may
@@ -140,6 +144,7 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
         wall_bottom: config.fluid.bottom_wall_velocity_m_s - frame_velocity,
         wall_top: config.fluid.top_wall_velocity_m_s - frame_velocity,
         advection: config.fluid.advection,
+        pressure_predictor,
     };
     let solver = FluidSolver::new(&grid, params);
     let mut state = FluidState::at_rest(&grid);
@@ -228,3 +233,21 @@ fn y_span(points: &[[f64; 2]]) -> [f64; 2] {
 
 #[cfg(test)]
 mod tests;
+
+/// `fluid.pressure_predictor` left out: `extrapolated` where a particle is
+/// coupled by the constraint (its moving shell's pressure jump is most of
+/// the constraint's time error when the predictor lags a step,
+/// docs/issue10-first-order-analysis.md), else `previous` (the cells'
+/// schemes were validated with it).
+pub fn default_pressure_predictor(
+    particles: &[crate::config::ParticleConfig],
+) -> PressurePredictor {
+    if particles
+        .iter()
+        .any(|p| p.coupling == ParticleCoupling::Constraint)
+    {
+        PressurePredictor::Extrapolated
+    } else {
+        PressurePredictor::Previous
+    }
+}

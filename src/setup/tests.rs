@@ -294,3 +294,53 @@ fn marker_spacing_key_is_checked() {
         assert!(e.to_string().contains("[0.5, 4]"), "{e}");
     }
 }
+
+/// `fluid.pressure_predictor` left out: `extrapolated` with a particle
+/// coupled by the constraint, else `previous`; filled into the resolved
+/// config and handed to the solver; a given value is kept; a misspelt one
+/// is refused naming the key.
+#[test]
+fn pressure_predictor_defaults_by_the_coupling() {
+    use crate::fluid::PressurePredictor::{Extrapolated, Previous};
+    let text = |extra: &str, body: &str| {
+        format!(
+            "[channel]\nlength_um = 20.0\nheight_um = 10.0\ncells_per_um = 1.6\n[fluid]\nmax_velocity_m_s = 0.075\n{extra}\n[time]\nend_ms = 1.0\noutput_every_ms = 0.05\n{body}\n"
+        )
+    };
+    let particle = |coupling: &str| {
+        format!(
+            "[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [1.5, 0.75]\ncenter_um = [5.0, 5.0]\ncoupling = \"{coupling}\""
+        )
+    };
+    for (extra, body, want) in [
+        ("", particle("constraint"), Extrapolated),
+        ("", particle("projection"), Previous),
+        ("", String::new(), Previous),
+        (
+            "pressure_predictor = \"previous\"",
+            particle("constraint"),
+            Previous,
+        ),
+        (
+            "pressure_predictor = \"extrapolated\"",
+            String::new(),
+            Extrapolated,
+        ),
+    ] {
+        let cfg = Config::from_toml_with_overrides(&text(extra, &body), &[]).unwrap();
+        let m = build(cfg).unwrap();
+        assert_eq!(
+            m.config.fluid.pressure_predictor,
+            Some(want),
+            "{extra} {body}"
+        );
+        assert_eq!(m.solver.params().pressure_predictor, want);
+    }
+    let e = Config::from_toml_with_overrides(&text("pressure_predictor = \"next\"", ""), &[])
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("fluid.pressure_predictor") && e.contains("extrapolated"),
+        "{e}"
+    );
+}
