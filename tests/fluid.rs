@@ -438,7 +438,12 @@ fn manufactured_orders(predictor: PressurePredictor) -> (Vec<f64>, Vec<f64>, Vec
 /// instead of t^{n+1/2} the velocity orders fall to 1.77, 1.64, 1.41.
 #[test]
 fn manufactured_channel_flow_converges() {
-    let (eu, ep, ou, op) = manufactured_orders(PressurePredictor::Previous);
+    assert_second_order(PressurePredictor::Previous);
+}
+
+/// The bounds of [`manufactured_channel_flow_converges`] for `predictor`.
+fn assert_second_order(predictor: PressurePredictor) {
+    let (eu, ep, ou, op) = manufactured_orders(predictor);
     assert!(
         ou.iter().all(|&o| o > 1.9),
         "velocity errors {eu:?}, orders {ou:?}"
@@ -459,15 +464,5 @@ fn manufactured_channel_flow_converges() {
 /// with 32 steps 2.261e-3 against 2.277e-3). Bounds as above.
 #[test]
 fn manufactured_channel_flow_converges_with_the_extrapolated_predictor() {
-    let (eu, ep, ou, op) = manufactured_orders(PressurePredictor::Extrapolated);
-    assert!(
-        ou.iter().all(|&o| o > 1.9),
-        "velocity errors {eu:?}, orders {ou:?}"
-    );
-    assert!(
-        op.iter().all(|&o| o > 1.95),
-        "pressure errors {ep:?}, orders {op:?}"
-    );
-    assert!(eu[3] < 6e-4, "velocity errors {eu:?}");
-    assert!(ep[3] < 4e-4, "pressure errors {ep:?}");
+    assert_second_order(PressurePredictor::Extrapolated);
 }

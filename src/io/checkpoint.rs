@@ -53,7 +53,10 @@ pub enum CheckpointError {
     #[error("not an rbcflow checkpoint (bad magic bytes)")]
     Magic,
     /// Written in another format version.
-    #[error("checkpoint format version {found}, this build reads version {FORMAT_VERSION}")]
+    #[error(
+        "checkpoint format version {found}, this build reads version {FORMAT_VERSION} \
+         (written by another build of rbcflow: run the case again from the start)"
+    )]
     Version {
         /// The file's version.
         found: u32,
