@@ -166,8 +166,9 @@ impl Simulation {
                 .then_some(self.min_wall_gap * 1e6),
             particle_wall_warning: (self.min_wall_gap < 2.0 * self.grid.h).then(|| {
                 format!(
-                    "a particle came {:.4} um from a wall, under 2h = {:.4} um: the wall \
-                     repulsion acted, so the particle's path there is not the fluid's alone",
+                    "a particle came {:.4} um from a wall, under 2h = {:.4} um, where the \
+                     wall repulsion (within its range) and the lubrication correction \
+                     (within its cutoff) act: its path there is not the fluid's alone",
                     self.min_wall_gap * 1e6,
                     2e6 * self.grid.h
                 )
