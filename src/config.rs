@@ -263,7 +263,7 @@ pub enum PressurePredictor {
     Previous,
     /// `2 p^{n-1/2} - p^{n-3/2}` (the first step: `p^{n-1/2}`): the pressure
     /// jump across a moving rigid shell is not left a step behind, which cuts
-    /// the constraint's time error 3-4x (docs/issue10-first-order-analysis.md).
+    /// the constraint's time error 2-4x (docs/issue10-first-order-analysis.md).
     Extrapolated,
 }
 

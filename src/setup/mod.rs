@@ -231,9 +231,6 @@ fn y_span(points: &[[f64; 2]]) -> [f64; 2] {
         })
 }
 
-#[cfg(test)]
-mod tests;
-
 /// `fluid.pressure_predictor` left out: `extrapolated` where a particle is
 /// coupled by the constraint (its moving shell's pressure jump is most of
 /// the constraint's time error when the predictor lags a step,
@@ -251,3 +248,6 @@ pub fn default_pressure_predictor(
         PressurePredictor::Previous
     }
 }
+
+#[cfg(test)]
+mod tests;
