@@ -141,7 +141,7 @@ enum Command {
         /// 1: dt; 2: dt and dt/2; 3: dt, dt/2 and dt/4.
         #[arg(long, default_value_t = 1)]
         levels: u32,
-        /// The scaled-down pipeline (4.8 cells/um, 0.5-1 ms), for CI.
+        /// The scaled-down pipeline (4.8 cells/um, 0.5 ms), for CI.
         #[arg(long)]
         quick: bool,
         /// The 20 um channel: "umax" (same u_max, the paper's figure files

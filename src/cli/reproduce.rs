@@ -31,7 +31,7 @@ pub struct ReproduceRequest {
     pub only: Vec<String>,
     /// 1: dt; 2: also dt/2; 3: also dt/4.
     pub levels: u32,
-    /// The scaled-down pipeline (4.8 cells/um, 0.5–1 ms).
+    /// The scaled-down pipeline (4.8 cells/um, 0.5 ms).
     pub quick: bool,
     /// How the 20 um channel is driven.
     pub wide_drive: Vec<WideDrive>,
@@ -97,13 +97,15 @@ pub(super) fn select_cases(req: &ReproduceRequest) -> Result<Vec<PaperCase>> {
     if req.quick {
         for c in &mut cases {
             // Three quarters of the paper's resolution (the off-centre
-            // particle needs 2h of clearance at its start), 0.5 ms for cells and 1 ms for
-            // particles: every stage of the pipeline, none of the physics'
-            // time scales (the outcomes are "unsettled" and the like).
+            // particle needs 2h of clearance at its start) and 0.5 ms:
+            // every stage of the pipeline, none of the physics' time
+            // scales (the outcomes are "unsettled" and the like). The
+            // particles' 0.5 ms (1 ms until session 13) is 900 steps at
+            // the constraint's 0.2 h/u_max; their 16 runs took about half
+            // of the CI's quick reproduction at 1 ms.
             c.config.channel.cells_per_um = 4.8;
-            let ms = if c.group.is_particle() { 1.0 } else { 0.5 };
-            c.run_ms = ms;
-            c.max_ms = ms;
+            c.run_ms = 0.5;
+            c.max_ms = 0.5;
             c.config.output.shapes_every_ms = Some(0.25);
         }
     }

@@ -442,15 +442,13 @@ impl FluidSolver {
 /// (Pa, unnormalised transforms); on the first call only the copy, so the
 /// first step uses `p^{n-1/2}`.
 fn extrapolate_pressure(state: &mut FluidState) {
-    if state.has_p_prev {
+    if state.p_hat_prev.is_empty() {
+        state.p_hat_prev.extend_from_slice(&state.p_hat);
+    } else {
         for (p, q) in state.p_hat.iter_mut().zip(state.p_hat_prev.iter_mut()) {
             let now = *p;
             *p = 2.0 * now - *q;
             *q = now;
         }
-    } else {
-        state.p_hat_prev.clear();
-        state.p_hat_prev.extend_from_slice(&state.p_hat);
-        state.has_p_prev = true;
     }
 }

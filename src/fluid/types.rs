@@ -36,11 +36,10 @@ pub struct FluidState {
     pub v: Field,
     /// Pressure p^{n-1/2}, row-wise real FFT (unnormalised), `ny * (nx/2+1)`.
     pub p_hat: Vec<Complex64>,
-    /// Pressure p^{n-3/2} as `p_hat`, kept for the extrapolated predictor
-    /// (empty with [`PressurePredictor::Previous`] until a step needs it).
+    /// Pressure p^{n-3/2} as `p_hat`, kept for the extrapolated predictor:
+    /// empty until a step with [`PressurePredictor::Extrapolated`] fills it
+    /// (so empty means "no previous pressure").
     pub p_hat_prev: Vec<Complex64>,
-    /// Whether `p_hat_prev` holds the previous step's pressure.
-    pub has_p_prev: bool,
     /// Advection term N(u^{n-1}) at u points.
     pub nu_prev: Field,
     /// Advection term N(u^{n-1}) at v points.
@@ -60,7 +59,6 @@ impl FluidState {
             v: grid.new_v(),
             p_hat: vec![Complex64::new(0.0, 0.0); grid.ny * nk],
             p_hat_prev: Vec::new(),
-            has_p_prev: false,
             nu_prev: grid.new_u(),
             nv_prev: grid.new_v(),
             has_prev: false,
@@ -79,9 +77,12 @@ pub struct FluidSnapshot {
     pub v: Vec<f64>,
     /// `p_hat` as (re, im).
     pub p_hat: Vec<[f64; 2]>,
-    /// `p_hat_prev` as (re, im); empty where `has_p_prev` is false.
+    /// `p_hat_prev` as (re, im); empty where there is no previous pressure.
     pub p_hat_prev: Vec<[f64; 2]>,
-    /// `has_p_prev`.
+    /// Whether `p_hat_prev` is filled: redundant with its length, kept so
+    /// the checkpoint payload of format 4 stays as written (the committed
+    /// reproduction checkpoints); `restore` refuses a snapshot where the
+    /// two disagree.
     pub has_p_prev: bool,
     /// `nu_prev.data`.
     pub nu_prev: Vec<f64>,
@@ -100,12 +101,8 @@ impl FluidState {
             u: self.u.data.clone(),
             v: self.v.data.clone(),
             p_hat: self.p_hat.iter().map(|c| [c.re, c.im]).collect(),
-            p_hat_prev: if self.has_p_prev {
-                self.p_hat_prev.iter().map(|c| [c.re, c.im]).collect()
-            } else {
-                Vec::new()
-            },
-            has_p_prev: self.has_p_prev,
+            p_hat_prev: self.p_hat_prev.iter().map(|c| [c.re, c.im]).collect(),
+            has_p_prev: !self.p_hat_prev.is_empty(),
             nu_prev: self.nu_prev.data.clone(),
             nv_prev: self.nv_prev.data.clone(),
             has_prev: self.has_prev,
@@ -130,8 +127,11 @@ impl FluidState {
         let want_prev = if s.has_p_prev { s.p_hat.len() } else { 0 };
         if s.p_hat_prev.len() != want_prev {
             return Err(format!(
-                "fluid p_hat_prev: {} values, the grid has {want_prev}",
-                s.p_hat_prev.len()
+                "fluid p_hat_prev: {} values, the snapshot's p_hat has {} and \
+                 has_p_prev is {}",
+                s.p_hat_prev.len(),
+                s.p_hat.len(),
+                s.has_p_prev
             ));
         }
         self.u.data.copy_from_slice(&s.u);
@@ -142,7 +142,6 @@ impl FluidState {
         self.p_hat_prev.clear();
         self.p_hat_prev
             .extend(s.p_hat_prev.iter().map(|p| Complex64::new(p[0], p[1])));
-        self.has_p_prev = s.has_p_prev;
         self.nu_prev.data.copy_from_slice(&s.nu_prev);
         self.nv_prev.data.copy_from_slice(&s.nv_prev);
         self.has_prev = s.has_prev;
