@@ -341,8 +341,24 @@ fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) -> String {
     // What a kill between an atomic write and its rename leaves (it happens
     // at random in the run above): resume must clear it.
     std::fs::write(out.join("fields/.flow_000016.vti.4242.7.tmp"), b"partial").unwrap();
+    // The earlier call's wall time, made 1000 s, counts in the run's total
+    // (SIGTERM and SIGINT stop at the checkpoint, so all of it).
+    let mut earlier = summary(&out);
+    let stopped = code.is_some();
+    if stopped {
+        earlier["wall_seconds"] = 1000.0.into();
+        std::fs::write(out.join("summary.json"), earlier.to_string()).unwrap();
+    }
+    let started = std::time::Instant::now();
     let o = resume(&out, "1", &[]);
+    let took = started.elapsed().as_secs_f64();
     assert_ok(&o, "resume");
+    let total = summary(&out)["wall_seconds"].as_f64().unwrap();
+    let before = if stopped { 1000.0 } else { 0.0 };
+    assert!(
+        total > before && total < before + took,
+        "{signal}: wall {total} s, earlier {before} s, this call {took} s"
+    );
     let (a, b) = (reference(), outputs(&out));
     assert!(*a == b, "{signal}: {}", diff(a, &b));
     stderr(&o)

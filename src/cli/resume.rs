@@ -128,3 +128,25 @@ pub(super) fn provenance(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Resum
         earlier,
     }
 }
+
+/// Wall seconds the earlier calls of a resumed run spent in the time loop up
+/// to the checkpoint: the `wall_seconds` of the `summary.json` about to be
+/// replaced (itself the total of its calls), scaled by the checkpoint's
+/// share of the time that summary reached (1 when the earlier call stopped
+/// at its checkpoint, as SIGTERM and SIGINT make it). 0 where that summary
+/// is missing or unreadable, or the earlier call was killed before writing
+/// its last one (it then says "running" with 0 s): the total is then a
+/// lower bound.
+pub(super) fn earlier_wall_seconds(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> f64 {
+    let Some(v) = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return 0.0;
+    };
+    let get = |k: &str| v.get(k).and_then(|x| x.as_f64()).filter(|x| x.is_finite());
+    match (get("wall_seconds"), get("time_ms")) {
+        (Some(w), Some(t)) if w > 0.0 && t > 0.0 => w * (s_to_ms(l.payload.time) / t).min(1.0),
+        _ => 0.0,
+    }
+}

@@ -170,8 +170,13 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         threads: rayon::current_num_threads(),
         resumed: loaded.as_ref().map(|l| super::resume::provenance(&dir, l)),
     };
-    let summary_of = |sim: &Simulation, status, message, wall| -> Summary {
-        let mut s = sim.summary(status, message, wall);
+    // The wall time of the whole run: the earlier calls' (on a resume) plus
+    // this one's time loop.
+    let earlier_wall = loaded
+        .as_ref()
+        .map_or(0.0, |l| super::resume::earlier_wall_seconds(&dir, l));
+    let summary_of = |sim: &Simulation, status, message, wall: f64| -> Summary {
+        let mut s = sim.summary(status, message, earlier_wall + wall);
         s.provenance = Some(provenance.clone());
         s
     };
@@ -238,7 +243,7 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
     let summary = summary_of(&sim, status, message.clone(), wall);
     write_json(&dir.join("summary.json"), &summary)?;
     log!(
-        "{}: {} at t = {:.4} ms after {} steps in {:.1} s ({:.2} s per simulated ms); u_max = {}; output in {}",
+        "{}: {} at t = {:.4} ms after {} steps in {:.1} s ({:.2} s per simulated ms over the run); u_max = {}; output in {}",
         summary.case,
         match status {
             RunStatus::Completed => "completed",

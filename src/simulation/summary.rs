@@ -59,9 +59,10 @@ pub struct Summary {
     pub end_ms: f64,
     /// Simulated time reached (ms).
     pub time_ms: f64,
-    /// Wall-clock seconds of the time loop.
+    /// Wall-clock seconds of the time loop over the whole run: a resumed
+    /// run adds its earlier calls' (to its checkpoint).
     pub wall_seconds: f64,
-    /// Wall seconds per simulated ms.
+    /// `wall_seconds` per simulated ms (`time_ms`).
     pub wall_seconds_per_ms: f64,
     /// Grid cells along x.
     pub nx: usize,
