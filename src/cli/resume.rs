@@ -111,10 +111,7 @@ pub(super) fn log_resume(l: &LoadedCheckpoint<SimSnapshot>) {
 /// The provenance's note of the resume, with the earlier run's provenance
 /// (from the `summary.json` about to be replaced).
 pub(super) fn provenance(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Resumed {
-    let earlier = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v.get("provenance").cloned());
+    let earlier = earlier_summary(dir).and_then(|v| v.get("provenance").cloned());
     Resumed {
         checkpoint: l
             .path
@@ -138,10 +135,7 @@ pub(super) fn provenance(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Resum
 /// its last one (it then says "running" with 0 s): the total is then a
 /// lower bound.
 pub(super) fn earlier_wall_seconds(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> f64 {
-    let Some(v) = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-    else {
+    let Some(v) = earlier_summary(dir) else {
         return 0.0;
     };
     let get = |k: &str| v.get(k).and_then(|x| x.as_f64()).filter(|x| x.is_finite());
@@ -149,4 +143,11 @@ pub(super) fn earlier_wall_seconds(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>
         (Some(w), Some(t)) if w > 0.0 && t > 0.0 => w * (s_to_ms(l.payload.time) / t).min(1.0),
         _ => 0.0,
     }
+}
+
+/// `DIR/summary.json` as written by the call a resume continues, if it
+/// reads.
+fn earlier_summary(dir: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
 }
