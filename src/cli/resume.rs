@@ -109,9 +109,12 @@ pub(super) fn log_resume(l: &LoadedCheckpoint<SimSnapshot>) {
 }
 
 /// The provenance's note of the resume, with the earlier run's provenance
-/// (from the `summary.json` about to be replaced).
-pub(super) fn provenance(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Resumed {
-    let earlier = earlier_summary(dir).and_then(|v| v.get("provenance").cloned());
+/// (from `earlier`, the [`earlier_summary`] about to be replaced).
+pub(super) fn provenance(
+    l: &LoadedCheckpoint<SimSnapshot>,
+    earlier: Option<&serde_json::Value>,
+) -> Resumed {
+    let earlier = earlier.and_then(|v| v.get("provenance").cloned());
     Resumed {
         checkpoint: l
             .path
@@ -127,15 +130,19 @@ pub(super) fn provenance(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> Resum
 }
 
 /// Wall seconds the earlier calls of a resumed run spent in the time loop up
-/// to the checkpoint: the `wall_seconds` of the `summary.json` about to be
-/// replaced (itself the total of its calls), scaled by the checkpoint's
+/// to the checkpoint: the `wall_seconds` of `earlier`, the
+/// [`earlier_summary`] about to be replaced (itself the total of its
+/// calls), scaled by the checkpoint's
 /// share of the time that summary reached (1 when the earlier call stopped
 /// at its checkpoint, as SIGTERM and SIGINT make it). 0 where that summary
 /// is missing or unreadable, or the earlier call was killed before writing
 /// its last one (it then says "running" with 0 s): the total is then a
 /// lower bound.
-pub(super) fn earlier_wall_seconds(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>) -> f64 {
-    let Some(v) = earlier_summary(dir) else {
+pub(super) fn earlier_wall_seconds(
+    l: &LoadedCheckpoint<SimSnapshot>,
+    earlier: Option<&serde_json::Value>,
+) -> f64 {
+    let Some(v) = earlier else {
         return 0.0;
     };
     let get = |k: &str| v.get(k).and_then(|x| x.as_f64()).filter(|x| x.is_finite());
@@ -146,8 +153,8 @@ pub(super) fn earlier_wall_seconds(dir: &Path, l: &LoadedCheckpoint<SimSnapshot>
 }
 
 /// `DIR/summary.json` as written by the call a resume continues, if it
-/// reads.
-fn earlier_summary(dir: &Path) -> Option<serde_json::Value> {
+/// reads (read once, before the resumed call replaces it).
+pub(super) fn earlier_summary(dir: &Path) -> Option<serde_json::Value> {
     let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
     serde_json::from_str(&text).ok()
 }

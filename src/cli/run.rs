@@ -162,19 +162,24 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         None => Recorder::new(&dir, sim.has_bodies())?,
     };
     atomic_write(&dir.join("config.toml"), sim.config.to_toml().as_bytes())?;
+    let earlier = loaded
+        .as_ref()
+        .and_then(|_| super::resume::earlier_summary(&dir));
     let provenance = Provenance {
         version: env!("CARGO_PKG_VERSION").into(),
         git_commit: env!("RBCFLOW_GIT_COMMIT").into(),
         command_line: req.command_line.clone(),
         started_utc,
         threads: rayon::current_num_threads(),
-        resumed: loaded.as_ref().map(|l| super::resume::provenance(&dir, l)),
+        resumed: loaded
+            .as_ref()
+            .map(|l| super::resume::provenance(l, earlier.as_ref())),
     };
     // The wall time of the whole run: the earlier calls' (on a resume) plus
     // this one's time loop.
-    let earlier_wall = loaded
-        .as_ref()
-        .map_or(0.0, |l| super::resume::earlier_wall_seconds(&dir, l));
+    let earlier_wall = loaded.as_ref().map_or(0.0, |l| {
+        super::resume::earlier_wall_seconds(l, earlier.as_ref())
+    });
     let summary_of = |sim: &Simulation, status, message, wall: f64| -> Summary {
         let mut s = sim.summary(status, message, earlier_wall + wall);
         s.provenance = Some(provenance.clone());
