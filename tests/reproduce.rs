@@ -86,13 +86,15 @@ fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
 /// A `--only` call reports every case that has runs in OUT, not only its
 /// selection: with a committed cell run (dt and dt/2) copied into a fresh
 /// OUT, `--report-only --only particle-center-elliptic` keeps the cell case
-/// in results.json (at both of its levels) besides the selected one, and no
-/// case without runs.
+/// in results.json (at both of its levels) besides the selected one, and the
+/// same-gradient 20 um case that has a run (the call asks for the other
+/// drive), and no case without runs.
 #[test]
 fn only_keeps_the_other_cases_with_runs_in_the_report() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path();
     let case = "rbc-center-s0.481-kb0.1";
+    let wide = "rbc-wide-s0.9-kb100-same-gradient";
     for level in ["dt1", "dt2"] {
         let src = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("docs/reproduction/runs")
@@ -102,6 +104,15 @@ fn only_keeps_the_other_cases_with_runs_in_the_report() {
         std::fs::create_dir_all(&dst).unwrap();
         for f in ["history.csv", "shapes.csv", "summary.json", "config.toml"] {
             std::fs::copy(src.join(f), dst.join(f)).unwrap();
+        }
+        // A run of the other 20 um drive's case (its data stand in): kept
+        // although this call asks for the default drive.
+        if level == "dt1" {
+            let dst = out.join("runs").join(wide).join(level);
+            std::fs::create_dir_all(&dst).unwrap();
+            for f in ["history.csv", "shapes.csv", "summary.json", "config.toml"] {
+                std::fs::copy(src.join(f), dst.join(f)).unwrap();
+            }
         }
     }
     let o = rbcflow(&[
@@ -120,9 +131,11 @@ fn only_keeps_the_other_cases_with_runs_in_the_report() {
         .iter()
         .map(|c| c["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names.len(), 2, "{names:?}");
+    assert_eq!(names.len(), 3, "{names:?}");
     assert!(
-        names.contains(&case) && names.contains(&"particle-center-elliptic"),
+        names.contains(&case)
+            && names.contains(&wide)
+            && names.contains(&"particle-center-elliptic"),
         "{names:?}"
     );
     let cell = v["cases"]

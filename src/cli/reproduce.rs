@@ -120,70 +120,86 @@ fn run_dir(out: &Path, case: &PaperCase, divisor: u32) -> PathBuf {
 
 /// Resolve dt of each case (building it once) and lay out the runs.
 pub(super) fn plan(req: &ReproduceRequest, cases: &[PaperCase]) -> Result<Vec<PlannedRun>> {
+    let divisors: Vec<u32> = (0..req.levels).map(|l| 1u32 << l).collect();
     let mut runs = Vec::new();
     for (k, c) in cases.iter().enumerate() {
-        let mut cfg = c.config.clone();
-        cfg.time.end_ms = c.run_ms;
-        let sim = Simulation::new(cfg).with_context(|| format!("case {}", c.name))?;
-        let dt_ms = crate::config::s_to_ms(sim.dt());
-        let (_, wall) = sim.estimate();
-        for level in 0..req.levels {
-            let divisor = 1u32 << level;
-            runs.push(PlannedRun {
-                case: k,
-                divisor,
-                dt_ms: dt_ms / divisor as f64,
-                dir: run_dir(&req.out, c, divisor),
-                input: req
-                    .out
-                    .join("inputs")
-                    .join(format!("{}-dt{divisor}.toml", c.name)),
-                estimate_s: wall * divisor as f64,
-            });
-        }
+        let (dt_ms, wall) = case_step(c)?;
+        runs.extend(divisors.iter().map(|&d| planned(req, c, k, d, dt_ms, wall)));
     }
     Ok(runs)
 }
 
-/// The cases and runs the report covers: with `--only`, every paper case
-/// that has a run folder with a history in `out` at any level (1, 2, 4),
-/// each with the levels it has, besides the selected ones at the levels
-/// asked; without it, the plan itself.
+/// A case's dt (ms) and estimated wall time to `run_ms` (s), by building it.
+fn case_step(c: &PaperCase) -> Result<(f64, f64)> {
+    let mut cfg = c.config.clone();
+    cfg.time.end_ms = c.run_ms;
+    let sim = Simulation::new(cfg).with_context(|| format!("case {}", c.name))?;
+    Ok((crate::config::s_to_ms(sim.dt()), sim.estimate().1))
+}
+
+/// The run of case `c` (index `k`) at dt / `divisor`, from its dt (ms) and wall estimate (s).
+fn planned(
+    req: &ReproduceRequest,
+    c: &PaperCase,
+    k: usize,
+    divisor: u32,
+    dt_ms: f64,
+    wall: f64,
+) -> PlannedRun {
+    PlannedRun {
+        case: k,
+        divisor,
+        dt_ms: dt_ms / divisor as f64,
+        dir: run_dir(&req.out, c, divisor),
+        input: req
+            .out
+            .join("inputs")
+            .join(format!("{}-dt{divisor}.toml", c.name)),
+        estimate_s: wall * divisor as f64,
+    }
+}
+
+/// The cases and runs the report covers: the selected cases at the levels
+/// asked, and every paper case (either 20 um drive) that has a run folder
+/// with a history in `out` at any level (1, 2, 4), each with the levels it
+/// has: a call with `--only`, fewer `--levels` or one `--wide-drive`
+/// leaves the other runs in the report. Only cases outside the plan that
+/// have runs are built (for their dt).
 fn report_plan(
     req: &ReproduceRequest,
     cases: Vec<PaperCase>,
     runs: Vec<PlannedRun>,
 ) -> Result<(Vec<PaperCase>, Vec<PlannedRun>)> {
-    if req.only.is_empty() {
-        return Ok((cases, runs));
-    }
     let mut all = req.clone();
     all.only.clear();
-    all.levels = 3;
-    let all_cases = select_cases(&all)?;
-    let all_runs = plan(&all, &all_cases)?;
-    let selected = |name: &str| cases.iter().any(|c| c.name == name);
-    let asked = |name: &str, divisor: u32| {
-        runs.iter()
-            .any(|r| r.divisor == divisor && cases[r.case].name == name)
-    };
+    all.wide_drive = vec![WideDrive::SameMaxVelocity, WideDrive::SamePressureGradient];
     let mut out_cases = Vec::new();
     let mut out_runs = Vec::new();
-    for (k, c) in all_cases.into_iter().enumerate() {
-        let keep: Vec<PlannedRun> = all_runs
+    for c in select_cases(&all)? {
+        let mine: Vec<&PlannedRun> = runs
             .iter()
-            .filter(|r| r.case == k)
-            .filter(|r| asked(&c.name, r.divisor) || r.dir.join("history.csv").exists())
-            .cloned()
+            .filter(|r| cases[r.case].name == c.name)
             .collect();
-        if keep.is_empty() && !selected(&c.name) {
+        let found: Vec<u32> = [1u32, 2, 4]
+            .into_iter()
+            .filter(|&d| mine.iter().all(|r| r.divisor != d))
+            .filter(|&d| run_dir(&req.out, &c, d).join("history.csv").exists())
+            .collect();
+        if mine.is_empty() && found.is_empty() {
             continue;
         }
+        let (dt_ms, wall) = match mine.first() {
+            Some(r) => (r.dt_ms * r.divisor as f64, r.estimate_s / r.divisor as f64),
+            None => case_step(&c)?,
+        };
         let idx = out_cases.len();
-        out_runs.extend(keep.into_iter().map(|mut r| {
-            r.case = idx;
-            r
-        }));
+        let mut level: Vec<PlannedRun> = mine
+            .iter()
+            .map(|r| planned(req, &c, idx, r.divisor, dt_ms, wall))
+            .chain(found.iter().map(|&d| planned(req, &c, idx, d, dt_ms, wall)))
+            .collect();
+        level.sort_by_key(|r| r.divisor);
+        out_runs.extend(level);
         out_cases.push(c);
     }
     Ok((out_cases, out_runs))
@@ -520,151 +536,5 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::{RunState, matches, run_state};
-    use crate::io::checkpoint::CHECKPOINT_FILE;
-
-    /// A finished run kept without its checkpoint (as committed) is done,
-    /// not rerun; an unfinished one without a checkpoint starts afresh.
-    #[test]
-    fn a_finished_run_without_its_checkpoint_counts_as_done() {
-        let dir = std::env::temp_dir().join(format!("rbcflow-run-state-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let summary = |status: &str| {
-            let text = format!("{{\"status\": \"{status}\", \"time_ms\": 50.0}}");
-            std::fs::write(dir.join("summary.json"), text).unwrap();
-        };
-        assert_eq!(run_state(&dir), RunState::Fresh);
-        summary("completed");
-        assert_eq!(
-            run_state(&dir),
-            RunState::Resumable {
-                reached_ms: 50.0,
-                completed: true,
-                checkpoint: false
-            }
-        );
-        summary("running");
-        assert_eq!(run_state(&dir), RunState::Fresh);
-        summary("diverged");
-        assert_eq!(run_state(&dir), RunState::Diverged);
-        summary("running");
-        std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
-        assert_eq!(
-            run_state(&dir),
-            RunState::Resumable {
-                reached_ms: 50.0,
-                completed: false,
-                checkpoint: true
-            }
-        );
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    /// The paper case `name` alone, its dt run planned in a fresh folder.
-    fn one_case(
-        name: &str,
-    ) -> (
-        Vec<crate::reproduce::cases::PaperCase>,
-        Vec<super::PlannedRun>,
-        std::path::PathBuf,
-    ) {
-        use crate::reproduce::cases::{WideDrive, paper_cases};
-        let dir = std::env::temp_dir().join(format!("rbcflow-{name}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let cases: Vec<_> = paper_cases(&[WideDrive::SameMaxVelocity])
-            .into_iter()
-            .filter(|c| c.name == name)
-            .collect();
-        let runs = vec![super::PlannedRun {
-            case: 0,
-            divisor: 1,
-            dt_ms: 4e-4,
-            dir: dir.clone(),
-            input: dir.join("input.toml"),
-            estimate_s: 0.0,
-        }];
-        (cases, runs, dir)
-    }
-
-    /// A centreline particle case runs to its dt run's breakaway plus
-    /// 200 ms: first to 400 ms; a finished run still crossing the
-    /// centreline is extended 250 ms past where it stands; one that left it
-    /// at 299 ms (the first sample beyond 0.5 um after its last crossing)
-    /// to 499 ms, and at or past that it is done; never past 1500 ms; an
-    /// interrupted run by the same rules from where it stands.
-    #[test]
-    fn a_centreline_particle_runs_to_its_breakaway_plus_the_margin() {
-        use super::target_of;
-        use std::fmt::Write;
-        let (cases, runs, dir) = one_case("particle-center-elliptic");
-        assert_eq!(target_of(&cases, &runs, 0), 400.0);
-        // A history to `end` ms every 0.1 ms: an oscillation of 0.3 um and
-        // period 5.2 ms; when `leaves`, at 3.5 um from 299 ms (crossing the
-        // centreline from 5.04 um there).
-        let write_status = |end: f64, leaves: bool, status: &str| {
-            let mut h = String::from("time_ms,body,x_um,y_um,angle_deg\n");
-            for i in 0..=(end * 10.0).round() as usize {
-                let t = i as f64 * 0.1;
-                let y = if leaves && t >= 299.0 {
-                    3.5
-                } else {
-                    5.0 + 0.3 * (2.0 * std::f64::consts::PI * t / 5.2).sin()
-                };
-                writeln!(h, "{t},particle0,{t},{y},45.0").unwrap();
-            }
-            std::fs::write(dir.join("history.csv"), h).unwrap();
-            let summary = format!("{{\"status\": \"{status}\", \"time_ms\": {end}}}");
-            std::fs::write(dir.join("summary.json"), summary).unwrap();
-        };
-        let write = |end: f64, leaves: bool| write_status(end, leaves, "completed");
-        write(400.0, false);
-        assert_eq!(target_of(&cases, &runs, 0), 650.0);
-        write(1400.0, false);
-        assert_eq!(target_of(&cases, &runs, 0), 1500.0);
-        write(400.0, true);
-        let t = target_of(&cases, &runs, 0);
-        assert!((t - 499.0).abs() < 1e-9, "{t}");
-        write(520.0, true);
-        assert_eq!(target_of(&cases, &runs, 0), 520.0);
-        // Interrupted (with its checkpoint): the same rules from where it stands.
-        std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
-        write_status(450.0, false, "running");
-        assert_eq!(target_of(&cases, &runs, 0), 700.0);
-        write_status(430.0, true, "running");
-        let t = target_of(&cases, &runs, 0);
-        assert!((t - 499.0).abs() < 1e-9, "{t}");
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    /// An interrupted run of a case without a breakaway rule goes on to the
-    /// end it was started for (its `config.toml`), not back to `run_ms`
-    /// (which may lie behind it: resuming there would be refused).
-    #[test]
-    fn an_interrupted_run_goes_on_to_its_planned_end() {
-        use super::target_of;
-        let (cases, runs, dir) = one_case("rbc-center-s0.481-kb0.1");
-        let run_ms = cases[0].run_ms;
-        std::fs::write(dir.join(CHECKPOINT_FILE), b"x").unwrap();
-        let summary = format!(
-            "{{\"status\": \"running\", \"time_ms\": {}}}",
-            run_ms + 20.0
-        );
-        std::fs::write(dir.join("summary.json"), summary).unwrap();
-        assert_eq!(target_of(&cases, &runs, 0), run_ms);
-        let mut planned = cases[0].config.clone();
-        planned.time.end_ms = run_ms + 50.0;
-        std::fs::write(dir.join("config.toml"), planned.to_toml()).unwrap();
-        assert_eq!(target_of(&cases, &runs, 0), run_ms + 50.0);
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
-
-    #[test]
-    fn patterns_match_parts_and_globs() {
-        assert!(matches("kb100", "rbc-center-s0.481-kb100"));
-        assert!(matches("rbc-*-kb10", "rbc-offcenter-s0.9-kb10"));
-        assert!(!matches("rbc-*-kb10", "rbc-offcenter-s0.9-kb100"));
-        assert!(matches("particle-*", "particle-wide-elliptic"));
-        assert!(!matches("particle-*", "rbc-wide-s0.9-kb100"));
-    }
-}
+#[path = "reproduce_tests.rs"]
+mod tests;

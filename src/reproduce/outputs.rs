@@ -89,9 +89,35 @@ pub fn collect_case(case: &PaperCase, levels: &[(u32, f64, PathBuf)]) -> CaseRes
     }
 }
 
-/// The numbers worth a table cell, from the dt run.
+/// The level the verdict is judged from: the dt run, or the next-to-finest
+/// where the two finest agree and dt does not ([`Assessment::judged_from`]).
+pub fn judged_level(r: &CaseResult) -> Option<&LevelRun> {
+    r.levels
+        .iter()
+        .find(|l| l.divisor == r.assessment.judged_from)
+        .or(r.levels.first())
+}
+
+/// What the judged level measured, with its step where it is not dt (and
+/// why: the dt run is too coarse, or missing).
+pub fn measured(r: &CaseResult) -> String {
+    let coarsest = r.levels.first().map_or(1, |l| l.divisor);
+    match judged_level(r) {
+        Some(l) if l.divisor > coarsest => format!(
+            "at dt/{} (dt too coarse): {}",
+            l.divisor, l.classification.description
+        ),
+        Some(l) if l.divisor > 1 => {
+            format!("at dt/{}: {}", l.divisor, l.classification.description)
+        }
+        Some(l) => l.classification.description.clone(),
+        None => "not run".into(),
+    }
+}
+
+/// The numbers worth a table cell, from the judged level's run.
 pub fn key_numbers(r: &CaseResult) -> Vec<(String, String)> {
-    let Some(first) = r.levels.first() else {
+    let Some(first) = judged_level(r) else {
         return vec![];
     };
     let m = &first.classification.metrics;
@@ -128,6 +154,25 @@ pub fn key_numbers(r: &CaseResult) -> Vec<(String, String)> {
     v
 }
 
+/// The verdicts counted among the cases with runs, and the cases without
+/// any: "13 agree, 3 partly, 0 disagree, 4 not converged, 7 not run".
+pub fn verdict_counts(results: &[CaseResult]) -> String {
+    let run: Vec<&CaseResult> = results.iter().filter(|r| !r.levels.is_empty()).collect();
+    let count = |v: Verdict| run.iter().filter(|r| r.assessment.verdict == v).count();
+    let mut s = format!(
+        "{} agree, {} partly, {} disagree, {} not converged",
+        count(Verdict::Agrees),
+        count(Verdict::Partly),
+        count(Verdict::Disagrees),
+        count(Verdict::NotConverged)
+    );
+    let not_run = results.len() - run.len();
+    if not_run > 0 {
+        s.push_str(&format!(", {not_run} not run"));
+    }
+    s
+}
+
 /// The Markdown tables (one per group): what the README's section 3 shows.
 pub fn markdown(results: &[CaseResult], wall_s: f64) -> String {
     let mut s = String::new();
@@ -136,14 +181,10 @@ pub fn markdown(results: &[CaseResult], wall_s: f64) -> String {
         if r.group != group {
             group = &r.group;
             s.push_str(&format!(
-                "\n### {group}\n\n| case | paper | measured (dt) | numbers | convergence | verdict |\n|---|---|---|---|---|---|\n"
+                "\n### {group}\n\n| case | paper | measured (dt unless said) | numbers | convergence | verdict |\n|---|---|---|---|---|---|\n"
             ));
         }
-        let outcome = r
-            .levels
-            .first()
-            .map(|l| l.classification.description.clone())
-            .unwrap_or_else(|| "not run".into());
+        let outcome = measured(r);
         let nums: Vec<String> = key_numbers(r)
             .iter()
             .map(|(k, v)| format!("{k} {v}"))
@@ -158,13 +199,9 @@ pub fn markdown(results: &[CaseResult], wall_s: f64) -> String {
             r.assessment.verdict.label()
         ));
     }
-    let count = |v: Verdict| results.iter().filter(|r| r.assessment.verdict == v).count();
     s.push_str(&format!(
-        "\nVerdicts: {} agree, {} partly, {} disagree, {} not converged; wall time of this reproduce call {:.0} s.\n",
-        count(Verdict::Agrees),
-        count(Verdict::Partly),
-        count(Verdict::Disagrees),
-        count(Verdict::NotConverged),
+        "\nVerdicts: {}; wall time of this reproduce call {:.0} s.\n",
+        verdict_counts(results),
         wall_s
     ));
     s

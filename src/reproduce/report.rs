@@ -5,8 +5,7 @@
 //! its levels; written as `report.html` and `figures/*.svg|png`.
 
 use super::cases::{Group, PaperCase};
-use super::outputs::{CaseResult, key_numbers};
-use crate::diagnostics::classify::Verdict;
+use super::outputs::{CaseResult, judged_level, key_numbers, measured, verdict_counts};
 use crate::diagnostics::series::BodySeries;
 use crate::io::IoError;
 use crate::io::plots::histories::{HistoryCase, Quantity, history_figure};
@@ -217,17 +216,10 @@ pub fn write(
         let figures = group_figures(out, g, &series, &mut written)?;
         let mut rows = Vec::new();
         for (c, r) in &members {
-            let outcome = r
-                .levels
-                .first()
-                .map(|l| {
-                    format!(
-                        "{}: {}",
-                        l.classification.outcome.label(),
-                        l.classification.description
-                    )
-                })
-                .unwrap_or_else(|| "not run".into());
+            let outcome = match judged_level(r) {
+                Some(l) => format!("{}: {}", l.classification.outcome.label(), measured(r)),
+                None => "not run".into(),
+            };
             let figs = level_figure(out, r, g.is_particle(), &mut written)?
                 .into_iter()
                 .collect();
@@ -249,7 +241,6 @@ pub fn write(
             cases: rows,
         });
     }
-    let count = |v: Verdict| results.iter().filter(|r| r.assessment.verdict == v).count();
     let report = Report {
         title: "rbcflow: reproduction of Shi, Yu, Pan & Glowinski, section 3".into(),
         generated_utc: humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string(),
@@ -258,14 +249,7 @@ pub fn write(
         total_wall_s: wall_s,
         intro: vec![
             "Each case of the paper's section 3 run at the default time step (and at dt/2, dt/4 where asked), classified from its history and outlines, its deciding numbers compared across the levels, and judged against the paper's statement (see the README, 'Reproducing the paper').".into(),
-            format!(
-                "{} cases: {} agree, {} partly, {} disagree, {} not converged.",
-                results.len(),
-                count(Verdict::Agrees),
-                count(Verdict::Partly),
-                count(Verdict::Disagrees),
-                count(Verdict::NotConverged)
-            ),
+            format!("{} cases: {}.", results.len(), verdict_counts(results)),
         ],
         groups,
         notes: vec![

@@ -93,10 +93,16 @@ pub struct MetricConvergence {
 /// The assessment of one case.
 #[derive(Debug, Clone, Serialize)]
 pub struct Assessment {
-    /// Outcome at dt (the first level).
+    /// The outcome judged: at dt (the first level), or at the two finest
+    /// levels where they agree and dt differs (see `judged_from`).
     pub outcome: Outcome,
     /// The same outcome at every level.
     pub same_outcome: bool,
+    /// Divisor of the coarsest level the verdict is judged from: 1 (every
+    /// level), or, with three or more levels whose two finest agree on an
+    /// outcome that dt does not give, the next-to-finest's (2 for dt/2 and
+    /// dt/4): the default step is too coarse for the case.
+    pub judged_from: u32,
     /// Per deciding number.
     pub metrics: Vec<MetricConvergence>,
     /// The verdict.
@@ -145,17 +151,32 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         return Assessment {
             outcome: Outcome::Incomplete,
             same_outcome: false,
+            judged_from: 1,
             metrics: vec![],
             verdict: Verdict::NotConverged,
             convergence: "not run".into(),
             reason: "no run".into(),
         };
     };
-    let outcome = first.classification.outcome;
-    let same_outcome = runs.iter().all(|r| r.classification.outcome == outcome);
+    let same_outcome = runs
+        .iter()
+        .all(|r| r.classification.outcome == first.classification.outcome);
+    // With three or more levels whose two finest agree and dt does not,
+    // the dt run is the coarse step's: judge by the two finest.
+    let n = runs.len();
+    let finest_agree =
+        n >= 3 && runs[n - 2].classification.outcome == runs[n - 1].classification.outcome;
+    let judged: &[LevelRun] = if !same_outcome && finest_agree {
+        &runs[n - 2..]
+    } else {
+        runs
+    };
+    let judged_from = judged[0].divisor;
+    let outcome = judged[0].classification.outcome;
+    let judged_same = judged.iter().all(|r| r.classification.outcome == outcome);
     let metrics: Vec<MetricConvergence> = deciding_metrics(outcome)
         .iter()
-        .map(|&(name, tol)| metric_convergence(name, tol, runs))
+        .map(|&(name, tol)| metric_convergence(name, tol, judged))
         .collect();
     let regime = if case.agrees.contains(&outcome) {
         Verdict::Agrees
@@ -165,7 +186,7 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         Verdict::Disagrees
     };
     let mut reason = format!("{} ({})", outcome.label(), regime.label());
-    let wall = first.classification.health.wall_contact;
+    let wall = judged[0].classification.health.wall_contact;
     let incomplete = runs
         .iter()
         .any(|r| r.classification.outcome == Outcome::Incomplete);
@@ -205,10 +226,13 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
                 .iter()
                 .map(|r| format!("dt/{}: {}", r.divisor, r.classification.outcome.label()))
                 .collect();
-            parts.insert(
-                0,
-                format!("outcome differs between levels ({})", o.join(", ")),
-            );
+            let mut s = format!("outcome differs between levels ({})", o.join(", "));
+            if judged_same {
+                s.push_str(&format!(
+                    ", the two finest agree: judged from dt/{judged_from} on (dt is too coarse for this case)"
+                ));
+            }
+            parts.insert(0, s);
         }
         if parts.is_empty() {
             "same outcome at every level".to_string()
@@ -223,8 +247,8 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         // Not another regime: no regime yet.
         reason.push_str("; not settled in the simulated time (run longer)");
         Verdict::NotConverged
-    } else if runs.len() >= 2 && (!same_outcome || !moved.is_empty()) {
-        if !same_outcome {
+    } else if judged.len() >= 2 && (!judged_same || !moved.is_empty()) {
+        if !judged_same {
             reason.push_str("; the outcome changes with dt");
         }
         if !moved.is_empty() {
@@ -237,9 +261,16 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
     } else {
         regime
     };
+    if judged_from > 1 {
+        reason.push_str(&format!(
+            "; judged from dt/{judged_from} on: the dt run's {} is the coarse step's",
+            first.classification.outcome.label()
+        ));
+    }
     Assessment {
         outcome,
         same_outcome,
+        judged_from,
         metrics,
         verdict,
         convergence,
@@ -348,5 +379,49 @@ mod tests {
             run(2, Outcome::Slipper, &[]),
         ];
         assert_eq!(assess(&c, &runs).verdict, Verdict::NotConverged);
+    }
+
+    #[test]
+    fn the_two_finest_levels_decide_where_they_agree_and_dt_does_not() {
+        // rbc-center-s0.481-kb100 (paper: damped oscillation): dt gives a
+        // slipper, dt/2 and dt/4 a damped oscillation with converged numbers.
+        let c = case("rbc-center-s0.481-kb100");
+        let osc = |d, f| {
+            run(
+                d,
+                Outcome::DampedOscillation,
+                &[("decay_factor", f), ("period_ms", 2.49)],
+            )
+        };
+        let slipper = run(
+            1,
+            Outcome::Slipper,
+            &[("height_mean_um", 4.2), ("angle_mean_deg", 8.0)],
+        );
+        let runs = [slipper.clone(), osc(2, 0.9900), osc(4, 0.9903)];
+        let a = assess(&c, &runs);
+        assert_eq!(a.judged_from, 2);
+        assert_eq!(a.outcome, Outcome::DampedOscillation);
+        assert!(!a.same_outcome);
+        assert_eq!(a.verdict, Verdict::Agrees, "{a:?}");
+        assert!(a.reason.contains("coarse step"), "{}", a.reason);
+        assert!(
+            a.convergence.contains("judged from dt/2"),
+            "{}",
+            a.convergence
+        );
+        // The judged metrics are the two finest levels' only.
+        assert_eq!(a.metrics[0].values, vec![(2, 0.9900), (4, 0.9903)]);
+        // The two finest agree on the outcome but its number moves: not converged.
+        let runs = [slipper.clone(), osc(2, 0.9900), osc(4, 0.9800)];
+        let a = assess(&c, &runs);
+        assert_eq!((a.judged_from, a.verdict), (2, Verdict::NotConverged));
+        // The two finest disagree: every level is judged, not converged.
+        let runs = [osc(1, 0.99), slipper.clone(), osc(4, 0.99)];
+        let a = assess(&c, &runs);
+        assert_eq!((a.judged_from, a.verdict), (1, Verdict::NotConverged));
+        // Two levels that disagree are never settled by the finer alone.
+        let a = assess(&c, &[slipper, osc(2, 0.99)]);
+        assert_eq!((a.judged_from, a.verdict), (1, Verdict::NotConverged));
     }
 }
