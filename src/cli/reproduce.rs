@@ -318,7 +318,9 @@ fn job_for(
 /// for a case with a breakaway margin, its dt run's breakaway plus the
 /// margin (within `run_ms`..`max_ms`), or [`BREAKAWAY_CHUNK_MS`] past where
 /// the run stands while it has not broken away (finished or interrupted);
-/// an interrupted run of another case goes on to the end it was started for.
+/// for a case with a settle chunk, that much past where its finished dt
+/// run stands while it is not settled (within `max_ms`); an interrupted
+/// run of another case goes on to the end it was started for.
 fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     let c = &cases[k];
     let Some(r) = runs.iter().find(|r| r.case == k && r.divisor == 1) else {
@@ -349,12 +351,22 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
         // Interrupted: on to the end it was started for (at least run_ms).
         return planned_end(&r.dir).unwrap_or(c.run_ms).max(c.run_ms);
     }
+    let short = reached_ms < c.max_ms * (1.0 - 1e-9);
+    if let Some(chunk) = c.settle_chunk_ms {
+        // On by a chunk at a time until its classification says settled.
+        let settled = classified().map(|x| x.settled).unwrap_or(false);
+        return if short && !settled {
+            (reached_ms + chunk).min(c.max_ms)
+        } else {
+            reached_ms.max(c.run_ms)
+        };
+    }
     let unsettled = || {
         classified()
             .map(|x| x.outcome == Outcome::Unsettled)
             .unwrap_or(false)
     };
-    if reached_ms < c.max_ms * (1.0 - 1e-9) && unsettled() {
+    if short && unsettled() {
         c.max_ms
     } else {
         reached_ms.max(c.run_ms)

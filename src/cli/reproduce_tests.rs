@@ -115,6 +115,38 @@ fn a_centreline_particle_runs_to_its_breakaway_plus_the_margin() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A held particle first runs 250 ms; a finished run whose angle still
+/// moves is extended 250 ms at a time, never past 1500 ms; one whose angle
+/// has settled is done where it stands.
+#[test]
+fn a_held_particle_runs_on_by_chunks_until_its_angle_settles() {
+    use super::target_of;
+    use std::fmt::Write;
+    let (cases, runs, dir) = one_case("particle-constrained-elliptic");
+    assert_eq!(target_of(&cases, &runs, 0), 250.0);
+    std::fs::write(dir.join("config.toml"), cases[0].config.to_toml()).unwrap();
+    // Held at 5 um; the angle decays from 45 deg with a time constant of
+    // `tau` ms (settled: under 0.5 deg over the last fifth of the run).
+    let write = |end: f64, tau: f64| {
+        let mut h = String::from("time_ms,body,x_um,y_um,angle_deg\n");
+        for i in 0..=(end * 10.0).round() as usize {
+            let t = i as f64 * 0.1;
+            let a = 45.0 * (-t / tau).exp();
+            writeln!(h, "{t},particle0,{t},5.0,{a}").unwrap();
+        }
+        std::fs::write(dir.join("history.csv"), h).unwrap();
+        let summary = format!("{{\"status\": \"completed\", \"time_ms\": {end}}}");
+        std::fs::write(dir.join("summary.json"), summary).unwrap();
+    };
+    write(250.0, 200.0);
+    assert_eq!(target_of(&cases, &runs, 0), 500.0);
+    write(1400.0, 2000.0);
+    assert_eq!(target_of(&cases, &runs, 0), 1500.0);
+    write(250.0, 20.0);
+    assert_eq!(target_of(&cases, &runs, 0), 250.0);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// An interrupted run of a case without a breakaway rule goes on to the
 /// end it was started for (its `config.toml`), not back to `run_ms`
 /// (which may lie behind it: resuming there would be refused).

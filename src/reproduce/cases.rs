@@ -92,6 +92,12 @@ pub struct PaperCase {
     /// or at `max_ms` (the "1500 ms or breakaway plus 200 ms"); it
     /// is extended from `run_ms` by [`BREAKAWAY_CHUNK_MS`] at a time until then.
     pub breakaway_margin_ms: Option<f64>,
+    /// For a case that settles in its own time (a held particle's angle, an
+    /// off-centre particle's tumbling height): the run starts at `run_ms`
+    /// and, while its classification is not settled, is extended by this
+    /// much (ms) at a time up to `max_ms`, each extension resumed from the
+    /// checkpoint. None: an unsettled run goes to `max_ms` at once.
+    pub settle_chunk_ms: Option<f64>,
     /// What the paper says.
     pub paper: &'static str,
     /// Outcomes that agree with it.
@@ -107,6 +113,11 @@ pub const BREAKAWAY_MARGIN_MS: f64 = 200.0;
 /// How far a centreline or wide particle run without a breakaway yet is
 /// extended at a time (ms); each extension resumes from the checkpoint.
 pub const BREAKAWAY_CHUNK_MS: f64 = 250.0;
+/// How far an off-centre or held particle run that has not settled yet is
+/// extended at a time (ms), and its first look: the held elliptic body's
+/// angle decays over a few hundred ms (`docs/runs/particle-constrained-*`),
+/// where the paper runs 1500.
+pub const SETTLE_CHUNK_MS: f64 = 250.0;
 /// The first look at a centreline or wide particle run (ms).
 const BREAKAWAY_FIRST_MS: f64 = 400.0;
 
@@ -284,17 +295,21 @@ pub fn paper_cases(drives: &[WideDrive]) -> Vec<PaperCase> {
                 c.case.name = n.clone();
             }
             let breakaway = matches!(group, Group::ParticleCentre | Group::ParticleWide);
+            let settles = matches!(group, Group::ParticleOffCentre | Group::ParticleConstrained);
             out.push(PaperCase {
                 name: n,
                 group,
                 config: c,
                 run_ms: if breakaway {
                     BREAKAWAY_FIRST_MS
+                } else if settles {
+                    SETTLE_CHUNK_MS.min(max_ms)
                 } else {
                     run_ms
                 },
                 max_ms,
                 breakaway_margin_ms: breakaway.then_some(BREAKAWAY_MARGIN_MS),
+                settle_chunk_ms: settles.then_some(SETTLE_CHUNK_MS),
                 paper,
                 agrees,
                 partly,
