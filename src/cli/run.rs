@@ -133,7 +133,7 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         );
     }
     log!(
-        "  {steps:.0} steps; estimated wall time on one thread of a 2-core Xeon: about {}",
+        "  {steps:.0} steps; estimated wall time on one thread (this project's 2-core VM, two runs at a time): about {}",
         humantime::format_duration(std::time::Duration::from_secs_f64(wall.round().max(1.0)))
     );
     if sim.config.time.skip_stability_check

@@ -114,7 +114,7 @@ fn dry_run(spec: &SweepSpec, base: &str, points: &[Point]) -> Result<i32> {
         most = most.max(cost.wall_seconds);
     }
     outln!(
-        "total: {} points, {steps:.0} steps, estimated {} on one thread of a 2-core Xeon \
+        "total: {} points, {steps:.0} steps, estimated {} on one thread (this project's 2-core VM, two runs at a time) \
          (the longest point ~{}); with --jobs N about total / N",
         points.len(),
         hms(wall),

@@ -62,13 +62,19 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 }
 
 /// A rough wall-time estimate (s) of a run on one thread of this project's
-/// development machine (2-core Xeon): 12 ns per grid cell per fluid step
+/// 2-core VM (AMD EPYC, 8 MB L3) with two one-thread runs on it, the way
+/// `rbcflow reproduce --jobs 2` runs: 30 ns per grid cell per fluid step
 /// (twice that with a semi-implicit cell: two fluid solves), plus the dense
-/// work of each semi-implicit cell, `~ 1 ns x (2N)^3` per step, plus 0.3 ms per
-/// projected particle step, plus for each constrained particle with `M`
-/// markers its response solve (12 ns per cell) and the assembly of its
-/// mobility, `1e-7 s x (2M)^2` per step (measured: 2.3 ms of a 5.9 ms step
-/// at 76 markers, `particle-center-elliptic`). For planning, not a promise.
+/// work of each semi-implicit cell, `~ 2.5 ns x (2N)^3` per step, plus
+/// 0.75 ms per projected particle step, plus for each constrained particle
+/// with `M` markers its response solve (30 ns per cell) and the assembly
+/// and factorisation of its mobility, `3.8e-7 s x (2M)^2` per step.
+/// Calibrated on the reproduction's runs (session 14, `docs/reproduction`):
+/// 11 ms per step of a 76-node cell on 640 x 64 (measured 10–12 ms; 0.7–1.4x
+/// over the cell cases), 11.2 ms per step of `particle-center-biconcave`
+/// (measured: 27.0 s per simulated ms at 1/2400 ms); an idle machine is
+/// about 1.3x faster, the earlier calibration (12 ns, 1 ns, 1e-7 s, 0.3 ms,
+/// an idle 2-core Xeon) 2.5–3.4x. For planning, not a promise.
 pub fn estimate_wall_seconds(
     grid_cells: usize,
     semi_implicit_nodes: &[usize],
@@ -77,14 +83,14 @@ pub fn estimate_wall_seconds(
     steps: f64,
 ) -> f64 {
     let semi = !semi_implicit_nodes.is_empty();
-    let fluid = 12e-9 * grid_cells as f64 * if semi { 2.0 } else { 1.0 };
+    let fluid = 30e-9 * grid_cells as f64 * if semi { 2.0 } else { 1.0 };
     let dense: f64 = semi_implicit_nodes
         .iter()
-        .map(|&n| 1e-9 * (2.0 * n as f64).powi(3))
+        .map(|&n| 2.5e-9 * (2.0 * n as f64).powi(3))
         .sum();
     let constraint: f64 = constraint_markers
         .iter()
-        .map(|&m| 12e-9 * grid_cells as f64 + 1e-7 * (2.0 * m as f64).powi(2))
+        .map(|&m| 30e-9 * grid_cells as f64 + 3.8e-7 * (2.0 * m as f64).powi(2))
         .sum();
-    steps * (fluid + dense + 3e-4 * projected_particles as f64 + constraint)
+    steps * (fluid + dense + 7.5e-4 * projected_particles as f64 + constraint)
 }

@@ -17,9 +17,10 @@ use std::path::PathBuf;
 pub const SIGNAL_LEAD_S: u64 = 120;
 
 /// Factor on the costliest point's wall-time estimate for the time limit
-/// (the estimate is for one idle thread of a 2-core Xeon; measured under
-/// load: up to 2.6x slower).
-pub const TIME_MARGIN: f64 = 3.0;
+/// (the estimate is for one thread of this project's 2-core VM with two
+/// runs on it: the reproduction's runs took 0.7–1.4x of it; a cluster
+/// core running one task is usually faster).
+pub const TIME_MARGIN: f64 = 2.0;
 
 /// Added to the time limit (s): set-up, output, the signal lead.
 pub const TIME_EXTRA_S: f64 = 600.0;
@@ -171,7 +172,7 @@ mod tests {
         SlurmJob {
             name: "regime-map".into(),
             points: 77,
-            time_s: time_limit_s(81.0),
+            time_s: time_limit_s(150.0),
             mem_mib: mem_mib(1e8),
             exe: "/opt/rbc flow/rbcflow".into(),
             spec: "/home/u/sweeps/regime-map.toml".into(),
@@ -215,7 +216,7 @@ mod tests {
 
     #[test]
     fn times_and_memory() {
-        assert_eq!(time_limit_s(81.0), 900);
+        assert_eq!(time_limit_s(150.0), 900);
         assert_eq!(format_time(900), "00:15:00");
         assert_eq!(format_time(90061), "1-01:01:01");
         assert_eq!(parse_time("02:30:00").unwrap(), 9000);
