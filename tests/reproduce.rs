@@ -169,3 +169,62 @@ fn bad_reproduce_options_are_refused_before_any_work() {
         assert!(!o.join("runs").exists(), "{a:?} made runs");
     }
 }
+
+/// `--dry-run` lists each run's state in OUT (finished runs with where they
+/// stand and nothing left, missing ones as new) and runs nothing.
+#[test]
+fn dry_run_lists_the_runs_and_where_each_stands() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path();
+    let case = "rbc-center-s0.481-kb0.1";
+    for level in ["dt1", "dt2"] {
+        let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("docs/reproduction/runs")
+            .join(case)
+            .join(level);
+        let dst = out.join("runs").join(case).join(level);
+        std::fs::create_dir_all(&dst).unwrap();
+        for f in ["history.csv", "summary.json", "config.toml"] {
+            std::fs::copy(src.join(f), dst.join(f)).unwrap();
+        }
+    }
+    let o = rbcflow(&[
+        "reproduce",
+        "--out",
+        out.to_str().unwrap(),
+        "--only",
+        case,
+        "--levels",
+        "3",
+        "--dry-run",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 4, "{text}");
+    for l in &lines[..2] {
+        assert!(
+            l.contains("at 50.0 ms (finished)") && l.ends_with("about 0s left"),
+            "{l}"
+        );
+    }
+    assert!(
+        lines[2].contains("dt/4") && lines[2].contains("; new, target 50 ms"),
+        "{}",
+        lines[2]
+    );
+    assert!(
+        lines[3].starts_with("3 runs;") && lines[3].contains("left as things stand"),
+        "{}",
+        lines[3]
+    );
+    // Nothing ran: no dt/4 folder, no report.
+    assert!(
+        !out.join("runs")
+            .join(case)
+            .join("dt4")
+            .join("history.csv")
+            .exists()
+    );
+    assert!(!out.join("report.html").exists());
+}
