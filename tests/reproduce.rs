@@ -16,6 +16,20 @@ fn results(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap()
 }
 
+/// Copy `files` of the committed reproduction run `case`/`level` into
+/// `out/runs/<as_case>/<level>` (a run folder that a test's OUT holds).
+fn copy_committed_run(out: &Path, case: &str, level: &str, as_case: &str, files: &[&str]) {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs/reproduction/runs")
+        .join(case)
+        .join(level);
+    let dst = out.join("runs").join(as_case).join(level);
+    std::fs::create_dir_all(&dst).unwrap();
+    for f in files {
+        std::fs::copy(src.join(f), dst.join(f)).unwrap();
+    }
+}
+
 #[test]
 fn quick_reproduction_runs_every_case_at_two_levels_and_reruns_nothing() {
     let dir = tempfile::tempdir().unwrap();
@@ -95,26 +109,13 @@ fn only_keeps_the_other_cases_with_runs_in_the_report() {
     let out = tmp.path();
     let case = "rbc-center-s0.481-kb0.1";
     let wide = "rbc-wide-s0.9-kb100-same-gradient";
+    let files = ["history.csv", "shapes.csv", "summary.json", "config.toml"];
     for level in ["dt1", "dt2"] {
-        let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("docs/reproduction/runs")
-            .join(case)
-            .join(level);
-        let dst = out.join("runs").join(case).join(level);
-        std::fs::create_dir_all(&dst).unwrap();
-        for f in ["history.csv", "shapes.csv", "summary.json", "config.toml"] {
-            std::fs::copy(src.join(f), dst.join(f)).unwrap();
-        }
-        // A run of the other 20 um drive's case (its data stand in): kept
-        // although this call asks for the default drive.
-        if level == "dt1" {
-            let dst = out.join("runs").join(wide).join(level);
-            std::fs::create_dir_all(&dst).unwrap();
-            for f in ["history.csv", "shapes.csv", "summary.json", "config.toml"] {
-                std::fs::copy(src.join(f), dst.join(f)).unwrap();
-            }
-        }
+        copy_committed_run(out, case, level, case, &files);
     }
+    // A run of the other 20 um drive's case (its data stand in): kept
+    // although this call asks for the default drive.
+    copy_committed_run(out, case, "dt1", wide, &files);
     let o = rbcflow(&[
         "reproduce",
         "--out",
@@ -178,15 +179,13 @@ fn dry_run_lists_the_runs_and_where_each_stands() {
     let out = tmp.path();
     let case = "rbc-center-s0.481-kb0.1";
     for level in ["dt1", "dt2"] {
-        let src = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("docs/reproduction/runs")
-            .join(case)
-            .join(level);
-        let dst = out.join("runs").join(case).join(level);
-        std::fs::create_dir_all(&dst).unwrap();
-        for f in ["history.csv", "summary.json", "config.toml"] {
-            std::fs::copy(src.join(f), dst.join(f)).unwrap();
-        }
+        copy_committed_run(
+            out,
+            case,
+            level,
+            case,
+            &["history.csv", "summary.json", "config.toml"],
+        );
     }
     let o = rbcflow(&[
         "reproduce",
