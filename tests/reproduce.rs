@@ -132,13 +132,24 @@ fn only_keeps_the_other_cases_with_runs_in_the_report() {
         .iter()
         .map(|c| c["name"].as_str().unwrap())
         .collect();
-    assert_eq!(names.len(), 3, "{names:?}");
+    // All 26 cases of the default drive (those without runs "not run", as
+    // in a call without `--only`) and the other drive's case with a run.
+    assert_eq!(names.len(), 27, "{names:?}");
     assert!(
         names.contains(&case)
             && names.contains(&wide)
-            && names.contains(&"particle-center-elliptic"),
+            && names.contains(&"particle-center-elliptic")
+            && names.contains(&"particle-wide-biconcave")
+            && !names.contains(&"rbc-wide-s0.481-kb100-same-gradient"),
         "{names:?}"
     );
+    let tables = std::fs::read_to_string(out.join("tables.md")).unwrap();
+    let row = tables
+        .lines()
+        .find(|l| l.contains("particle-wide-biconcave"))
+        .unwrap_or_else(|| panic!("no particle-wide-biconcave row:\n{tables}"));
+    assert!(row.contains("not run"), "{row}");
+    assert!(tables.contains("25 not run"), "{tables}");
     let cell = v["cases"]
         .as_array()
         .unwrap()

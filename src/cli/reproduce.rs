@@ -160,18 +160,21 @@ fn planned(
 }
 
 /// The cases and runs the report covers: the selected cases at the levels
-/// asked, and every paper case (either 20 um drive) that has a run folder
-/// with a history in `out` at any level (1, 2, 4), each with the levels it
-/// has: a call with `--only`, fewer `--levels` or one `--wide-drive`
-/// leaves the other runs in the report. Only cases outside the plan that
-/// have runs are built (for their dt).
+/// asked, every paper case (either 20 um drive) that has a run folder with
+/// a history in `out` at any level (1, 2, 4), each with the levels it has,
+/// and every other case of the asked drives without runs ("not run"): a
+/// call with `--only`, fewer `--levels` or one `--wide-drive` writes the
+/// same report as one without. Only cases outside the plan that have runs
+/// are built (for their dt); the not-run ones need no build.
 fn report_plan(
     req: &ReproduceRequest,
     cases: Vec<PaperCase>,
     runs: Vec<PlannedRun>,
 ) -> Result<(Vec<PaperCase>, Vec<PlannedRun>)> {
-    let mut all = req.clone();
-    all.only.clear();
+    let mut asked = req.clone();
+    asked.only.clear();
+    let listed: Vec<String> = select_cases(&asked)?.into_iter().map(|c| c.name).collect();
+    let mut all = asked;
     all.wide_drive = vec![WideDrive::SameMaxVelocity, WideDrive::SamePressureGradient];
     let mut out_cases = Vec::new();
     let mut out_runs = Vec::new();
@@ -186,6 +189,9 @@ fn report_plan(
             .filter(|&d| run_dir(&req.out, &c, d).join("history.csv").exists())
             .collect();
         if mine.is_empty() && found.is_empty() {
+            if listed.contains(&c.name) {
+                out_cases.push(c);
+            }
             continue;
         }
         let (dt_ms, wall) = match mine.first() {
