@@ -148,7 +148,7 @@ fn only_keeps_the_other_cases_with_runs_in_the_report() {
         .lines()
         .find(|l| l.contains("particle-wide-biconcave"))
         .unwrap_or_else(|| panic!("no particle-wide-biconcave row:\n{tables}"));
-    assert!(row.contains("not run"), "{row}");
+    assert!(row.ends_with("| not run | **not run** |"), "{row}");
     assert!(tables.contains("25 not run"), "{tables}");
     let cell = v["cases"]
         .as_array()

@@ -127,16 +127,19 @@ pub enum Verdict {
     Disagrees,
     /// The deciding number moves between time-step levels more than the claim allows.
     NotConverged,
+    /// No run of the case yet: nothing to judge.
+    NotRun,
 }
 
 impl Verdict {
-    /// The label used in tables (`agrees`, `partly`, `disagrees`, `not converged`).
+    /// The label used in tables (`agrees`, `partly`, `disagrees`, `not converged`, `not run`).
     pub fn label(self) -> &'static str {
         match self {
             Verdict::Agrees => "agrees",
             Verdict::Partly => "partly",
             Verdict::Disagrees => "disagrees",
             Verdict::NotConverged => "not converged",
+            Verdict::NotRun => "not run",
         }
     }
 }

@@ -90,11 +90,12 @@ pub struct ReportCase {
 }
 
 /// Every verdict, in table order.
-const VERDICTS: [Verdict; 4] = [
+const VERDICTS: [Verdict; 5] = [
     Verdict::Agrees,
     Verdict::Partly,
     Verdict::Disagrees,
     Verdict::NotConverged,
+    Verdict::NotRun,
 ];
 
 /// Escape `&`, `<`, `>`, `"` and `'` for HTML text and attributes.
@@ -135,6 +136,7 @@ fn verdict_class(v: Verdict) -> &'static str {
         Verdict::Partly => "v-partly",
         Verdict::Disagrees => "v-disagrees",
         Verdict::NotConverged => "v-notconv",
+        Verdict::NotRun => "v-notrun",
     }
 }
 
@@ -148,7 +150,7 @@ th{background:#eef0f6}td.num{text-align:right;white-space:nowrap}\
 td ul{margin:0;padding-left:1.1em}\
 .verdict{font-weight:bold;white-space:nowrap;border-radius:3px;padding:1px 6px}\
 .v-agrees{background:#d4f4d4;color:#145214}.v-partly{background:#fff0c2;color:#6b4e00}\
-.v-disagrees{background:#fbd3d0;color:#8a1c12}.v-notconv{background:#e4e0f0;color:#3d2e6b}\
+.v-disagrees{background:#fbd3d0;color:#8a1c12}.v-notconv{background:#e4e0f0;color:#3d2e6b}.v-notrun{background:#eee;color:#555}\
 figure{margin:16px 0;padding:8px;border:1px solid #e2e2ea;background:#fff}\
 figure svg{max-width:100%;height:auto;display:block}\
 figcaption{font-size:.9em;color:#444;margin-top:6px}\

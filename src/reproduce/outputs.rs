@@ -157,8 +157,7 @@ pub fn key_numbers(r: &CaseResult) -> Vec<(String, String)> {
 /// The verdicts counted among the cases with runs, and the cases without
 /// any: "13 agree, 3 partly, 0 disagree, 4 not converged, 7 not run".
 pub fn verdict_counts(results: &[CaseResult]) -> String {
-    let run: Vec<&CaseResult> = results.iter().filter(|r| !r.levels.is_empty()).collect();
-    let count = |v: Verdict| run.iter().filter(|r| r.assessment.verdict == v).count();
+    let count = |v: Verdict| results.iter().filter(|r| r.assessment.verdict == v).count();
     let mut s = format!(
         "{} agree, {} partly, {} disagree, {} not converged",
         count(Verdict::Agrees),
@@ -166,7 +165,7 @@ pub fn verdict_counts(results: &[CaseResult]) -> String {
         count(Verdict::Disagrees),
         count(Verdict::NotConverged)
     );
-    let not_run = results.len() - run.len();
+    let not_run = count(Verdict::NotRun);
     if not_run > 0 {
         s.push_str(&format!(", {not_run} not run"));
     }

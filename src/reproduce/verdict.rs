@@ -153,7 +153,7 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
             same_outcome: false,
             judged_from: 1,
             metrics: vec![],
-            verdict: Verdict::NotConverged,
+            verdict: Verdict::NotRun,
             convergence: "not run".into(),
             reason: "no run".into(),
         };
