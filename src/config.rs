@@ -170,7 +170,8 @@ pub enum ParticleCoupling {
     /// The rigid constraint (the default): marker forces and rigid motion
     /// solved with the exact step mobility (Kallemov et al. 2016), so the
     /// end-of-step velocity is rigid at the markers and divergence-free.
-    /// First order in dt (`docs/issue10.md`).
+    /// Second order in dt with the default trapezoidal step
+    /// (`particle.N.constraint_step`, `docs/issue10.md`).
     #[default]
     Constraint,
 }

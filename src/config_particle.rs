@@ -66,6 +66,31 @@ pub struct ParticleConfig {
     /// so that it enters a checkpoint's config hash.
     #[serde(default = "default_marker_spacing_h")]
     pub marker_spacing_h: f64,
+    /// The constraint's time step (`particle.N.constraint_step`:
+    /// "trapezoidal" (default) or "backward-euler"; the projection ignores
+    /// it). Always written to the resolved config, so that it enters a
+    /// checkpoint's config hash.
+    #[serde(default)]
+    pub constraint_step: ConstraintStep,
+}
+
+/// How the rigid constraint's marker forces enter a step
+/// (`particle.N.constraint_step`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ConstraintStep {
+    /// The step's force is the mean of the last step's marker forces at
+    /// their markers and the new ones at the predicted end-of-step pose,
+    /// where the end-of-step velocity is rigid (the trapezoidal rule, as the
+    /// Crank–Nicolson viscous term): second order in dt (measured,
+    /// `docs/issue10.md`, session 15).
+    #[default]
+    Trapezoidal,
+    /// The whole force is the new one at the predicted mid-step pose (the
+    /// scheme of sessions 5–14, kept for comparison): first order in dt, its
+    /// error growing with how far the body's boundary moves over the grid
+    /// per step.
+    BackwardEuler,
 }
 
 /// The wall-gap lubrication model of a particle (`particle.N.lubrication`).

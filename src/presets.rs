@@ -81,6 +81,7 @@ pub fn paper_particle(
         lubrication: LubricationModel::default(),
         lubrication_cutoff_h: crate::config::LUBRICATION_CUTOFF_H_DEFAULT,
         marker_spacing_h: crate::config::MARKER_SPACING_H_DEFAULT,
+        constraint_step: Default::default(),
     }
 }
 

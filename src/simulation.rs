@@ -299,8 +299,9 @@ impl Simulation {
         };
         let cell_err = |c: &Cell, e| format!("{}: {e}", c.name);
         let particle_err = |i: usize, e| format!("particle{i}: {e}");
-        // 1. Forces for the fluid step (only cells spread any).
-        if !self.cells.is_empty() {
+        // 1. Forces for the fluid step (cells, and the trapezoidal
+        // constraint's known half).
+        if self.has_bodies() {
             self.force.fill_zero();
         }
         let mut spread = false;

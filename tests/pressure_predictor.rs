@@ -8,6 +8,10 @@
 //! error. Here on a scaled-down `particle-center-elliptic` (a 30 x 10 um
 //! channel at 3.2 cells/um, the paper's flow and particle, the
 //! particle-following frame): the angle after 2 ms at dt, dt/2 and dt/4.
+//! With the constraint's backward-Euler step (`particle.N.constraint_step
+//! = "backward-euler"`), the scheme this was measured on (session 12): the
+//! default trapezoidal step removes the first-order error itself (its
+//! ratio here 6.3 with the extrapolated pressure, `tests/constraint_time.rs`).
 
 use rbcflow::config::Config;
 use rbcflow::simulation::Simulation;
@@ -35,6 +39,7 @@ shape = "cell-rest"
 swelling_ratio = 0.9
 center_um = [5.0, 5.0]
 angle_deg = 45.0
+constraint_step = "backward-euler"
 "#
     );
     let cfg = Config::from_toml_with_overrides(&text, &[]).expect("valid config");

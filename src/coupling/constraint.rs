@@ -24,12 +24,31 @@
 //! "horizontal"` `U_y = 0` and the y row of the balance is dropped; then
 //! `sum lambda_y` is the holding force.
 //!
-//! Time levels: the markers (and `G` in `K_r`) sit at the predicted
-//! mid-step pose `G^n + dt V^n / 2`, `theta^n + dt omega^n / 2` (the
-//! Crank–Nicolson viscous step is centred there); `W` is `V^{n+1}`; the
-//! particle moves by the trapezoidal rule ([`Particle::advance`]). The
-//! hydrodynamic force and torque follow from Newton's law
-//! ([`Particle::take_motion`]): `F = M_p (V^{n+1} - V^n) / dt - F_wall`.
+//! Time levels ([`ConstraintStep`], `particle.N.constraint_step`):
+//!
+//! - **trapezoidal** (the default): the step's force is the mean of the last
+//!   step's multipliers `lambda^n` at their markers `X^n` and the new ones
+//!   `lambda^{n+1}` at the predicted end-of-step pose `G^n + dt V^n`,
+//!   `theta^n + dt omega^n`, where `u^{n+1}` is made rigid: the known half
+//!   `S(X^n) lambda^n / 2` is spread before the fluid step (the trait's
+//!   `spread`), the system above is solved for `lambda^{n+1} / 2` (its
+//!   balance is `K_r^T lambda^{n+1} = F_ext`), and the force layer and the
+//!   kink it puts in the velocity sit where the Crank–Nicolson viscous term
+//!   sees them at both time levels. The first step (and a step with no
+//!   `lambda^n`) is backward Euler at the end pose. Second order in dt:
+//!   `particle-center-elliptic` in the particle frame, angle at 2 ms
+//!   128.9763 / 128.9755 / 128.9754 deg at dt = 1/600, 1/1200, 1/2400 ms
+//!   against 129.1525 / 129.0636 / 129.0194 with backward Euler
+//!   (`docs/issue10.md`, session 15). `lambda^n`, its markers and sums go
+//!   into a checkpoint ([`ConstraintCarry`]).
+//! - **backward-euler** (sessions 5–14): the whole force is `lambda^{n+1}`
+//!   at the predicted mid-step pose `G^n + dt V^n / 2`; first order, the
+//!   error growing with the boundary's motion over the grid per step.
+//!
+//! `W` is `V^{n+1}`; the particle moves by the trapezoidal rule
+//! ([`Particle::advance`]). The hydrodynamic force and torque follow from
+//! Newton's law ([`Particle::take_motion`]): `F = M_p (V^{n+1} - V^n) / dt -
+//! F_hold - F_wall`, with the holding and wall terms the step's mean.
 //!
 //! The wall repulsion ([`crate::rigid::WallRepulsion`]) enters as the
 //! external load of the balance, applied where the body meets each wall
@@ -51,15 +70,14 @@
 //! step of 0.2 h/u_max (`setup::limits`, `docs/issue10-contact.md`).
 //!
 //! Accuracy (measured, `docs/issue10.md`): Jeffery's period and a disk's
-//! `-G/2` within 2 % at the advective step; the growth of the centreline
-//! oscillation of `particle-center-elliptic` converges at first order in dt
-//! (in the particle-following frame, 27-30 % above its dt -> 0 limit at the
-//! default 0.2 h/u_max, 70-80 % at 0.4): the body's boundary moving over
-//! the grid within a step, not the marker time level or the kernel.
+//! `-G/2` within 2 % at the advective step; with backward Euler the growth
+//! of the centreline oscillation of `particle-center-elliptic` converges at
+//! first order in dt (14-15 % above its dt -> 0 limit at the default 0.2
+//! h/u_max); the trapezoidal step removes that error.
 
 use super::green::AssemblyScratch;
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};
-use crate::config::MARKER_SPACING_H_DEFAULT;
+use crate::config::{ConstraintStep, MARKER_SPACING_H_DEFAULT};
 use crate::fluid::FluidState;
 use crate::grid::Grid;
 use crate::ib::{KernelKind, interpolate, spread};
@@ -144,7 +162,7 @@ pub fn body_markers(shape: &Shape, h: f64, layout: MarkerLayout) -> Vec<[f64; 2]
 }
 
 /// What one constrained step found.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ConstraintResult {
     /// `V^{n+1}` (m/s).
     pub velocity: [f64; 2],
@@ -161,22 +179,74 @@ pub struct ConstraintResult {
     pub wall_torque: f64,
 }
 
+impl ConstraintResult {
+    /// The force and torque sums times `k` (the motion as it is).
+    fn scaled(self, k: f64) -> Self {
+        Self {
+            lambda_force: self.lambda_force.map(|f| k * f),
+            lambda_torque: k * self.lambda_torque,
+            wall_force: self.wall_force.map(|f| k * f),
+            wall_torque: k * self.wall_torque,
+            ..self
+        }
+    }
+
+    /// The sums' mean with `other`'s, at this one's motion.
+    fn mean_with(self, other: Self) -> Self {
+        let m = |a: f64, b: f64| 0.5 * (a + b);
+        Self {
+            lambda_force: [
+                m(self.lambda_force[0], other.lambda_force[0]),
+                m(self.lambda_force[1], other.lambda_force[1]),
+            ],
+            lambda_torque: m(self.lambda_torque, other.lambda_torque),
+            wall_force: [
+                m(self.wall_force[0], other.wall_force[0]),
+                m(self.wall_force[1], other.wall_force[1]),
+            ],
+            wall_torque: m(self.wall_torque, other.wall_torque),
+            ..self
+        }
+    }
+}
+
+/// What the trapezoidal constraint carries from one step to the next (and
+/// a checkpoint holds): the last step's markers (m), its multipliers
+/// `lambda^n` (N/m) and their sums.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct ConstraintCarry {
+    /// World markers (m) of the last step.
+    pub markers: Vec<[f64; 2]>,
+    /// Their forces `lambda^n` (N/m, on the fluid).
+    pub lambda: Vec<[f64; 2]>,
+    /// Their sums and the motion found.
+    pub last: Option<ConstraintResult>,
+}
+
 /// The particle coupling by the rigid constraint (see the module docs).
 #[derive(Debug, Clone)]
 pub struct ConstraintCoupling {
     layout: MarkerLayout,
     kernel: KernelKind,
+    step: ConstraintStep,
     /// Body-frame markers (m); built at the first step.
     body: Vec<[f64; 2]>,
-    /// World markers (m) at the step's mid-step pose.
+    /// World markers (m) at the step's pose (end or mid-step).
     world: Vec<[f64; 2]>,
     /// Offsets `X_m - G` (m) there.
     arm: Vec<[f64; 2]>,
     m: Vec<f64>,
     scratch: AssemblyScratch,
     ju: Vec<[f64; 2]>,
+    /// The step's multipliers: `lambda^{n+1}` once the step is solved.
     lambda: Vec<[f64; 2]>,
+    /// Their sums (`lambda^{n+1}`'s).
     last: Option<ConstraintResult>,
+    /// What the step applied: the mean of `lambda^n`'s and `lambda^{n+1}`'s
+    /// sums (trapezoidal), for the particle's forces.
+    applied: Option<ConstraintResult>,
+    /// `lambda^n / 2` (N/m), spread before the fluid step.
+    half: Vec<[f64; 2]>,
 }
 
 impl ConstraintCoupling {
@@ -185,11 +255,18 @@ impl ConstraintCoupling {
         Self::with_layout(kernel, MarkerLayout::DEFAULT)
     }
 
-    /// A coupling with the marker layout `layout`.
+    /// A coupling with the marker layout `layout` and the default
+    /// trapezoidal step.
     pub fn with_layout(kernel: KernelKind, layout: MarkerLayout) -> Self {
+        Self::with_step(kernel, layout, ConstraintStep::default())
+    }
+
+    /// A coupling with the marker layout `layout` and the time step `step`.
+    pub fn with_step(kernel: KernelKind, layout: MarkerLayout, step: ConstraintStep) -> Self {
         Self {
             layout,
             kernel,
+            step,
             body: vec![],
             world: vec![],
             arm: vec![],
@@ -198,7 +275,39 @@ impl ConstraintCoupling {
             ju: vec![],
             lambda: vec![],
             last: None,
+            applied: None,
+            half: vec![],
         }
+    }
+
+    /// Its time step.
+    pub fn step(&self) -> ConstraintStep {
+        self.step
+    }
+
+    /// What it carries to the next step (for a checkpoint).
+    pub fn carried(&self) -> ConstraintCarry {
+        ConstraintCarry {
+            markers: self.world.clone(),
+            lambda: self.lambda.clone(),
+            last: self.last,
+        }
+    }
+
+    /// Continue from `c` (a checkpoint's [`ConstraintCarry`]).
+    pub fn restore(&mut self, c: &ConstraintCarry) {
+        self.world = c.markers.clone();
+        self.lambda = c.lambda.clone();
+        self.last = c.last;
+        self.applied = c.last;
+    }
+
+    /// Whether this step carries `lambda^n` (trapezoidal, after a first step).
+    fn carries(&self) -> bool {
+        self.step == ConstraintStep::Trapezoidal
+            && self.last.is_some()
+            && !self.lambda.is_empty()
+            && self.lambda.len() == self.world.len()
     }
 
     /// Change the marker layout (the markers are rebuilt at the next step).
@@ -251,16 +360,17 @@ impl ConstraintCoupling {
             .fold(0.0, f64::max)
     }
 
-    /// Place the markers at the mid-step pose of `p` for a step of `dt` (s).
-    fn place(&mut self, p: &Particle, grid: &Grid, dt: f64) {
+    /// Place the markers at the pose of `p` predicted a fraction `at` into
+    /// a step of `dt` (s): 1 the end, 1/2 the middle.
+    fn place(&mut self, p: &Particle, grid: &Grid, dt: f64, at: f64) {
         if self.body.is_empty() {
             self.body = body_markers(&p.shape, grid.h, self.layout);
         }
         let g = [
-            p.center[0] + 0.5 * dt * p.velocity[0],
-            p.center[1] + 0.5 * dt * p.velocity[1],
+            p.center[0] + at * dt * p.velocity[0],
+            p.center[1] + at * dt * p.velocity[1],
         ];
-        let th = p.angle + 0.5 * dt * p.omega;
+        let th = p.angle + at * dt * p.omega;
         let (s, c) = th.sin_cos();
         self.arm.clear();
         self.world.clear();
@@ -359,6 +469,32 @@ fn wall_load(p: &Particle, grid: &Grid, dt: f64) -> WallLoad {
 }
 
 impl Coupling<Particle> for ConstraintCoupling {
+    /// Trapezoidal: the known half of the step's force, `S(X^n) lambda^n / 2`.
+    fn spread(
+        &mut self,
+        _p: &mut Particle,
+        cx: &StepContext<'_>,
+        force: &mut ForceDensity,
+    ) -> Result<bool, CouplingError> {
+        if !self.carries() {
+            return Ok(false);
+        }
+        self.half.clear();
+        self.half
+            .extend(self.lambda.iter().map(|l| [0.5 * l[0], 0.5 * l[1]]));
+        let n = self.world.len();
+        spread(
+            cx.grid,
+            self.kernel,
+            &self.world,
+            &self.half,
+            &mut force.u,
+            &mut force.v,
+        )
+        .map_err(|_| RigidError::SingularConstraint { markers: n })?;
+        Ok(true)
+    }
+
     fn correct(
         &mut self,
         p: &mut Particle,
@@ -369,7 +505,12 @@ impl Coupling<Particle> for ConstraintCoupling {
         let green = cx
             .green
             .ok_or(RigidError::SingularConstraint { markers: 0 })?;
-        self.place(p, cx.grid, cx.dt);
+        let carried = self.carries().then_some(self.last).flatten();
+        let at = match self.step {
+            ConstraintStep::Trapezoidal => 1.0,
+            ConstraintStep::BackwardEuler => 0.5,
+        };
+        self.place(p, cx.grid, cx.dt, at);
         let n = self.world.len();
         self.ju.resize(n, [0.0; 2]);
         let bad = |_| RigidError::SingularConstraint { markers: n };
@@ -382,7 +523,12 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut self.ju,
         )
         .map_err(bad)?;
-        let res = self.solve(green, p.motion, wall_load(p, cx.grid, cx.dt))?;
+        // Carrying lambda^n, the unknown is lambda^{n+1} / 2, so is its balance.
+        let wall = wall_load(p, cx.grid, cx.dt);
+        let res = match carried {
+            Some(_) => self.solve(green, p.motion, wall.scaled(0.5))?,
+            None => self.solve(green, p.motion, wall)?,
+        };
         spread(
             cx.grid,
             self.kernel,
@@ -392,7 +538,20 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut correction.v,
         )
         .map_err(bad)?;
-        self.last = Some(res);
+        match carried {
+            Some(prev) => {
+                self.lambda
+                    .iter_mut()
+                    .for_each(|l| *l = [2.0 * l[0], 2.0 * l[1]]);
+                let full = res.scaled(2.0);
+                self.last = Some(full);
+                self.applied = Some(full.mean_with(prev));
+            }
+            None => {
+                self.last = Some(res);
+                self.applied = Some(res);
+            }
+        }
         Ok(true)
     }
 
@@ -403,7 +562,7 @@ impl Coupling<Particle> for ConstraintCoupling {
         _state: &mut FluidState,
     ) -> Result<(), CouplingError> {
         let r = self
-            .last
+            .applied
             .ok_or(RigidError::SingularConstraint { markers: 0 })?;
         let hold = [
             r.lambda_force[0] - r.wall_force[0],
@@ -423,146 +582,5 @@ impl Coupling<Particle> for ConstraintCoupling {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn markers_sit_inside_at_the_spacing() {
-        let h = 0.1e-6;
-        let s = Shape::ellipse(1.5e-6, 0.75e-6).unwrap();
-        let lay = MarkerLayout {
-            spacing_h: 1.0,
-            offset_h: 0.5,
-        };
-        let m = body_markers(&s, h, lay);
-        let mut worst = 0.0_f64;
-        for p in &m {
-            let d = s.signed_distance(*p);
-            worst = worst.max((d + 0.5 * h).abs() / h);
-            // The offset of a 2048-gon's vertices along chord normals,
-            // resampled on its chords: measured 1.1e-5 h; 3x.
-            assert!((d + 0.5 * h).abs() < 3.5e-5 * h, "d = {d}");
-        }
-        let n = m.len();
-        let (mut lo, mut hi) = (f64::MAX, 0.0_f64);
-        for i in 0..n {
-            let (a, b) = (m[i], m[(i + 1) % n]);
-            let d = (a[0] - b[0]).hypot(a[1] - b[1]);
-            (lo, hi) = (lo.min(d / h), hi.max(d / h));
-            assert!(d <= 1.0001 * h && d > 0.9 * h, "spacing {d}");
-        }
-        eprintln!("depth error {worst:e} h, spacing {lo:.6} .. {hi:.6} h");
-    }
-}
-
-#[cfg(test)]
-mod conditioning {
-    use super::*;
-    use crate::coupling::StepMobility;
-
-    /// The markers of `shape` (layout `lay`, grid spacing `h`, m) with the
-    /// body's centre at `at` (m), unrotated.
-    fn placed_markers(shape: &Shape, h: f64, lay: MarkerLayout, at: [f64; 2]) -> Vec<[f64; 2]> {
-        body_markers(shape, h, lay)
-            .iter()
-            .map(|p| [p[0] + at[0], p[1] + at[1]])
-            .collect()
-    }
-
-    /// Condition number of M for a disk of radius 5h (5 cells/um) at marker
-    /// spacings 1 - 2 h, at the default dt of the disk test (run by hand).
-    /// Ignored: an exploration tool, not a check: it prints a table and
-    /// asserts nothing (the values are in `docs/issue10.md`).
-    #[test]
-    #[ignore]
-    fn explore_conditioning() {
-        let h = 0.2e-6;
-        let grid = Grid::new(80, 80, h, false);
-        let mut mob = StepMobility::new(&grid, 1000.0, 1e-3, 2e-6);
-        let green = GreenMobility::new(&grid, &mut mob, 20);
-        let shape = Shape::disk(1e-6).unwrap();
-        for sp in [1.0, 1.25, 1.5, 1.75, 2.0, 2.5] {
-            let lay = MarkerLayout {
-                spacing_h: sp,
-                offset_h: 0.0,
-            };
-            let nodes = placed_markers(&shape, h, lay, [8.03e-6, 7.91e-6]);
-            let n2 = 2 * nodes.len();
-            let mut m = vec![0.0; n2 * n2];
-            green.assemble(
-                &nodes,
-                KernelKind::Cosine4,
-                &mut AssemblyScratch::default(),
-                &mut m,
-            );
-            let mm = DMatrix::from_row_slice(n2, n2, &m);
-            let asym = (&mm - mm.transpose()).abs().max() / mm.abs().max();
-            let sv = mm.singular_values();
-            let cond = sv.max() / sv.min();
-            eprintln!(
-                "spacing {sp} h: {} markers, cond(M) = {cond:.3e}, asymmetry {asym:.1e}",
-                nodes.len()
-            );
-        }
-    }
-
-    /// Cost of one assembly (scalar and vectorised) and one LU for the
-    /// elliptic particle's markers at 6.4 cells/um (the default spacing),
-    /// with the table half width a particle run uses. Run by hand
-    /// (`cargo test --release explore_cost -- --ignored --nocapture`).
-    /// Ignored: an exploration tool, not a check: it prints a table and
-    /// asserts nothing (the vectorised assembly's equality with the scalar
-    /// one is `fast_assembly_equals_the_scalar_one` in `tests/cell.rs`).
-    #[test]
-    #[ignore]
-    fn explore_cost() {
-        use std::time::Instant;
-        let h = 1e-6 / 6.4;
-        let grid = Grid::new(640, 64, h, false);
-        let mut mob = StepMobility::new(&grid, 1000.0, 1.2e-3, 4.1667e-7);
-        let shape = Shape::ellipse(3.41e-6, 1.2e-6).unwrap();
-        let green = GreenMobility::new(
-            &grid,
-            &mut mob,
-            ConstraintCoupling::table_half_width(&grid, &shape),
-        );
-        let nodes = placed_markers(&shape, h, MarkerLayout::DEFAULT, [20.03e-6, 5.01e-6]);
-        let n2 = 2 * nodes.len();
-        let mut m = vec![0.0; n2 * n2];
-        let mut sc = AssemblyScratch::default();
-        // Alternating rounds, the fastest of each: robust to other load.
-        // Before each timed call a 32 MB sweep evicts the caches, as the
-        // fluid step does between two assemblies in a run (a warm table
-        // times 2-4x faster than it runs).
-        let reps = 10;
-        let (mut ts, mut tf, mut tl) = (f64::MAX, f64::MAX, f64::MAX);
-        let mut evict = vec![0.0f64; 4 << 20];
-        let mut time = |f: &mut dyn FnMut()| {
-            let mut t = 0.0;
-            for _ in 0..reps {
-                evict.iter_mut().for_each(|x| *x += 1.0);
-                std::hint::black_box(&evict);
-                let s = Instant::now();
-                f();
-                t += s.elapsed().as_secs_f64();
-            }
-            t / reps as f64 * 1e3
-        };
-        for _ in 0..15 {
-            ts = ts.min(time(&mut || {
-                green.assemble(&nodes, KernelKind::Standard4, &mut sc, &mut m)
-            }));
-            tf = tf.min(time(&mut || {
-                green.assemble_fast(&nodes, KernelKind::Standard4, &mut sc, &mut m)
-            }));
-            tl = tl.min(time(&mut || {
-                let mm = DMatrix::from_row_slice(n2, n2, &m);
-                std::hint::black_box(mm.lu());
-            }));
-        }
-        eprintln!(
-            "{} markers: assembly scalar {ts:.3} ms, vectorised {tf:.3} ms, LU {tl:.3} ms (fastest of 15 alternating rounds of {reps})",
-            nodes.len()
-        );
-    }
-}
+#[path = "constraint_tests.rs"]
+mod tests;

@@ -2,6 +2,7 @@
 //! the rigid projection ([`ProjectionCoupling`]) or the rigid constraint
 //! ([`ConstraintCoupling`]), behind one [`Coupling`] implementation.
 
+use super::constraint::ConstraintCarry;
 use super::{
     ConstraintCoupling, Coupling, CouplingError, ForceDensity, ProjectionCoupling, StepContext,
 };
@@ -13,8 +14,9 @@ use crate::rigid::Particle;
 pub enum ParticleScheme {
     /// The rigid projection after the fluid step (Patankar).
     Projection(ProjectionCoupling),
-    /// The rigid constraint solved with the step mobility (Kallemov et al.).
-    Constraint(ConstraintCoupling),
+    /// The rigid constraint solved with the step mobility (Kallemov et al.),
+    /// boxed (its buffers and carried multipliers make it the larger).
+    Constraint(Box<ConstraintCoupling>),
 }
 
 impl ParticleScheme {
@@ -33,6 +35,25 @@ impl ParticleScheme {
 }
 
 impl ParticleScheme {
+    /// What it carries between steps (a checkpoint's part): the
+    /// constraint's [`ConstraintCarry`]; the projection carries nothing.
+    pub fn carried(&self) -> Option<ConstraintCarry> {
+        self.constraint().map(ConstraintCoupling::carried)
+    }
+
+    /// Continue from a checkpoint's [`ParticleScheme::carried`]; says what
+    /// does not fit.
+    pub fn restore(&mut self, c: &Option<ConstraintCarry>) -> Result<(), String> {
+        match (self, c) {
+            (Self::Constraint(k), Some(c)) => {
+                k.restore(c);
+                Ok(())
+            }
+            (Self::Projection(_), None) => Ok(()),
+            _ => Err("the checkpoint's particle coupling is not the config's".into()),
+        }
+    }
+
     /// The constraint coupling, mutably, if this is one.
     pub fn constraint_mut(&mut self) -> Option<&mut ConstraintCoupling> {
         match self {

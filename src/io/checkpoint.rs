@@ -26,7 +26,7 @@ use std::path::{Path, PathBuf};
 /// First bytes of a checkpoint file.
 pub const MAGIC: &[u8; 16] = b"rbcflow-ckpt\0\r\n\x1a";
 /// Version of the layout and of the payload's encoding.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 /// Name of the newest checkpoint in a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Name of the one before it.

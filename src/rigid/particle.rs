@@ -167,6 +167,14 @@ impl WallLoad {
         }
         out
     }
+
+    /// The load times `k` (`k l0 + k c W`).
+    pub fn scaled(self, k: f64) -> Self {
+        Self {
+            l0: self.l0.map(|x| k * x),
+            c: self.c.map(|row| row.map(|x| k * x)),
+        }
+    }
 }
 
 /// What a [`Particle`] carries from step to step (its shape, motion mode

@@ -168,7 +168,11 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
                     spacing_h: p.marker_spacing_h,
                     ..MarkerLayout::DEFAULT
                 };
-                ParticleScheme::Constraint(ConstraintCoupling::with_layout(p.kernel, layout))
+                ParticleScheme::Constraint(Box::new(ConstraintCoupling::with_step(
+                    p.kernel,
+                    layout,
+                    p.constraint_step,
+                )))
             }
         })
         .collect();

@@ -344,3 +344,40 @@ fn pressure_predictor_defaults_by_the_coupling() {
         "{e}"
     );
 }
+
+/// `particle.N.constraint_step`: `trapezoidal` by default and written to
+/// the resolved config (the checkpoint hash sees it), `backward-euler`
+/// handed to the constraint as given; a misspelt one refused naming the key
+/// and the allowed values.
+#[test]
+fn constraint_step_key_is_checked() {
+    use crate::config::ConstraintStep;
+    let with = |extra: &str| {
+        let mut t = small().to_toml();
+        t.push_str(
+            "\n[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [10.0, 5.0]\n",
+        );
+        t.push_str(extra);
+        Config::from_toml_with_overrides(&t, &[])
+    };
+    let step = |m: &Model| match &m.particle_couplings[0] {
+        ParticleScheme::Constraint(c) => c.step(),
+        ParticleScheme::Projection(_) => panic!("the default coupling is the constraint"),
+    };
+    let m = build(with("").unwrap()).unwrap();
+    assert_eq!(step(&m), ConstraintStep::Trapezoidal);
+    assert!(
+        m.config
+            .to_toml()
+            .contains("constraint_step = \"trapezoidal\"")
+    );
+    let m = build(with("constraint_step = \"backward-euler\"\n").unwrap()).unwrap();
+    assert_eq!(step(&m), ConstraintStep::BackwardEuler);
+    let e = with("constraint_step = \"implicit\"\n")
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("constraint_step") && e.contains("trapezoidal") && e.contains("backward-euler"),
+        "{e}"
+    );
+}

@@ -7,7 +7,8 @@
 //! step's stiffness reference, the trapezoidal step's last and midpoint
 //! velocities and Newton statistics, the wall note), every particle (pose,
 //! unwrapped x, velocities, forces, the start-of-step velocities of its
-//! trapezoidal position update), the time, the exact `dt`, the smallest
+//! trapezoidal position update) and what its coupling carries (the
+//! trapezoidal constraint's last markers and multipliers), the time, the exact `dt`, the smallest
 //! particle-wall gap, the loop's counters ([`LoopState`]) and the byte
 //! lengths of `history.csv` and `shapes.csv` (at the end of a run whose
 //! last step is no output time, also the counters and lengths from before
@@ -26,7 +27,7 @@
 
 use super::{SimError, Simulation, total_steps};
 use crate::config::{Config, ms_to_s, s_to_ms};
-use crate::coupling::CellCouplingState;
+use crate::coupling::{CellCouplingState, ConstraintCarry};
 use crate::fluid::FluidSnapshot;
 use crate::io::Recorder;
 use crate::io::checkpoint::{
@@ -87,9 +88,12 @@ pub struct SimSnapshot {
     pub cells: Vec<CellSnapshot>,
     /// Their couplings.
     pub cell_couplings: Vec<CellCouplingState>,
-    /// The particles (their schemes carry nothing between steps: the
-    /// projection's stencil and the constraint's markers are caches of the pose).
+    /// The particles.
     pub particles: Vec<ParticleSnapshot>,
+    /// Their couplings: the trapezoidal constraint's last markers and
+    /// multipliers (none for the projection, whose stencil is a cache of
+    /// the pose).
+    pub particle_couplings: Vec<Option<ConstraintCarry>>,
     /// The time-step limits the run started with, for its summary (a
     /// stability estimate depends on the step it is probed at, which
     /// `config.toml`'s `time.dt_ms` need not give).
@@ -263,6 +267,11 @@ impl Simulation {
             cells: self.cells.iter().map(|c| c.snapshot()).collect(),
             cell_couplings: self.cell_couplings.iter().map(|k| k.carried()).collect(),
             particles: self.particles.iter().map(|p| p.snapshot()).collect(),
+            particle_couplings: self
+                .particle_couplings
+                .iter()
+                .map(|k| k.carried())
+                .collect(),
             dt_limits: self.dt_limits.iter().map(LimitRecord::of).collect(),
             final_row: None,
             threads: rayon::current_num_threads(),
@@ -282,6 +291,7 @@ impl Simulation {
         if s.cells.len() != self.cells.len()
             || s.cell_couplings.len() != self.cells.len()
             || s.particles.len() != self.particles.len()
+            || s.particle_couplings.len() != self.particles.len()
         {
             return Err(format!(
                 "the checkpoint has {} cells and {} particles, the config {} and {}",
@@ -308,6 +318,13 @@ impl Simulation {
         }
         for (p, ps) in self.particles.iter_mut().zip(&s.particles) {
             p.restore(ps);
+        }
+        for (k, ks) in self
+            .particle_couplings
+            .iter_mut()
+            .zip(&s.particle_couplings)
+        {
+            k.restore(ks)?;
         }
         if s.fields.is_some() != self.field_schedule.is_some() {
             return Err("the checkpoint's field outputs do not fit output.fields_every_ms".into());

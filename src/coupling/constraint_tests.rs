@@ -1,0 +1,143 @@
+//! Unit tests and explorations of the rigid constraint (split from
+//! `constraint.rs` for length).
+
+use super::*;
+
+#[test]
+fn markers_sit_inside_at_the_spacing() {
+    let h = 0.1e-6;
+    let s = Shape::ellipse(1.5e-6, 0.75e-6).unwrap();
+    let lay = MarkerLayout {
+        spacing_h: 1.0,
+        offset_h: 0.5,
+    };
+    let m = body_markers(&s, h, lay);
+    let mut worst = 0.0_f64;
+    for p in &m {
+        let d = s.signed_distance(*p);
+        worst = worst.max((d + 0.5 * h).abs() / h);
+        // The offset of a 2048-gon's vertices along chord normals,
+        // resampled on its chords: measured 1.1e-5 h; 3x.
+        assert!((d + 0.5 * h).abs() < 3.5e-5 * h, "d = {d}");
+    }
+    let n = m.len();
+    let (mut lo, mut hi) = (f64::MAX, 0.0_f64);
+    for i in 0..n {
+        let (a, b) = (m[i], m[(i + 1) % n]);
+        let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+        (lo, hi) = (lo.min(d / h), hi.max(d / h));
+        assert!(d <= 1.0001 * h && d > 0.9 * h, "spacing {d}");
+    }
+    eprintln!("depth error {worst:e} h, spacing {lo:.6} .. {hi:.6} h");
+}
+
+mod conditioning {
+    use super::*;
+    use crate::coupling::StepMobility;
+
+    /// The markers of `shape` (layout `lay`, grid spacing `h`, m) with the
+    /// body's centre at `at` (m), unrotated.
+    fn placed_markers(shape: &Shape, h: f64, lay: MarkerLayout, at: [f64; 2]) -> Vec<[f64; 2]> {
+        body_markers(shape, h, lay)
+            .iter()
+            .map(|p| [p[0] + at[0], p[1] + at[1]])
+            .collect()
+    }
+
+    /// Condition number of M for a disk of radius 5h (5 cells/um) at marker
+    /// spacings 1 - 2 h, at the default dt of the disk test (run by hand).
+    /// Ignored: an exploration tool, not a check: it prints a table and
+    /// asserts nothing (the values are in `docs/issue10.md`).
+    #[test]
+    #[ignore]
+    fn explore_conditioning() {
+        let h = 0.2e-6;
+        let grid = Grid::new(80, 80, h, false);
+        let mut mob = StepMobility::new(&grid, 1000.0, 1e-3, 2e-6);
+        let green = GreenMobility::new(&grid, &mut mob, 20);
+        let shape = Shape::disk(1e-6).unwrap();
+        for sp in [1.0, 1.25, 1.5, 1.75, 2.0, 2.5] {
+            let lay = MarkerLayout {
+                spacing_h: sp,
+                offset_h: 0.0,
+            };
+            let nodes = placed_markers(&shape, h, lay, [8.03e-6, 7.91e-6]);
+            let n2 = 2 * nodes.len();
+            let mut m = vec![0.0; n2 * n2];
+            green.assemble(
+                &nodes,
+                KernelKind::Cosine4,
+                &mut AssemblyScratch::default(),
+                &mut m,
+            );
+            let mm = DMatrix::from_row_slice(n2, n2, &m);
+            let asym = (&mm - mm.transpose()).abs().max() / mm.abs().max();
+            let sv = mm.singular_values();
+            let cond = sv.max() / sv.min();
+            eprintln!(
+                "spacing {sp} h: {} markers, cond(M) = {cond:.3e}, asymmetry {asym:.1e}",
+                nodes.len()
+            );
+        }
+    }
+
+    /// Cost of one assembly (scalar and vectorised) and one LU for the
+    /// elliptic particle's markers at 6.4 cells/um (the default spacing),
+    /// with the table half width a particle run uses. Run by hand
+    /// (`cargo test --release explore_cost -- --ignored --nocapture`).
+    /// Ignored: an exploration tool, not a check: it prints a table and
+    /// asserts nothing (the vectorised assembly's equality with the scalar
+    /// one is `fast_assembly_equals_the_scalar_one` in `tests/cell.rs`).
+    #[test]
+    #[ignore]
+    fn explore_cost() {
+        use std::time::Instant;
+        let h = 1e-6 / 6.4;
+        let grid = Grid::new(640, 64, h, false);
+        let mut mob = StepMobility::new(&grid, 1000.0, 1.2e-3, 4.1667e-7);
+        let shape = Shape::ellipse(3.41e-6, 1.2e-6).unwrap();
+        let green = GreenMobility::new(
+            &grid,
+            &mut mob,
+            ConstraintCoupling::table_half_width(&grid, &shape),
+        );
+        let nodes = placed_markers(&shape, h, MarkerLayout::DEFAULT, [20.03e-6, 5.01e-6]);
+        let n2 = 2 * nodes.len();
+        let mut m = vec![0.0; n2 * n2];
+        let mut sc = AssemblyScratch::default();
+        // Alternating rounds, the fastest of each: robust to other load.
+        // Before each timed call a 32 MB sweep evicts the caches, as the
+        // fluid step does between two assemblies in a run (a warm table
+        // times 2-4x faster than it runs).
+        let reps = 10;
+        let (mut ts, mut tf, mut tl) = (f64::MAX, f64::MAX, f64::MAX);
+        let mut evict = vec![0.0f64; 4 << 20];
+        let mut time = |f: &mut dyn FnMut()| {
+            let mut t = 0.0;
+            for _ in 0..reps {
+                evict.iter_mut().for_each(|x| *x += 1.0);
+                std::hint::black_box(&evict);
+                let s = Instant::now();
+                f();
+                t += s.elapsed().as_secs_f64();
+            }
+            t / reps as f64 * 1e3
+        };
+        for _ in 0..15 {
+            ts = ts.min(time(&mut || {
+                green.assemble(&nodes, KernelKind::Standard4, &mut sc, &mut m)
+            }));
+            tf = tf.min(time(&mut || {
+                green.assemble_fast(&nodes, KernelKind::Standard4, &mut sc, &mut m)
+            }));
+            tl = tl.min(time(&mut || {
+                let mm = DMatrix::from_row_slice(n2, n2, &m);
+                std::hint::black_box(mm.lu());
+            }));
+        }
+        eprintln!(
+            "{} markers: assembly scalar {ts:.3} ms, vectorised {tf:.3} ms, LU {tl:.3} ms (fastest of 15 alternating rounds of {reps})",
+            nodes.len()
+        );
+    }
+}
