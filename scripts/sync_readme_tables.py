@@ -7,9 +7,8 @@ README carries each group block unchanged (`tests/readme_tables.rs` checks
 it). This script replaces, for every group of tables.md, the README's block
 from the `### <group>` line through the last line of the table under it
 (consecutive lines starting with `|`); a group the README lacks is inserted
-after the previous group's block (or after the first one's place, if it is
-the first). The README's `Verdicts: ...;` count (up to the first `;`) is
-replaced by tables.md's; the text after the `;` is kept.
+after the previous group's block. The README's `Verdicts: ...; wall time
+... s.` line start is replaced by tables.md's; README text after it is kept.
 
 Run `rbcflow reproduce --out docs/reproduction --report-only` first (without
 `--only`), then this script. Exit status: 0 when the README is (now) in
@@ -31,8 +30,8 @@ def groups_of(tables: str):
     for chunk in body.split("\n### ")[1:]:
         block = "### " + chunk.rstrip()
         out.append((block.splitlines()[0], block))
-    count = "Verdicts:" + verdicts.split(";", 1)[0]
-    return out, count.rstrip()
+    line = ("Verdicts:" + verdicts).strip().splitlines()[0]
+    return out, line.rstrip()
 
 
 def block_span(lines, start):
@@ -62,7 +61,8 @@ def sync(readme: str, tables: str) -> str:
             lines[prev_end:prev_end] = [""] + new
             prev_end += 1 + len(new)
     text = "\n".join(lines)
-    text, n = re.subn(r"Verdicts:[^;\n]*", lambda _: count, text, count=1)
+    # The count and the wall time, through the first "s." (README text after it is kept).
+    text, n = re.subn(r"Verdicts:[^\n]*? s\.", lambda _: count, text, count=1)
     if n == 0:
         raise ValueError("README has no `Verdicts:` line")
     return text

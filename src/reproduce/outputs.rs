@@ -199,7 +199,7 @@ pub fn markdown(results: &[CaseResult], wall_s: f64) -> String {
         ));
     }
     s.push_str(&format!(
-        "\nVerdicts: {}; wall time of this reproduce call {:.0} s.\n",
+        "\nVerdicts: {}; wall time of all reproduce calls on this folder {:.0} s.\n",
         verdict_counts(results),
         wall_s
     ));
