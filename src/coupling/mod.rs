@@ -4,7 +4,8 @@
 //! calls per step, and the fluid step between them:
 //!
 //! 1. [`Coupling::spread`]: the force density (N/m^3) the body applies during
-//!    the fluid step (the explicit part: the membrane force of explicit IB);
+//!    the fluid step (the explicit part: the membrane force of explicit IB,
+//!    the trapezoidal constraint's known half `S(X^n) lambda^n / 2`);
 //! 2. the fluid step, with the summed force densities;
 //! 3. [`Coupling::correct`]: given the velocity after the step (the *free*
 //!    velocity of an implicit scheme), the force density whose **linear**
@@ -25,7 +26,7 @@
 //! | semi-implicit membrane step (first order) | cell | [`semi_implicit`], through [`membrane`] |
 //! | trapezoidal membrane step, Newton (second order, default) | cell | [`trapezoidal`], through [`membrane`] |
 //! | rigid projection (Patankar) | particle | [`projection`] |
-//! | rigid constraint (Kallemov et al.) | particle | [`constraint`] |
+//! | rigid constraint (Kallemov et al.), trapezoidal (default) or backward-Euler step | particle | [`constraint`] |
 //!
 //! A particle's scheme is chosen per particle ([`ParticleScheme`]).
 //!
