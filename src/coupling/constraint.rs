@@ -299,7 +299,6 @@ impl ConstraintCoupling {
         self.world = c.markers.clone();
         self.lambda = c.lambda.clone();
         self.last = c.last;
-        self.applied = c.last;
     }
 
     /// Whether this step carries `lambda^n` (trapezoidal, after a first step).
@@ -505,7 +504,7 @@ impl Coupling<Particle> for ConstraintCoupling {
         let green = cx
             .green
             .ok_or(RigidError::SingularConstraint { markers: 0 })?;
-        let carried = self.carries().then_some(self.last).flatten();
+        let carried = if self.carries() { self.last } else { None };
         let at = match self.step {
             ConstraintStep::Trapezoidal => 1.0,
             ConstraintStep::BackwardEuler => 0.5,
@@ -523,12 +522,10 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut self.ju,
         )
         .map_err(bad)?;
-        // Carrying lambda^n, the unknown is lambda^{n+1} / 2, so is its balance.
-        let wall = wall_load(p, cx.grid, cx.dt);
-        let res = match carried {
-            Some(_) => self.solve(green, p.motion, wall.scaled(0.5))?,
-            None => self.solve(green, p.motion, wall)?,
-        };
+        // Carrying lambda^n, the unknown is k lambda^{n+1} with k = 1/2, and
+        // so is its balance.
+        let k = if carried.is_some() { 0.5 } else { 1.0 };
+        let res = self.solve(green, p.motion, wall_load(p, cx.grid, cx.dt).scaled(k))?;
         spread(
             cx.grid,
             self.kernel,
@@ -538,20 +535,14 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut correction.v,
         )
         .map_err(bad)?;
-        match carried {
-            Some(prev) => {
-                self.lambda
-                    .iter_mut()
-                    .for_each(|l| *l = [2.0 * l[0], 2.0 * l[1]]);
-                let full = res.scaled(2.0);
-                self.last = Some(full);
-                self.applied = Some(full.mean_with(prev));
-            }
-            None => {
-                self.last = Some(res);
-                self.applied = Some(res);
-            }
+        if carried.is_some() {
+            self.lambda
+                .iter_mut()
+                .for_each(|l| *l = [l[0] / k, l[1] / k]);
         }
+        let full = res.scaled(1.0 / k);
+        self.last = Some(full);
+        self.applied = Some(carried.map_or(full, |prev| full.mean_with(prev)));
         Ok(true)
     }
 

@@ -263,20 +263,24 @@ fn comoving_frame_is_set_up_from_the_bodies() {
     }
 }
 
+/// The small channel with one ellipse (default keys) and the particle
+/// keys `extra` (TOML lines) added to it.
+fn with_ellipse(extra: &str) -> Result<Config, crate::config::ConfigError> {
+    let mut t = small().to_toml();
+    t.push_str(
+        "\n[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [10.0, 5.0]\n",
+    );
+    t.push_str(extra);
+    Config::from_toml_with_overrides(&t, &[])
+}
+
 /// `particle.N.marker_spacing_h`: 1.5 h by default, written to the resolved
 /// config (so it enters the checkpoint hash), handed to the constraint's
 /// marker layout as given; values outside [0.5, 4] (and NaN, inf) refused
 /// naming the key and the range, before any work.
 #[test]
 fn marker_spacing_key_is_checked() {
-    let with = |extra: &str| {
-        let mut t = small().to_toml();
-        t.push_str(
-            "\n[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [10.0, 5.0]\n",
-        );
-        t.push_str(extra);
-        Config::from_toml_with_overrides(&t, &[]).unwrap()
-    };
+    let with = |extra: &str| with_ellipse(extra).unwrap();
     let spacing = |m: &Model| match &m.particle_couplings[0] {
         ParticleScheme::Constraint(c) => c.layout().spacing_h,
         ParticleScheme::Projection(_) => panic!("the default coupling is the constraint"),
@@ -352,14 +356,7 @@ fn pressure_predictor_defaults_by_the_coupling() {
 #[test]
 fn constraint_step_key_is_checked() {
     use crate::config::ConstraintStep;
-    let with = |extra: &str| {
-        let mut t = small().to_toml();
-        t.push_str(
-            "\n[[particle]]\nshape = \"ellipse\"\nsemi_axes_um = [2.0, 1.0]\ncenter_um = [10.0, 5.0]\n",
-        );
-        t.push_str(extra);
-        Config::from_toml_with_overrides(&t, &[])
-    };
+    let with = with_ellipse;
     let step = |m: &Model| match &m.particle_couplings[0] {
         ParticleScheme::Constraint(c) => c.step(),
         ParticleScheme::Projection(_) => panic!("the default coupling is the constraint"),
