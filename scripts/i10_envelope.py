@@ -6,7 +6,10 @@ the crossings of the centreline y_c (H/2, default 5 um); the peak of each
 half-cycle is max |y - y_c| between two crossings (the last, unfinished
 half-cycle is left out; so are half-cycles under 1e-3 um, which are
 rounding wiggles of a settled particle); with --refine the peak is the vertex of
-the parabola through the largest sample and its two neighbours. Fit a straight line A(t) = A0 + s t to the amplitudes over
+the parabola through the largest sample and its two neighbours; with
+--sample-ms only the rows at multiples of that time are used (runs written
+at 0.05 and 0.1 ms are then compared on the same samples: at the 1e-5 um
+level the peaks' sampling error is otherwise the whole difference). Fit a straight line A(t) = A0 + s t to the amplitudes over
 [t0, t1] (least squares). The envelope growth over the window is
 s (t1 - t0) (um). Also printed: the first and last peak amplitudes, and
 the exponential rate sigma (1/ms) of a least-squares fit ln A = c + sigma t
@@ -15,7 +18,7 @@ the exponential rate sigma (1/ms) of a least-squares fit ln A = c + sigma t
 With three runs at dt, dt/2, dt/4 (--order), the observed order is
 p = log2((g1 - g2) / (g2 - g3)) and the Richardson limit g3 + (g3 - g2) / (2^p - 1).
 
-Usage: scripts/i10_envelope.py [--t0 0 --t1 60 --yc 5 --body particle0 --digits 4 --refine] DIR [DIR ...] [--order]
+Usage: scripts/i10_envelope.py [--t0 0 --t1 60 --yc 5 --body particle0 --digits 4 --refine --sample-ms 0.1] DIR [DIR ...] [--order]
 """
 import argparse
 import csv
@@ -23,13 +26,22 @@ import math
 import os
 
 
-def load(d, body):
+def load(d, body, sample_ms=None):
     path = os.path.join(d, "history.csv") if os.path.isdir(d) else d
     t, y, a = [], [], []
+    seen = set()
     with open(path) as f:
         for r in csv.DictReader(f):
             if r.get("body", body) != body:
                 continue
+            if sample_ms:
+                # Keep the first row of each multiple of sample_ms (a row is
+                # written at the first step past its output time).
+                q = float(r["time_ms"]) / sample_ms
+                k = round(q)
+                if abs(q - k) > 0.1 or k in seen:
+                    continue
+                seen.add(k)
             t.append(float(r["time_ms"]))
             y.append(float(r["y_um"]))
             a.append(float(r["angle_deg"]))
@@ -102,6 +114,9 @@ def main():
     ap.add_argument("--refine", action="store_true",
                     help="each peak from the parabola through its sample and the two neighbours "
                          "(the sampled maximum is low by up to about A (pi dt_out / T)^2 / 2)")
+    ap.add_argument("--sample-ms", type=float, default=None,
+                    help="use only the rows at multiples of this (ms), so that runs written at "
+                         "different cadences are sampled alike (the peaks' sampling error cancels)")
     ap.add_argument("--digits", type=int, default=4,
                     help="decimals of the amplitudes, growth and limit (history.csv has 6 in um)")
     a = ap.parse_args()
@@ -110,7 +125,7 @@ def main():
     print("| run | reached (ms) | peaks | first / last peak amplitude (um) | envelope growth over the window (um) | rate sigma (1/ms) | height range (um) | angle range (deg) |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for d in a.dirs:
-        t, y, ang = load(d, a.body)
+        t, y, ang = load(d, a.body, a.sample_ms)
         t1 = min(a.t1, t[-1])
         g, p = growth(t, y, a.yc, a.t0, t1, a.refine)
         gs.append(g)

@@ -88,6 +88,11 @@ mod conditioning {
     /// Ignored: an exploration tool, not a check: it prints a table and
     /// asserts nothing (the vectorised assembly's equality with the scalar
     /// one is `fast_assembly_equals_the_scalar_one` in `tests/cell.rs`).
+    /// Read its numbers with care (session 15, this 2-core VM): with the
+    /// caches evicted before each call it puts the scalar path ahead (1.8
+    /// against 3.1 ms), but in a real run the vectorised path is as fast
+    /// or faster (720 steps of `particle-center-elliptic`: 8.43 s against
+    /// 8.84-9.77 s scalar), so the vectorised one stays in use.
     #[test]
     #[ignore]
     fn explore_cost() {
