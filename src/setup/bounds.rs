@@ -68,11 +68,16 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 /// work of each semi-implicit cell, `~ 2.5 ns x (2N)^3` per step, plus
 /// 0.75 ms per projected particle step, plus for each constrained particle
 /// with `M` markers its response solve (30 ns per cell) and the assembly
-/// and factorisation of its mobility, `3.8e-7 s x (2M)^2` per step.
+/// and factorisation of its mobility, `2.0e-7 s x (2M)^2 + 1.2e-9 s x
+/// (2M)^3` per step (the assembly reads a table that outgrows the cache
+/// with the grid, and the LU is cubic).
 /// Calibrated on the reproduction's runs (session 14, `docs/reproduction`):
 /// 11 ms per step of a 76-node cell on 640 x 64 (measured 10–12 ms; 0.7–1.4x
 /// over the cell cases), 11.2 ms per step of `particle-center-biconcave`
-/// (measured: 27.0 s per simulated ms at 1/2400 ms); an idle machine is
+/// (measured: 27.0 s per simulated ms at 1/2400 ms), and (session 16) 62 ms
+/// per step of `particle-center-elliptic` at 12.8 cells/um (1280 x 128,
+/// 152 markers: 150 s per simulated ms at 1/2400 ms; the `(2M)^2` term
+/// alone gave 45 ms); an idle machine is
 /// about 1.3x faster, the earlier calibration (12 ns, 1 ns, 1e-7 s, 0.3 ms,
 /// an idle 2-core Xeon) 2.5–3.4x. For planning, not a promise.
 pub fn estimate_wall_seconds(
@@ -90,7 +95,10 @@ pub fn estimate_wall_seconds(
         .sum();
     let constraint: f64 = constraint_markers
         .iter()
-        .map(|&m| 30e-9 * grid_cells as f64 + 3.8e-7 * (2.0 * m as f64).powi(2))
+        .map(|&m| {
+            let n = 2.0 * m as f64;
+            30e-9 * grid_cells as f64 + 2.0e-7 * n * n + 1.2e-9 * n * n * n
+        })
         .sum();
     steps * (fluid + dense + 7.5e-4 * projected_particles as f64 + constraint)
 }
