@@ -74,10 +74,11 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 /// Calibrated on the reproduction's runs (session 14, `docs/reproduction`):
 /// 11 ms per step of a 76-node cell on 640 x 64 (measured 10–12 ms; 0.7–1.4x
 /// over the cell cases), 11.2 ms per step of `particle-center-biconcave`
-/// (measured: 27.0 s per simulated ms at 1/2400 ms), and (session 16) 62 ms
-/// per step of `particle-center-elliptic` at 12.8 cells/um (1280 x 128,
-/// 152 markers: 150 s per simulated ms at 1/2400 ms; the `(2M)^2` term
-/// alone gave 45 ms); an idle machine is
+/// (measured: 27.0 s per simulated ms at 1/2400 ms), and (session 16) 53–62
+/// ms per step of `particle-center-elliptic` at 12.8 cells/um (1280 x 128,
+/// 152 markers: 128 s per simulated ms over 60 ms at 1/2400 ms, 150 next to
+/// a 6.4 cells/um run; this law gives 62 ms, the `(2M)^2` term alone gave
+/// 45); an idle machine is
 /// about 1.3x faster, the earlier calibration (12 ns, 1 ns, 1e-7 s, 0.3 ms,
 /// an idle 2-core Xeon) 2.5–3.4x. For planning, not a promise.
 pub fn estimate_wall_seconds(
