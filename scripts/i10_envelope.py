@@ -139,12 +139,13 @@ def main():
         print(f"| {os.path.basename(os.path.normpath(d))} | {t[-1]:.1f} | {len(p)} | {fl} | {gtxt} | {rtxt} | {yr[0]:.4f}-{yr[1]:.4f} | {ar[0]:.1f}-{ar[1]:.1f} |")
     if a.order and len(gs) == 3 and None not in gs:
         g1, g2, g3 = gs
-        if (g2 - g3) != 0 and (g1 - g2) / (g2 - g3) > 0:
+        if (g2 - g3) != 0 and (g1 - g2) / (g2 - g3) > 1:
             p = math.log2((g1 - g2) / (g2 - g3))
             lim = g3 + (g3 - g2) / (2 ** p - 1)
             print(f"\nobserved order p = {p:.2f}, Richardson limit {lim:+.{nd}f} um")
         else:
-            print(f"\nno monotone convergence: differences {g1 - g2:+.{nd}e}, {g2 - g3:+.{nd}e}")
+            print(f"\nno convergence read (the differences do not shrink monotonically): "
+                  f"{g1 - g2:+.{nd}e}, {g2 - g3:+.{nd}e}")
 
 
 if __name__ == "__main__":
