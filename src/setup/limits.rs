@@ -24,8 +24,13 @@ pub const PARTICLE_MAX_K: f64 = 20.0;
 /// marker pose's time level) and `particle-center-elliptic` at 709 ms,
 /// tumbling 3.4-3.9 um high after its breakaway (in the co-moving frame
 /// too, at 7.5 / 3.8 ms off the centreline); at 0.3 and 0.2 h/u_max
-/// both off-centre bodies run (40 ms). The smaller step also halves the
-/// constraint's first-order time error.
+/// both off-centre bodies run (40 ms). With the trapezoidal constraint
+/// step (the default since session 15) the time error at this step is
+/// second order and below what the centreline oscillation's envelope
+/// growth can resolve (3e-6 um against dt/2 over 60 ms, `docs/issue10.md`
+/// session 16): what sets it is the near-wall stability. It is typed
+/// [`LimitKind::Accuracy`] so that a larger given `time.dt_ms` (stable
+/// away from the walls, e.g. 0.4 h/u_max on the centreline) is not refused.
 pub const CONSTRAINT_ADVECTIVE_FRACTION: f64 = 0.25;
 
 /// Fraction of the viscous time `rho H^2 / mu` a body-free flow's automatic
