@@ -247,6 +247,11 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         // Not another regime: no regime yet.
         reason.push_str("; not settled in the simulated time (run longer)");
         Verdict::NotConverged
+    } else if runs.len() < 2 {
+        // A verdict on the paper is a converged one: one level cannot show
+        // that, whatever regime it gives (the regime stays in the reason).
+        reason.push_str("; dt only: no converged verdict without dt/2");
+        Verdict::NotConverged
     } else if judged.len() >= 2 && (!judged_same || !moved.is_empty()) {
         if !judged_same {
             reason.push_str("; the outcome changes with dt");
@@ -346,7 +351,7 @@ mod tests {
     }
 
     #[test]
-    fn a_damping_that_moves_is_not_converged_and_a_single_level_is_unchecked() {
+    fn a_damping_that_moves_or_a_single_level_is_not_converged() {
         // The section-3.1 numbers: 1 - factor 0.88 % at dt, 1.37 % at dt/2.
         let c = case("rbc-center-s0.481-kb100");
         let runs = [
@@ -364,9 +369,17 @@ mod tests {
         let a = assess(&c, &runs);
         assert_eq!(a.verdict, Verdict::NotConverged, "{a:?}");
         assert!(a.convergence.contains("NOT converged"));
+        // One level: its regime is the paper's, but unchecked, so not a
+        // converged verdict.
         let a = assess(&c, &runs[..1]);
-        assert_eq!(a.verdict, Verdict::Agrees);
+        assert_eq!(a.verdict, Verdict::NotConverged, "{a:?}");
         assert!(a.convergence.contains("not checked"));
+        assert!(
+            a.reason.starts_with("damped-oscillation (agrees)"),
+            "{}",
+            a.reason
+        );
+        assert!(a.reason.contains("dt only"), "{}", a.reason);
     }
 
     #[test]
