@@ -32,11 +32,11 @@ pub struct GreenMobility {
     /// `table[b][r]`: offset of the response block to a unit force of
     /// component `b` in row `r`; each block holds `[a][row][di + w]`.
     offsets: [Vec<Option<usize>>; 2],
-    data: Vec<f64>,
+    data: HugeTable,
     /// The same blocks with rows and columns swapped (`[a][di + w][row]`):
     /// the 4 destination rows of a stencil are contiguous there, for the
     /// vectorised [`GreenMobility::assemble_fast`].
-    data_t: Vec<f64>,
+    data_t: HugeTable,
 }
 
 /// Reused buffers of one caller's assemblies (no allocation per step).
@@ -133,7 +133,8 @@ impl GreenMobility {
             }
         }
         let width = 2 * w + 1 + 2 * PAD;
-        let mut data_t = vec![0.0; data.len()];
+        let data = HugeTable::copy_of(&data);
+        let mut data_t = HugeTable::zeroed(data.len());
         for start in (0..data.len()).step_by(block) {
             let mut a_off = start;
             for &nr in &rows {
@@ -307,6 +308,60 @@ impl GreenMobility {
     }
 }
 
+/// A zeroed table of `f64` that the kernel may back with transparent huge
+/// pages. The assembly reads scattered 4-row pieces of a table of tens of MB
+/// (22 MB for `particle-center-elliptic`), so with 4 KB pages nearly every
+/// piece costs a TLB miss. On Linux the table is its own anonymous mapping,
+/// advised `MADV_HUGEPAGE` before its first touch (a heap block may come back
+/// already touched, in 4 KB pages); elsewhere, or if the mapping fails, a
+/// `Vec`. Measured (`rbcflow bench --particle-ms 0.1 --reps 3`, 4
+/// alternations, this 2-core VM with two runs on it): 12.9 against 14.4 ms
+/// per constrained step (medians), the same bits.
+enum HugeTable {
+    Mapped(memmap2::MmapMut),
+    Heap(Vec<f64>),
+}
+
+impl HugeTable {
+    fn zeroed(len: usize) -> Self {
+        #[cfg(target_os = "linux")]
+        if len > 0
+            && let Ok(m) = memmap2::MmapMut::map_anon(len * std::mem::size_of::<f64>())
+        {
+            // An error only means 4 KB pages.
+            let _ = m.advise(memmap2::Advice::HugePage);
+            return Self::Mapped(m);
+        }
+        Self::Heap(vec![0.0; len])
+    }
+
+    fn copy_of(src: &[f64]) -> Self {
+        let mut t = Self::zeroed(src.len());
+        t.copy_from_slice(src);
+        t
+    }
+}
+
+impl std::ops::Deref for HugeTable {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        match self {
+            // A mapping is page-aligned and a whole number of f64.
+            Self::Mapped(m) => bytemuck::cast_slice(&m[..]),
+            Self::Heap(v) => v,
+        }
+    }
+}
+
+impl std::ops::DerefMut for HugeTable {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        match self {
+            Self::Mapped(m) => bytemuck::cast_slice_mut(&mut m[..]),
+            Self::Heap(v) => v,
+        }
+    }
+}
+
 /// One column of `M` (a row of `M^T`) for [`GreenMobility::assemble_fast`].
 struct ColumnKernel<'a> {
     green: &'a GreenMobility,
@@ -392,6 +447,27 @@ impl ColumnKernel<'_> {
                 }
             }
             out[k] = acc;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::HugeTable;
+
+    #[test]
+    fn huge_table_starts_zeroed_and_holds_what_is_written() {
+        // 0 takes the heap; the others a mapping on Linux (4 MB: huge pages).
+        for len in [0, 1, 3, 1 << 19] {
+            let mut t = HugeTable::zeroed(len);
+            assert_eq!(t.len(), len);
+            assert!(t.iter().all(|&x| x == 0.0));
+            t.iter_mut()
+                .enumerate()
+                .for_each(|(i, x)| *x = i as f64 * 0.5);
+            let c = HugeTable::copy_of(&t);
+            assert_eq!(&c[..], &t[..]);
+            assert!(len == 0 || c[len - 1] == (len - 1) as f64 * 0.5);
         }
     }
 }
