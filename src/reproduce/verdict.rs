@@ -252,7 +252,8 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         // that, whatever regime it gives (the regime stays in the reason).
         reason.push_str("; dt only: no converged verdict without dt/2");
         Verdict::NotConverged
-    } else if judged.len() >= 2 && (!judged_same || !moved.is_empty()) {
+    } else if !judged_same || !moved.is_empty() {
+        // Two levels or more here (`judged` is all of them or the two finest).
         if !judged_same {
             reason.push_str("; the outcome changes with dt");
         }
