@@ -109,7 +109,16 @@ impl GreenMobility {
         let mut fu = grid.new_u();
         let mut fv = grid.new_v();
         let mut offsets: [Vec<Option<usize>>; 2] = [vec![None; rows[0]], vec![None; rows[1]]];
-        let mut data = vec![];
+        // The table is filled in place (no heap copy of its tens of MB).
+        let blocks = (0..2)
+            .map(|b| {
+                (0..rows[b])
+                    .filter(|&r| row_of(grid, r as i64, comp(b)).is_some())
+                    .count()
+            })
+            .sum::<usize>();
+        let mut data = HugeTable::zeroed(blocks * block);
+        let mut len = 0;
         for b in 0..2 {
             for r in 0..rows[b] {
                 if row_of(grid, r as i64, comp(b)).is_none() {
@@ -120,20 +129,20 @@ impl GreenMobility {
                 let f: &mut Field = if b == 0 { &mut fu } else { &mut fv };
                 *f.at_mut(0, r) = 1.0;
                 let st = mob.respond(&fu, &fv);
-                offsets[b][r] = Some(data.len());
-                data.reserve(block);
+                offsets[b][r] = Some(len);
                 for (a, field) in [&st.u, &st.v].into_iter().enumerate() {
                     for row in 0..rows[a] {
                         for di in -((w + PAD) as i64)..=((w + PAD) as i64) {
                             let i = di.rem_euclid(grid.nx as i64) as usize;
-                            data.push(field.at(i, row));
+                            data[len] = field.at(i, row);
+                            len += 1;
                         }
                     }
                 }
             }
         }
+        debug_assert_eq!(len, data.len());
         let width = 2 * w + 1 + 2 * PAD;
-        let data = HugeTable::copy_of(&data);
         let mut data_t = HugeTable::zeroed(data.len());
         for start in (0..data.len()).step_by(block) {
             let mut a_off = start;
@@ -334,12 +343,6 @@ impl HugeTable {
         }
         Self::Heap(vec![0.0; len])
     }
-
-    fn copy_of(src: &[f64]) -> Self {
-        let mut t = Self::zeroed(src.len());
-        t.copy_from_slice(src);
-        t
-    }
 }
 
 impl std::ops::Deref for HugeTable {
@@ -465,9 +468,7 @@ mod tests {
             t.iter_mut()
                 .enumerate()
                 .for_each(|(i, x)| *x = i as f64 * 0.5);
-            let c = HugeTable::copy_of(&t);
-            assert_eq!(&c[..], &t[..]);
-            assert!(len == 0 || c[len - 1] == (len - 1) as f64 * 0.5);
+            assert!(t.iter().enumerate().all(|(i, &x)| x == i as f64 * 0.5));
         }
     }
 }
