@@ -163,6 +163,34 @@ pub fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
     }
 }
 
+/// Means of `y` over each complete period of a turning angle: the samples
+/// split where `floor(|angle - angle[0]| / period_deg)` changes, so the
+/// first piece starts at `angle[0]` and the last, partial one is left out.
+/// Empty if that index ever falls back (a body that does not keep turning
+/// one way). On equally spaced samples each mean is the time mean over the
+/// piece, whose ends are within one sample of a whole period.
+pub fn period_means(angle_deg: &[f64], y: &[f64], period_deg: f64) -> Vec<f64> {
+    let Some(&a0) = angle_deg.first() else {
+        return vec![];
+    };
+    let mut means = Vec::new();
+    let (mut cur, mut sum, mut n) = (0.0f64, 0.0, 0usize);
+    for (&a, &v) in angle_deg.iter().zip(y) {
+        let k = ((a - a0).abs() / period_deg).floor();
+        // Falling back, or a period between two samples: no clean pieces.
+        if !k.is_finite() || !v.is_finite() || k < cur || k > cur + 1.0 {
+            return vec![];
+        }
+        if k > cur {
+            means.push(sum / n as f64);
+            (cur, sum, n) = (k, 0.0, 0);
+        }
+        sum += v;
+        n += 1;
+    }
+    means
+}
+
 /// Trapezoidal integral of `v(t)` over the samples given.
 pub fn integrate(t: &[f64], v: &[f64]) -> f64 {
     t.windows(2)

@@ -68,6 +68,13 @@ const BREAKAWAY_UM: f64 = 0.5;
 const BREAKAWAY_CONFIRM_MS: f64 = 30.0;
 /// A particle tumbles: it turns by more than this over the end window (deg).
 const TUMBLING_DEG: f64 = 180.0;
+/// A tumbling body's height repeats every half-turn (the particles are
+/// point-symmetric), with a swing of 0.3–1 um within it (`particle-offcenter-*`):
+/// its settled height is the mean over whole half-turns (deg).
+const HALF_TURN_DEG: f64 = 180.0;
+/// The drift of a tumbling body's half-turn-mean height is read from this
+/// many half-turns at least (thirds of the end window, 2 or more each).
+const MIN_HALF_TURNS: usize = 6;
 
 #[cfg(test)]
 #[path = "rules_tests.rs"]
@@ -430,14 +437,38 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
             "turns_total",
             (s.angle_deg.last().unwrap_or(&0.0) - s.angle_deg[0]).abs() / 360.0,
         );
-        m.set("equilibrium_height_um", ym);
+        // Settled: the half-turn-mean height stops drifting (last third of
+        // the window's half-turns against the first). The swing within a
+        // half-turn is the tumbling, not a drift.
+        let means = oscillation::period_means(a, &s.y_um[win.clone()], HALF_TURN_DEG);
+        let (height, drift) = if means.len() >= MIN_HALF_TURNS {
+            let k = means.len() / 3;
+            let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            let d = avg(&means[means.len() - k..]) - avg(&means[..k]);
+            (avg(&means), Some(d))
+        } else {
+            (ym, None)
+        };
+        m.set("equilibrium_height_um", height);
+        m.opt("height_drift_um", drift);
+        let settled = drift.is_some_and(|d| d.abs() < SETTLED_HEIGHT_UM);
+        let drift_note = match drift {
+            Some(d) if settled => format!(
+                "; settled: half-turn-mean height within {:.3} um across the last {w:.0} ms",
+                d.abs()
+            ),
+            Some(d) => {
+                format!("; half-turn-mean height drifting {d:+.3} um across the last {w:.0} ms")
+            }
+            None => String::new(),
+        };
         return (
             Outcome::Tumbling,
-            yhi - ylo < QUASI_HEIGHT_UM * 2.0,
+            settled,
             format!(
-                "tumbling from {tumble_start:.1} ms at {:.3} um ({:+.3} um from the centreline, range {:.3}); {late:.3} turns/ms at the end vs {early:.3} at first{}",
-                ym,
-                ym - centre,
+                "tumbling from {tumble_start:.1} ms at {:.3} um ({:+.3} um from the centreline, range {:.3}); {late:.3} turns/ms at the end vs {early:.3} at first{drift_note}{}",
+                height,
+                height - centre,
                 yhi - ylo,
                 breakaway
                     .map(|b| format!("; broke away from the centreline at {b:.1} ms"))

@@ -270,3 +270,88 @@ fn breakaway_needs_no_later_crossing() {
     let y: Vec<f64> = t.iter().map(|&t| drift(273.0)(t)).collect();
     assert_eq!(breakaway_time(&t, &y, 5.0), None);
 }
+
+/// A tumbling particle's height swings within each half-turn (0.34 um
+/// here, as `particle-offcenter-elliptic`'s 0.33): settled is the
+/// half-turn-mean height standing still, not the swing. Turning at 0.25
+/// turns/ms (2 ms, 200 samples per half-turn) about 3.7 um: settled, at 3.7
+/// um (the sine sums to zero over each whole half-turn; it is zero where a
+/// boundary sample may fall either side: 1e-12 bounds the rounding of the
+/// sums). The same drifting up at 0.0015 um/ms (the elliptic body's
+/// migration at 100–170 ms): not settled, the drift read between the first
+/// and last thirds of the 60 ms window's 30 half-turns, 20 half-turns (40
+/// ms) apart: 0.06 um; the height the mean over 240–300 ms, its samples'
+/// mean time 269.995 ms. Bound 1e-12 um for both (rounding): here every
+/// half-turn holds its 200 samples (a boundary sample rounded into the
+/// neighbouring piece would move that piece's mean time by 0.005 ms, 7.5e-6
+/// um, and fail it). The window's plain mean, the old reading, has no drift
+/// and called the first case unsettled (range 0.34 um). Clockwise the same.
+#[test]
+fn a_tumbling_particle_settles_when_its_half_turn_mean_height_stops() {
+    for dir in [1.0, -1.0] {
+        let a = move |t: f64| 30.0 + dir * 90.0 * t;
+        let swing = move |t: f64| 0.17 * (2.0 * PI * (a(t) - 30.0) / 180.0).sin();
+        let s = series("particle0", 300.0, |t| 3.7 + swing(t), a, |_| 0.0);
+        let c = classify(&s, &ctx(false));
+        assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
+        assert!(c.settled, "{c:?}");
+        assert!(c.description.contains("settled"), "{}", c.description);
+        eprintln!(
+            "fixed: height - 3.7 = {:e}, drift {:e}",
+            c.metrics["equilibrium_height_um"] - 3.7,
+            c.metrics["height_drift_um"]
+        );
+        assert!(
+            (c.metrics["equilibrium_height_um"] - 3.7).abs() < 1e-12,
+            "{c:?}"
+        );
+        assert!(c.metrics["height_drift_um"].abs() < 1e-12, "{c:?}");
+        assert!(c.metrics["height_range_um"] > 0.3, "{c:?}");
+
+        let s = series(
+            "particle0",
+            300.0,
+            |t| 3.4 + 0.0015 * t + swing(t),
+            a,
+            |_| 0.0,
+        );
+        let c = classify(&s, &ctx(false));
+        assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
+        assert!(!c.settled, "{c:?}");
+        let mean = 3.4 + 0.0015 * 269.995;
+        eprintln!(
+            "drifting: drift - 0.06 = {:e}, height - mean = {:e}",
+            c.metrics["height_drift_um"] - 0.06,
+            c.metrics["equilibrium_height_um"] - mean
+        );
+        assert!((c.metrics["height_drift_um"] - 0.06).abs() < 1e-12, "{c:?}");
+        assert!(
+            (c.metrics["equilibrium_height_um"] - mean).abs() < 1e-12,
+            "{c:?}"
+        );
+        assert!(
+            c.description.contains("drifting +0.060"),
+            "{}",
+            c.description
+        );
+    }
+}
+
+#[test]
+fn period_means_take_whole_turns_one_way_only() {
+    // Angle 0, 10, ..., 100 deg with period 30: pieces [0, 30), [30, 60),
+    // [60, 90) whole, [90, 100] partial and left out.
+    let a: Vec<f64> = (0..=10).map(|i| i as f64 * 10.0).collect();
+    let y: Vec<f64> = (0..=10).map(|i| i as f64).collect();
+    assert_eq!(oscillation::period_means(&a, &y, 30.0), vec![1.0, 4.0, 7.0]);
+    let down: Vec<f64> = a.iter().map(|x| -x).collect();
+    assert_eq!(
+        oscillation::period_means(&down, &y, 30.0),
+        vec![1.0, 4.0, 7.0]
+    );
+    // A swing back, or a period between two samples: nothing.
+    let back = [0.0, 20.0, 40.0, 20.0, 0.0];
+    assert!(oscillation::period_means(&back, &y[..5], 30.0).is_empty());
+    let coarse = [0.0, 70.0, 140.0];
+    assert!(oscillation::period_means(&coarse, &y[..3], 30.0).is_empty());
+}
