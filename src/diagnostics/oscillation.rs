@@ -163,30 +163,47 @@ pub fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
     }
 }
 
-/// Means of `y` over each complete period of a turning angle: the samples
-/// split where `floor(|angle - angle[0]| / period_deg)` changes, so the
-/// first piece starts at `angle[0]` and the last, partial one is left out.
-/// Empty if that index ever falls back (a body that does not keep turning
-/// one way). On equally spaced samples each mean is the time mean over the
-/// piece, whose ends are within one sample of a whole period.
-pub fn period_means(angle_deg: &[f64], y: &[f64], period_deg: f64) -> Vec<f64> {
-    let Some(&a0) = angle_deg.first() else {
+/// Time means of `y(t)` over each complete period of a turning angle:
+/// the pieces run between the times where `|angle - angle[0]|` reaches
+/// `k period_deg` (k = 0, 1, ...; found by linear interpolation between the
+/// samples), and each mean is the trapezoidal integral of `y` over its piece
+/// (with `y` interpolated at the ends) over its length, so a piece's ends
+/// are not rounded to the samples (which moved a half-turn mean of
+/// `particle-offcenter-biconcave` by 0.01 um, its fast flips spanning few
+/// samples). The last, partial piece is left out. Empty if
+/// `|angle - angle[0]|` ever falls back (a body that does not keep turning
+/// one way), or on a non-finite sample.
+pub fn period_means(t: &[f64], angle_deg: &[f64], y: &[f64], period_deg: f64) -> Vec<f64> {
+    let n = t.len().min(angle_deg.len()).min(y.len());
+    if n < 2 || !(period_deg > 0.0) {
         return vec![];
-    };
+    }
+    let a0 = angle_deg[0];
     let mut means = Vec::new();
-    let (mut cur, mut sum, mut n) = (0.0f64, 0.0, 0usize);
-    for (&a, &v) in angle_deg.iter().zip(y) {
-        let k = ((a - a0).abs() / period_deg).floor();
-        // Falling back, or a period between two samples: no clean pieces.
-        if !k.is_finite() || !v.is_finite() || k < cur || k > cur + 1.0 {
+    // The running piece: its start time and the integral so far.
+    let (mut start, mut acc, mut next) = (t[0], 0.0, period_deg);
+    for i in 0..n - 1 {
+        let (p, q) = ((angle_deg[i] - a0).abs(), (angle_deg[i + 1] - a0).abs());
+        if ![p, q, t[i], t[i + 1], y[i], y[i + 1]]
+            .iter()
+            .all(|x| x.is_finite())
+            || q < p
+        {
             return vec![];
         }
-        if k > cur {
-            means.push(sum / n as f64);
-            (cur, sum, n) = (k, 0.0, 0);
+        // Boundaries crossed in (t_i, t_{i+1}]: close the piece at each.
+        let (mut tl, mut yl) = (t[i], y[i]);
+        while q >= next {
+            let f = (next - p) / (q - p);
+            let (tc, yc) = (t[i] + f * (t[i + 1] - t[i]), y[i] + f * (y[i + 1] - y[i]));
+            acc += 0.5 * (yl + yc) * (tc - tl);
+            if tc > start {
+                means.push(acc / (tc - start));
+            }
+            (start, acc, next) = (tc, 0.0, next + period_deg);
+            (tl, yl) = (tc, yc);
         }
-        sum += v;
-        n += 1;
+        acc += 0.5 * (yl + y[i + 1]) * (t[i + 1] - tl);
     }
     means
 }

@@ -440,7 +440,8 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
         // Settled: the half-turn-mean height stops drifting (last third of
         // the window's half-turns against the first). The swing within a
         // half-turn is the tumbling, not a drift.
-        let means = oscillation::period_means(a, &s.y_um[win.clone()], HALF_TURN_DEG);
+        let means =
+            oscillation::period_means(&t[win.clone()], a, &s.y_um[win.clone()], HALF_TURN_DEG);
         let (height, drift) = if means.len() >= MIN_HALF_TURNS {
             let k = means.len() / 3;
             let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;

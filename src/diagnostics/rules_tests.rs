@@ -274,18 +274,16 @@ fn breakaway_needs_no_later_crossing() {
 /// A tumbling particle's height swings within each half-turn (0.34 um
 /// here, as `particle-offcenter-elliptic`'s 0.33): settled is the
 /// half-turn-mean height standing still, not the swing. Turning at 0.25
-/// turns/ms (2 ms, 200 samples per half-turn) about 3.7 um: settled, at 3.7
-/// um (the sine sums to zero over each whole half-turn; it is zero where a
-/// boundary sample may fall either side: 1e-12 bounds the rounding of the
-/// sums). The same drifting up at 0.0015 um/ms (the elliptic body's
-/// migration at 100–170 ms): not settled, the drift read between the first
-/// and last thirds of the 60 ms window's 30 half-turns, 20 half-turns (40
-/// ms) apart: 0.06 um; the height the mean over 240–300 ms, its samples'
-/// mean time 269.995 ms. Bound 1e-12 um for both (rounding): here every
-/// half-turn holds its 200 samples (a boundary sample rounded into the
-/// neighbouring piece would move that piece's mean time by 0.005 ms, 7.5e-6
-/// um, and fail it). The window's plain mean, the old reading, has no drift
-/// and called the first case unsettled (range 0.34 um). Clockwise the same.
+/// turns/ms (2 ms per half-turn) about 3.7 um: settled, at 3.7 um (the
+/// sine integrates to zero over each whole half-turn). The same drifting up
+/// at 0.0015 um/ms (the elliptic body's migration at 100–170 ms): not
+/// settled, the drift read between the first and last thirds of the 60 ms
+/// window's 30 half-turns, 20 half-turns (40 ms) apart: 0.06 um; the
+/// height the time mean over 240–300 ms, 3.4 + 0.0015 x 270 um. Bounds
+/// 1e-12 um (rounding; the trapezoidal means are exact for the linear
+/// drift, and the sine's trapezoidal sums over 200 samples per half-turn
+/// cancel). The window's plain mean, the old reading, has no drift and
+/// called the first case unsettled (range 0.34 um). Clockwise the same.
 #[test]
 fn a_tumbling_particle_settles_when_its_half_turn_mean_height_stops() {
     for dir in [1.0, -1.0] {
@@ -318,7 +316,7 @@ fn a_tumbling_particle_settles_when_its_half_turn_mean_height_stops() {
         let c = classify(&s, &ctx(false));
         assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
         assert!(!c.settled, "{c:?}");
-        let mean = 3.4 + 0.0015 * 269.995;
+        let mean = 3.4 + 0.0015 * 270.0;
         eprintln!(
             "drifting: drift - 0.06 = {:e}, height - mean = {:e}",
             c.metrics["height_drift_um"] - 0.06,
@@ -339,19 +337,37 @@ fn a_tumbling_particle_settles_when_its_half_turn_mean_height_stops() {
 
 #[test]
 fn period_means_take_whole_turns_one_way_only() {
-    // Angle 0, 10, ..., 100 deg with period 30: pieces [0, 30), [30, 60),
-    // [60, 90) whole, [90, 100] partial and left out.
-    let a: Vec<f64> = (0..=10).map(|i| i as f64 * 10.0).collect();
-    let y: Vec<f64> = (0..=10).map(|i| i as f64).collect();
-    assert_eq!(oscillation::period_means(&a, &y, 30.0), vec![1.0, 4.0, 7.0]);
-    let down: Vec<f64> = a.iter().map(|x| -x).collect();
-    assert_eq!(
-        oscillation::period_means(&down, &y, 30.0),
-        vec![1.0, 4.0, 7.0]
+    // t = 0..10, angle 10 t deg, y = t, period 30 deg: pieces [0, 3], [3, 6],
+    // [6, 9] whole, [9, 10] partial and left out; y linear, so the
+    // trapezoidal means are exact: 1.5, 4.5, 7.5 (to rounding).
+    let close = |got: Vec<f64>, want: &[f64]| {
+        assert_eq!(got.len(), want.len(), "{got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-14, "{got:?} against {want:?}");
+        }
+    };
+    let t: Vec<f64> = (0..=10).map(|i| i as f64).collect();
+    let a: Vec<f64> = t.iter().map(|x| 10.0 * x).collect();
+    close(
+        oscillation::period_means(&t, &a, &t, 30.0),
+        &[1.5, 4.5, 7.5],
     );
-    // A swing back, or a period between two samples: nothing.
+    let down: Vec<f64> = a.iter().map(|x| -x).collect();
+    close(
+        oscillation::period_means(&t, &down, &t, 30.0),
+        &[1.5, 4.5, 7.5],
+    );
+    // Boundaries between samples, several in one interval: angle 0, 70,
+    // 140 at t = 0, 1, 2 crosses 30, 60, 90, 120 deg at t = 3/7, 6/7, 9/7,
+    // 12/7; y = t: four whole pieces, means 3/14, 9/14, 15/14, 21/14.
+    close(
+        oscillation::period_means(&t[..3], &[0.0, 70.0, 140.0], &t[..3], 30.0),
+        &[3.0 / 14.0, 9.0 / 14.0, 15.0 / 14.0, 21.0 / 14.0],
+    );
+    // A swing back, or a non-finite sample: nothing.
     let back = [0.0, 20.0, 40.0, 20.0, 0.0];
-    assert!(oscillation::period_means(&back, &y[..5], 30.0).is_empty());
-    let coarse = [0.0, 70.0, 140.0];
-    assert!(oscillation::period_means(&coarse, &y[..3], 30.0).is_empty());
+    assert!(oscillation::period_means(&t[..5], &back, &t[..5], 30.0).is_empty());
+    let mut holed = a.clone();
+    holed[5] = f64::NAN;
+    assert!(oscillation::period_means(&t, &holed, &t, 30.0).is_empty());
 }
