@@ -175,7 +175,7 @@ pub fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
 /// one way), or on a non-finite sample.
 pub fn period_means(t: &[f64], angle_deg: &[f64], y: &[f64], period_deg: f64) -> Vec<f64> {
     let n = t.len().min(angle_deg.len()).min(y.len());
-    if n < 2 || !(period_deg > 0.0) {
+    if n < 2 || period_deg.is_nan() || period_deg <= 0.0 {
         return vec![];
     }
     let a0 = angle_deg[0];
