@@ -163,6 +163,29 @@ pub fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
     }
 }
 
+/// One whole period of a turning angle: its start and end times (ms) and
+/// the time mean of a series over it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Piece {
+    /// Start (ms).
+    pub t0: f64,
+    /// End (ms): the angle has turned one period since `t0`.
+    pub t1: f64,
+    /// Time mean of the series over `[t0, t1]`.
+    pub mean: f64,
+}
+
+/// Turning rate from whole periods: `periods x period_deg / 360` turns over
+/// the time they span (turns/ms), exact for a periodic rotation however
+/// uneven within a period (a biconcave body flips fast near the wall and
+/// turns slowly between, so the angle turned in a fixed window is off by up
+/// to a sixth at 3 half-turns per window). None without a whole period.
+pub fn period_rate(pieces: &[Piece], period_deg: f64) -> Option<f64> {
+    let (first, last) = (pieces.first()?, pieces.last()?);
+    let span = last.t1 - first.t0;
+    (span > 0.0).then(|| pieces.len() as f64 * period_deg / 360.0 / span)
+}
+
 /// Time means of `y(t)` over each complete period of a turning angle:
 /// the pieces run between the times where `|angle - angle[0]|` reaches
 /// `k period_deg` (k = 0, 1, ...; found by linear interpolation between the
@@ -173,7 +196,7 @@ pub fn mean_min_max(v: &[f64]) -> (f64, f64, f64) {
 /// samples). The last, partial piece is left out. Empty if
 /// `|angle - angle[0]|` ever falls back (a body that does not keep turning
 /// one way), or on a non-finite sample.
-pub fn period_means(t: &[f64], angle_deg: &[f64], y: &[f64], period_deg: f64) -> Vec<f64> {
+pub fn period_pieces(t: &[f64], angle_deg: &[f64], y: &[f64], period_deg: f64) -> Vec<Piece> {
     let n = t.len().min(angle_deg.len()).min(y.len());
     if n < 2 || period_deg.is_nan() || period_deg <= 0.0 {
         return vec![];
@@ -198,7 +221,11 @@ pub fn period_means(t: &[f64], angle_deg: &[f64], y: &[f64], period_deg: f64) ->
             let (tc, yc) = (t[i] + f * (t[i + 1] - t[i]), y[i] + f * (y[i + 1] - y[i]));
             acc += 0.5 * (yl + yc) * (tc - tl);
             if tc > start {
-                means.push(acc / (tc - start));
+                means.push(Piece {
+                    t0: start,
+                    t1: tc,
+                    mean: acc / (tc - start),
+                });
             }
             (start, acc, next) = (tc, 0.0, next + period_deg);
             (tl, yl) = (tc, yc);

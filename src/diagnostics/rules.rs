@@ -414,12 +414,17 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
         m.set("height_last_half_amplitude_um", f.last_half_amplitude);
     }
     if tumbling {
+        // Over the window's whole half-turns (the angle turned in the
+        // window itself where it holds none).
         let rate = |lo: f64, hi: f64| {
             let r = s.window(lo, hi);
-            let a = &s.angle_deg[r];
-            (a.last().unwrap_or(&0.0) - a.first().unwrap_or(&0.0)).abs()
-                / 360.0
-                / (hi - lo).max(1e-12)
+            let a = &s.angle_deg[r.clone()];
+            let pieces = oscillation::period_pieces(&t[r.clone()], a, &s.y_um[r], HALF_TURN_DEG);
+            oscillation::period_rate(&pieces, HALF_TURN_DEG).unwrap_or_else(|| {
+                (a.last().unwrap_or(&0.0) - a.first().unwrap_or(&0.0)).abs()
+                    / 360.0
+                    / (hi - lo).max(1e-12)
+            })
         };
         let tw = TUMBLE_RATE_WINDOW_MS.min(end - t0);
         let late = rate(end - tw, end);
@@ -441,7 +446,10 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
         // the window's half-turns against the first). The swing within a
         // half-turn is the tumbling, not a drift.
         let means =
-            oscillation::period_means(&t[win.clone()], a, &s.y_um[win.clone()], HALF_TURN_DEG);
+            oscillation::period_pieces(&t[win.clone()], a, &s.y_um[win.clone()], HALF_TURN_DEG)
+                .iter()
+                .map(|p| p.mean)
+                .collect::<Vec<f64>>();
         let (height, drift) = if means.len() >= MIN_HALF_TURNS {
             let k = means.len() / 3;
             let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;

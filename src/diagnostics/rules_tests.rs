@@ -335,6 +335,14 @@ fn a_tumbling_particle_settles_when_its_half_turn_mean_height_stops() {
     }
 }
 
+/// The pieces' time means.
+fn means(t: &[f64], a: &[f64], y: &[f64], period: f64) -> Vec<f64> {
+    oscillation::period_pieces(t, a, y, period)
+        .iter()
+        .map(|p| p.mean)
+        .collect()
+}
+
 #[test]
 fn period_means_take_whole_turns_one_way_only() {
     // t = 0..10, angle 10 t deg, y = t, period 30 deg: pieces [0, 3], [3, 6],
@@ -348,26 +356,55 @@ fn period_means_take_whole_turns_one_way_only() {
     };
     let t: Vec<f64> = (0..=10).map(|i| i as f64).collect();
     let a: Vec<f64> = t.iter().map(|x| 10.0 * x).collect();
-    close(
-        oscillation::period_means(&t, &a, &t, 30.0),
-        &[1.5, 4.5, 7.5],
-    );
+    close(means(&t, &a, &t, 30.0), &[1.5, 4.5, 7.5]);
     let down: Vec<f64> = a.iter().map(|x| -x).collect();
-    close(
-        oscillation::period_means(&t, &down, &t, 30.0),
-        &[1.5, 4.5, 7.5],
-    );
+    close(means(&t, &down, &t, 30.0), &[1.5, 4.5, 7.5]);
     // Boundaries between samples, several in one interval: angle 0, 70,
     // 140 at t = 0, 1, 2 crosses 30, 60, 90, 120 deg at t = 3/7, 6/7, 9/7,
     // 12/7; y = t: four whole pieces, means 3/14, 9/14, 15/14, 21/14.
     close(
-        oscillation::period_means(&t[..3], &[0.0, 70.0, 140.0], &t[..3], 30.0),
+        means(&t[..3], &[0.0, 70.0, 140.0], &t[..3], 30.0),
         &[3.0 / 14.0, 9.0 / 14.0, 15.0 / 14.0, 21.0 / 14.0],
     );
     // A swing back, or a non-finite sample: nothing.
     let back = [0.0, 20.0, 40.0, 20.0, 0.0];
-    assert!(oscillation::period_means(&t[..5], &back, &t[..5], 30.0).is_empty());
+    assert!(means(&t[..5], &back, &t[..5], 30.0).is_empty());
     let mut holed = a.clone();
     holed[5] = f64::NAN;
-    assert!(oscillation::period_means(&t, &holed, &t, 30.0).is_empty());
+    assert!(means(&t, &holed, &t, 30.0).is_empty());
+}
+
+/// A tumbling rate from whole half-turns: the angle turns unevenly within
+/// each half-turn (as the biconcave body's fast flips near the wall),
+/// `180 (tau + 0.9 sin(2 pi tau) / (2 pi))` with `tau = t / 3.4137 ms` (not a
+/// whole number of samples), so the
+/// angle turned in a fixed 10 ms window is off by up to 52 deg of 529 (10 %)
+/// with the window's phase; over whole half-turns the rate is 0.5 / 3.4137
+/// turns/ms at the start and the end, to the linear interpolation of the
+/// half-turn ends between samples 0.01 ms apart (bound 2e-5 relative).
+#[test]
+fn a_tumbling_rate_counts_whole_half_turns() {
+    let a = |t: f64| {
+        let tau = t / 3.4137;
+        45.0 + 180.0 * (tau + 0.9 * (2.0 * PI * tau).sin() / (2.0 * PI))
+    };
+    let s = series("particle0", 123.4, |_| 3.8, a, |_| 0.0);
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
+    let want = 0.5 / 3.4137;
+    for k in ["tumble_rate_turns_per_ms", "tumble_rate_early_turns_per_ms"] {
+        let got = c.metrics[k];
+        eprintln!(
+            "{k}: {got} against {want} ({:.1e} relative)",
+            got / want - 1.0
+        );
+        assert!((got / want - 1.0).abs() < 2e-5, "{k} {got} {c:?}");
+    }
+    // The fixed-window reading this replaces, at the end: angle turned in
+    // the last 10 ms over 10 ms.
+    let old = (a(123.4) - a(113.4)) / 360.0 / 10.0;
+    eprintln!(
+        "fixed window at the end: {old} ({:.1e} relative)",
+        old / want - 1.0
+    );
 }
