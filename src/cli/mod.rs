@@ -43,6 +43,7 @@ mod resume;
 mod run;
 mod sweep;
 mod sweep_out;
+mod wall_log;
 use couplings::{bench_couplings, bench_particle};
 
 /// rbcflow: a red blood cell and a rigid particle in 2D Poiseuille flow.

@@ -9,6 +9,7 @@
 
 use super::CliError;
 use super::jobs::{Job, JobResult, run_jobs};
+use super::wall_log::{self, WallLog};
 use crate::config::Config;
 use crate::diagnostics::classify::Outcome;
 use crate::io::atomic_write;
@@ -18,7 +19,6 @@ use crate::reproduce::outputs::{CaseResult, collect_case, write_outputs};
 use crate::simulation::Simulation;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// What `rbcflow reproduce` was asked to do.
 #[derive(Debug, Clone)]
@@ -394,20 +394,6 @@ fn planned_end(dir: &Path) -> Option<f64> {
         .map(|c| c.time.end_ms)
 }
 
-/// The wall time of all `reproduce` calls on `out` (kept in
-/// `out/wall_seconds.txt`), this one's `wall` added, unless it only
-/// reported.
-fn accumulate_wall(out: &Path, wall: f64) -> f64 {
-    let path = out.join("wall_seconds.txt");
-    let before: f64 = std::fs::read_to_string(&path)
-        .ok()
-        .and_then(|t| t.trim().parse().ok())
-        .unwrap_or(0.0);
-    let total = before + wall;
-    let _ = atomic_write(&path, format!("{total:.1}\n").as_bytes());
-    total
-}
-
 /// Run the request; returns the exit code.
 pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
     if !(1..=3).contains(&req.levels) {
@@ -489,10 +475,12 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
         std::fs::create_dir_all(req.out.join(d))
             .with_context(|| format!("cannot create {}", req.out.display()))?;
     }
-    let started = Instant::now();
     let mut code = None;
     let mut failed: Vec<String> = Vec::new();
     if !req.report_only {
+        // This call's wall time, kept a minute at a time (`wall_log`).
+        let this_call = WallLog::begin(&req.out)
+            .with_context(|| format!("cannot write {}", req.out.join("wall").display()))?;
         // One target per case (its dt run is read once, not once per level).
         let targets: Vec<f64> = (0..cases.len())
             .map(|k| target_of(&cases, &runs, k))
@@ -553,8 +541,8 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
             .filter(|r| r.code != 0)
             .map(|r| format!("{} (exit {})", label(r.job.id), r.code))
             .collect();
+        this_call.finish();
     }
-    let wall = started.elapsed().as_secs_f64();
     // The report covers every case with runs in OUT, not only this call's
     // selection: a `--only` run into a full reproduction must not drop the
     // other cases from results.json, tables.md and report.html.
@@ -572,7 +560,11 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
         })
         .collect();
     let command = std::env::args().collect::<Vec<_>>().join(" ");
-    let total_wall = accumulate_wall(&req.out, if req.report_only { 0.0 } else { wall });
+    let total_wall = if req.report_only {
+        wall_log::total(&req.out)
+    } else {
+        wall_log::record_total(&req.out)
+    };
     let mut written = write_outputs(&req.out, &results, total_wall, &command)?;
     written.extend(crate::reproduce::report::write(
         &req.out, &cases, &results, total_wall, &command,

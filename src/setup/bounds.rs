@@ -80,7 +80,12 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 /// a 6.4 cells/um run; this law gives 62 ms, the `(2M)^2` term alone gave
 /// 45); an idle machine is
 /// about 1.3x faster, the earlier calibration (12 ns, 1 ns, 1e-7 s, 0.3 ms,
-/// an idle 2-core Xeon) 2.5–3.4x. For planning, not a promise.
+/// an idle 2-core Xeon) 2.5–3.4x. The cost depends on the machine's cache:
+/// on the 2-core Xeon of sessions 19–20 (35.8 MB L3, which holds the 22 MB
+/// table of a 6.4 cells/um particle) a constrained step of
+/// `particle-offcenter-*` took 3.8–3.9 ms with two runs at a time, so this
+/// law is 2.5–3x pessimistic there, while at 12.8 cells/um (an 88 MB table)
+/// it stays about right. For planning, not a promise.
 pub fn estimate_wall_seconds(
     grid_cells: usize,
     semi_implicit_nodes: &[usize],
