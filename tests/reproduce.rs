@@ -218,8 +218,14 @@ fn dry_run_lists_the_runs_and_where_each_stands() {
             "{l}"
         );
     }
+    for l in &lines[..2] {
+        assert!(l.contains("at its measured "), "{l}");
+    }
+    // The new dt/4 run is planned at dt/2's measured rate, twice the steps.
     assert!(
-        lines[2].contains("dt/4") && lines[2].contains("; new, target 50 ms"),
+        lines[2].contains("dt/4")
+            && lines[2].contains("; new, target 50 ms")
+            && lines[2].contains("(dt/2's measured, scaled)"),
         "{}",
         lines[2]
     );

@@ -39,6 +39,7 @@ mod classify;
 mod couplings;
 mod jobs;
 mod reproduce;
+mod reproduce_dry;
 mod resume;
 mod run;
 mod sweep;

@@ -327,7 +327,7 @@ fn job_for(
 /// for a case with a settle chunk, that much past where its finished dt
 /// run stands while it is not settled (within `max_ms`); an interrupted
 /// run of another case goes on to the end it was started for.
-fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
+pub(super) fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
     let c = &cases[k];
     let Some(r) = runs.iter().find(|r| r.case == k && r.divisor == 1) else {
         return c.run_ms;
@@ -380,7 +380,7 @@ fn target_of(cases: &[PaperCase], runs: &[PlannedRun], k: usize) -> f64 {
 }
 
 /// Simulated time (ms) of the last row of the run's `history.csv`, if any.
-fn history_end_ms(dir: &Path) -> Option<f64> {
+pub(super) fn history_end_ms(dir: &Path) -> Option<f64> {
     let text = std::fs::read_to_string(dir.join("history.csv")).ok()?;
     let last = text.lines().rev().find(|l| !l.trim().is_empty())?;
     last.split(',').next()?.trim().parse().ok()
@@ -409,66 +409,7 @@ pub fn reproduce(req: ReproduceRequest) -> Result<i32> {
     let cases = select_cases(&req)?;
     let runs = plan(&req, &cases)?;
     if req.dry_run {
-        // Each run's state in OUT and what is left of it: to its case's
-        // target as things stand (a first look, or an extension), at the
-        // estimate's rate (`estimate_s` is to `run_ms`).
-        let targets: Vec<f64> = (0..cases.len())
-            .map(|k| target_of(&cases, &runs, k))
-            .collect();
-        let (mut total, mut left) = (0.0, 0.0);
-        let hms = |s: f64| {
-            humantime::format_duration(std::time::Duration::from_secs(s.max(0.0).round() as u64))
-        };
-        for r in &runs {
-            let c = &cases[r.case];
-            total += r.estimate_s;
-            let rate = r.estimate_s / c.run_ms.max(1e-12);
-            let target = targets[r.case];
-            let (state, todo) = match run_state(&r.dir) {
-                RunState::Fresh => ("new".to_string(), target * rate),
-                RunState::Diverged => ("diverged (kept)".to_string(), 0.0),
-                RunState::Resumable {
-                    reached_ms,
-                    completed,
-                    ..
-                } => {
-                    // A running or killed run's summary lags: its history is current.
-                    let at = reached_ms.max(history_end_ms(&r.dir).unwrap_or(0.0));
-                    (
-                        format!(
-                            "at {at:.1} ms ({})",
-                            if completed {
-                                "finished"
-                            } else {
-                                "not finished"
-                            }
-                        ),
-                        (target - at).max(0.0) * rate,
-                    )
-                }
-            };
-            left += todo;
-            outln!(
-                "{:44} dt/{} = {:.4e} ms  to {} ms (up to {} ms)  about {}; {state}, target {target:.0} ms: about {} left",
-                c.name,
-                r.divisor,
-                r.dt_ms,
-                c.run_ms,
-                c.max_ms,
-                hms(r.estimate_s),
-                hms(todo)
-            );
-        }
-        outln!(
-            "{} runs; about {} on one thread, {} with --jobs {}; left as things stand: about {} ({} with --jobs {})",
-            runs.len(),
-            hms(total),
-            hms(total / req.jobs as f64),
-            req.jobs,
-            hms(left),
-            hms(left / req.jobs as f64),
-            req.jobs
-        );
+        super::reproduce_dry::dry_run(&cases, &runs, req.jobs);
         return Ok(0);
     }
     for d in ["inputs", "logs", "runs", "figures"] {
