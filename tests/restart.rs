@@ -345,16 +345,28 @@ fn signal_then_resume(signal: &str, code: Option<i32>, status: &str) -> String {
     // (SIGTERM and SIGINT stop at the checkpoint, so all of it).
     let mut earlier = summary(&out);
     let stopped = code.is_some();
-    if stopped {
+    let before = if stopped {
         earlier["wall_seconds"] = 1000.0.into();
         std::fs::write(out.join("summary.json"), earlier.to_string()).unwrap();
-    }
+        1000.0
+    } else {
+        // SIGKILL: the summary rewritten at the last checkpoint (a multiple
+        // of 0.3 ms) stands, with the wall time to there, which the resume
+        // counts.
+        let t = earlier["time_ms"].as_f64().unwrap();
+        assert!(
+            t > 0.29 && ((t / every).round() * every - t).abs() < 1e-6 && t <= stopped_at,
+            "{signal}: summary at {t} ms, killed at {stopped_at} ms"
+        );
+        let w = earlier["wall_seconds"].as_f64().unwrap();
+        assert!(w > 0.0, "{signal}: summary wall {w} s");
+        w
+    };
     let started = std::time::Instant::now();
     let o = resume(&out, "1", &[]);
     let took = started.elapsed().as_secs_f64();
     assert_ok(&o, "resume");
     let total = summary(&out)["wall_seconds"].as_f64().unwrap();
-    let before = if stopped { 1000.0 } else { 0.0 };
     assert!(
         total > before && total < before + took,
         "{signal}: wall {total} s, earlier {before} s, this call {took} s"
@@ -375,8 +387,9 @@ fn sigint_exits_130_with_a_checkpoint_and_resume_finishes_identically() {
 }
 
 /// SIGKILL leaves rows written after the last checkpoint (and `summary.json`
-/// saying `running`); `--resume` cuts them off and goes on from the
-/// checkpoint.
+/// saying `running`, as rewritten at that checkpoint: its time and wall
+/// seconds); `--resume` cuts the rows off, goes on from the checkpoint and
+/// counts the killed call's wall time to it.
 #[test]
 fn sigkill_then_resume_continues_from_the_last_checkpoint_identically() {
     let log = signal_then_resume("-KILL", None, "running");

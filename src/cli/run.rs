@@ -189,7 +189,23 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
         &dir.join("summary.json"),
         &summary_of(&sim, RunStatus::Running, None, 0.0),
     )?;
-    let mut checkpoints = Checkpointer::new(&dir, &sim, loaded.as_ref().map(|l| &l.payload));
+    // The time loop's wall time starts here (the checkpoints' summaries count it).
+    let start = Instant::now();
+    let mut checkpoints = Checkpointer::new(&dir, &sim, loaded.as_ref().map(|l| &l.payload))
+        .after_each({
+            let (path, provenance) = (dir.join("summary.json"), provenance.clone());
+            move |sim: &Simulation| {
+                let mut s = sim.summary(
+                    RunStatus::Running,
+                    None,
+                    earlier_wall + start.elapsed().as_secs_f64(),
+                );
+                s.provenance = Some(provenance.clone());
+                // A failed write here loses only this interim summary: the
+                // run goes on, and its end writes (and reports) its own.
+                let _ = write_json(&path, &s);
+            }
+        });
 
     // SIGINT and SIGTERM stop the loop at the next step; `term` tells which.
     let stop = Arc::new(AtomicBool::new(false));
@@ -216,7 +232,6 @@ fn run_in_pool(cfg: Config, req: &RunRequest) -> Result<i32> {
     } else {
         None
     };
-    let start = Instant::now();
     let mut last_log = 0.0;
     let mut progress = |t: f64, steps: u64| {
         let ms = s_to_ms(t);

@@ -344,8 +344,10 @@ impl Simulation {
     }
 }
 
+/// What to do after each checkpoint, with the simulation as it stands there.
+pub type AfterCheckpoint = Box<dyn FnMut(&Simulation)>;
+
 /// Writes a run's checkpoints into its folder (see the module docs).
-#[derive(Debug)]
 pub struct Checkpointer {
     dir: PathBuf,
     hash: u64,
@@ -360,6 +362,19 @@ pub struct Checkpointer {
     pub written: u64,
     /// Set by the loop before the end's row at no output time.
     final_row: Option<FinalRow>,
+    /// Called after each checkpoint ([`Checkpointer::after_each`]).
+    after: Option<AfterCheckpoint>,
+}
+
+impl std::fmt::Debug for Checkpointer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Checkpointer")
+            .field("dir", &self.dir)
+            .field("every", &self.every)
+            .field("next", &self.next)
+            .field("written", &self.written)
+            .finish_non_exhaustive()
+    }
 }
 
 impl Checkpointer {
@@ -384,7 +399,16 @@ impl Checkpointer {
             last_wall: Instant::now(),
             written: 0,
             final_row: from.and_then(|s| s.final_row.clone()),
+            after: None,
         }
+    }
+
+    /// Call `f` after each checkpoint is written (the CLI rewrites
+    /// `summary.json` there, so that a run killed without a word still says
+    /// where it stood and what it had cost, and its resume counts that).
+    pub fn after_each(mut self, f: impl FnMut(&Simulation) + 'static) -> Self {
+        self.after = Some(Box::new(f));
+        self
     }
 
     /// The loop is about to record the row of the run's end at no output
@@ -437,6 +461,9 @@ impl Checkpointer {
         }
         self.last_wall = Instant::now();
         self.written += 1;
+        if let Some(f) = self.after.as_mut() {
+            f(sim);
+        }
         Ok(())
     }
 }
