@@ -1,9 +1,43 @@
 //! From the classified runs of one case at dt, dt/2 (and dt/4) to a
 //! convergence statement and a verdict on the paper's claim.
 
-use super::cases::PaperCase;
+use super::cases::{Group, PaperCase};
 use crate::diagnostics::classify::{Classification, Outcome, Verdict};
 use serde::Serialize;
+
+/// The off-centre particles' second claim, "the rotation is slower there
+/// than in the first spins": slower means a tumbling rate at the end below
+/// [`SLOWER`] times the first one. Where a tumbling case's judged runs all
+/// have both rates and none is slower, the reason to say so (the verdict is
+/// then at most partly); `None` where the claim holds, does not apply or
+/// cannot be read.
+fn rotation_not_slower(case: &PaperCase, outcome: Outcome, judged: &[LevelRun]) -> Option<String> {
+    if case.group != Group::ParticleOffCentre || outcome != Outcome::Tumbling {
+        return None;
+    }
+    let rates: Vec<(f64, f64)> = judged
+        .iter()
+        .map(|r| {
+            let m = &r.classification.metrics;
+            Some((
+                *m.get("tumble_rate_early_turns_per_ms")?,
+                *m.get("tumble_rate_turns_per_ms")?,
+            ))
+        })
+        .collect::<Option<_>>()?;
+    let slower = |&(first, end): &(f64, f64)| end.abs() < SLOWER * first.abs();
+    if rates.is_empty() || rates.iter().any(slower) {
+        return None;
+    }
+    let (first, end) = rates[rates.len() - 1];
+    Some(format!(
+        "; but the rotation is not slower at the end than in the first spins ({first:.3} -> {end:.3} turns/ms)"
+    ))
+}
+
+/// "Slower": below this fraction of the first tumbling rate (2 % under it;
+/// the rates of one run at dt and dt/2 agree to 0.2 %).
+const SLOWER: f64 = 0.98;
 
 /// One level's run of a case.
 #[derive(Debug, Clone, Serialize)]
@@ -267,6 +301,13 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
     } else {
         regime
     };
+    let verdict = match rotation_not_slower(case, outcome, judged) {
+        Some(why) if matches!(verdict, Verdict::Agrees | Verdict::Partly) => {
+            reason.push_str(&why);
+            Verdict::Partly
+        }
+        _ => verdict,
+    };
     if judged_from > 1 {
         reason.push_str(&format!(
             "; judged from dt/{judged_from} on: the dt run's {} is the coarse step's",
@@ -316,6 +357,37 @@ mod tests {
             .into_iter()
             .find(|c| c.name == name)
             .unwrap()
+    }
+
+    #[test]
+    fn an_off_centre_particle_whose_rotation_does_not_slow_agrees_only_partly() {
+        let c = case("particle-offcenter-elliptic");
+        let levels = |first: f64, end: f64| {
+            [1, 2].map(|d| {
+                run(
+                    d,
+                    Outcome::Tumbling,
+                    &[
+                        ("equilibrium_height_um", 4.0),
+                        ("tumble_rate_early_turns_per_ms", first),
+                        ("tumble_rate_turns_per_ms", end),
+                    ],
+                )
+            })
+        };
+        // Slower at the end (0.258 -> 0.213): the claim holds.
+        let a = assess(&c, &levels(0.258, 0.213));
+        assert_eq!(a.verdict, Verdict::Agrees, "{a:?}");
+        // Faster (0.128 -> 0.132) or within 2 % (0.130 -> 0.1285): partly, said.
+        for (first, end) in [(0.128, 0.132), (0.130, 0.1285)] {
+            let a = assess(&c, &levels(first, end));
+            assert_eq!(a.verdict, Verdict::Partly, "{a:?}");
+            assert!(a.reason.contains("not slower"), "{}", a.reason);
+        }
+        // Another group's tumbling is not held to it.
+        let held = case("particle-center-elliptic");
+        assert_ne!(held.group, c.group);
+        assert!(rotation_not_slower(&held, Outcome::Tumbling, &levels(0.128, 0.132)).is_none());
     }
 
     #[test]
