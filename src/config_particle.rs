@@ -72,6 +72,68 @@ pub struct ParticleConfig {
     /// checkpoint's config hash.
     #[serde(default)]
     pub constraint_step: ConstraintStep,
+    /// How the constraint's system is solved each step
+    /// (`particle.N.constraint_solve`: "direct" (default) or "reused"; the
+    /// projection ignores it). Written to the resolved config only when not
+    /// the default, so that the runs before it keep their config hash.
+    #[serde(default, skip_serializing_if = "ConstraintSolve::is_direct")]
+    pub constraint_solve: ConstraintSolve,
+    /// The rigidity residual a `"reused"` solve stops at, relative to the
+    /// markers' velocity scale (`particle.N.constraint_tolerance`, default
+    /// [`CONSTRAINT_TOLERANCE_DEFAULT`], allowed
+    /// [`CONSTRAINT_TOLERANCE_LIMITS`]). Written only when not the default.
+    #[serde(
+        default = "default_constraint_tolerance",
+        skip_serializing_if = "is_default_constraint_tolerance"
+    )]
+    pub constraint_tolerance: f64,
+}
+
+/// How the rigid constraint's saddle-point system is solved each step
+/// (`particle.N.constraint_solve`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ConstraintSolve {
+    /// The markers' step mobility `M` assembled from the Green's table and
+    /// factored at every step: exact to rounding.
+    #[default]
+    Direct,
+    /// The factorisation of `M` from an earlier step reused, and the
+    /// solution refined against the fluid's exact linear response (one
+    /// linear fluid step per refinement) until the rigidity residual is
+    /// below `particle.N.constraint_tolerance`; `M` is assembled and
+    /// factored again when a step needed more than
+    /// [`CONSTRAINT_REUSE_REFINEMENTS`] refinements (see
+    /// `coupling::constraint`).
+    Reused,
+}
+
+impl ConstraintSolve {
+    fn is_direct(&self) -> bool {
+        *self == Self::Direct
+    }
+}
+
+/// Default of `particle.N.constraint_tolerance`: the rigidity residual (m/s)
+/// over the markers' velocity scale where a reused solve stops.
+pub const CONSTRAINT_TOLERANCE_DEFAULT: f64 = 1e-8;
+/// Allowed range of `particle.N.constraint_tolerance`: below 1e-12 rounding
+/// may decide (a direct solve leaves about 1e-14), above 1e-4 the particle
+/// is visibly not rigid.
+pub const CONSTRAINT_TOLERANCE_LIMITS: [f64; 2] = [1e-12, 1e-4];
+/// A reused solve's factorisation is renewed at the next step once a step
+/// has needed more refinements than this.
+pub const CONSTRAINT_REUSE_REFINEMENTS: usize = 2;
+/// At most this many refinements in one step; the next one is made with a
+/// fresh factorisation, which is exact.
+pub const CONSTRAINT_MAX_REFINEMENTS: usize = 4;
+
+fn default_constraint_tolerance() -> f64 {
+    CONSTRAINT_TOLERANCE_DEFAULT
+}
+
+fn is_default_constraint_tolerance(t: &f64) -> bool {
+    *t == CONSTRAINT_TOLERANCE_DEFAULT
 }
 
 /// How the rigid constraint's marker forces enter a step

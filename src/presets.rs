@@ -82,6 +82,8 @@ pub fn paper_particle(
         lubrication_cutoff_h: crate::config::LUBRICATION_CUTOFF_H_DEFAULT,
         marker_spacing_h: crate::config::MARKER_SPACING_H_DEFAULT,
         constraint_step: Default::default(),
+        constraint_solve: Default::default(),
+        constraint_tolerance: crate::config::CONSTRAINT_TOLERANCE_DEFAULT,
     }
 }
 

@@ -6,7 +6,7 @@
 //! correction force and the loop adds their linear response, every body
 //! reads the velocity back (constraining it where its scheme does) and moves.
 
-use crate::config::{Config, ConfigError, Frame, ms_to_s, s_to_ms};
+use crate::config::{CONSTRAINT_MAX_REFINEMENTS, Config, ConfigError, Frame, ms_to_s, s_to_ms};
 use crate::coupling::{
     CellCoupling, Coupling, ForceDensity, GreenMobility, ParticleScheme, StepContext, StepMobility,
 };
@@ -342,12 +342,28 @@ impl Simulation {
                     .correct(p, &cx, &self.state, &mut self.force)
                     .map_err(|e| particle_err(i, e))?;
             }
-            if corrected {
+            // Then refinements (a reused constraint solve) while any asks;
+            // each scheme bounds its own, the loop bounds them all.
+            let mut passes = 0;
+            while corrected && passes <= CONSTRAINT_MAX_REFINEMENTS + 1 {
                 let r = lin.respond(&self.force.u, &self.force.v);
                 add_into(&mut self.state.u.data, &r.u.data);
                 add_into(&mut self.state.v.data, &r.v.data);
                 for (p, q) in self.state.p_hat.iter_mut().zip(&r.p_hat) {
                     *p += q;
+                }
+                self.force.fill_zero();
+                corrected = false;
+                passes += 1;
+                for (i, (p, k)) in self
+                    .particles
+                    .iter_mut()
+                    .zip(&mut self.particle_couplings)
+                    .enumerate()
+                {
+                    corrected |= k
+                        .refine(p, &cx, &self.state, &mut self.force)
+                        .map_err(|e| particle_err(i, e))?;
                 }
             }
         }

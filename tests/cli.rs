@@ -249,13 +249,17 @@ fn bench_particle_times_both_couplings() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let rows = v["couplings"].as_array().expect("couplings");
-    assert_eq!(rows.len(), 2);
+    assert_eq!(rows.len(), 3);
     let dt: Vec<f64> = rows.iter().map(|r| r["dt_s"].as_f64().unwrap()).collect();
-    // The steps the couplings use (exact to the printed digits).
+    // The steps the couplings use (exact to the printed digits); the reused
+    // solve is the constraint at its step, with its statistics.
     assert!(
         (dt[0] - 4.1667e-7).abs() < 1e-11 && (dt[1] - 3.2552e-7).abs() < 1e-11,
         "{dt:?}"
     );
+    assert_eq!(dt[2], dt[0]);
+    assert_eq!(rows[2]["coupling"], "constraint, reused");
+    assert!(rows[2]["constraint_solve"]["steps"].as_u64() > Some(0), "{}", rows[2]);
     for r in rows {
         let (per, fl) = (
             r["wall_s_per_ms"].as_f64().unwrap(),

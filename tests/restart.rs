@@ -200,13 +200,16 @@ fn extended_cell_runs_equal_longer_runs_for_every_membrane_coupling() {
 }
 
 /// Both particle couplings, and the constraint in the particle-following
-/// frame (whose speed and offset change every step: the checkpoint carries them).
+/// frame (whose speed and offset change every step: the checkpoint carries
+/// them), also with the reused solve (the checkpoint carries the markers of
+/// its factorisation, which the resumed run factors again).
 #[test]
 fn extended_particle_runs_equal_longer_runs_for_every_particle_coupling() {
     for (coupling, frame) in [
         ("projection", "comoving"),
         ("constraint", "comoving"),
         ("constraint", "particle"),
+        ("constraint\"\nconstraint_solve = \"reused", "particle"),
     ] {
         let text = case(0.2, &particle(coupling), "").replace(
             "max_velocity_m_s = 0.075",

@@ -3,7 +3,7 @@
 //! the centreline elliptic particle with both particle couplings.
 
 use super::{CliError, thread_pool};
-use crate::config::{Config, Frame, MembraneCoupling, ParticleCoupling};
+use crate::config::{Config, ConstraintSolve, Frame, MembraneCoupling, ParticleCoupling};
 use crate::fluid::FluidSolver;
 use crate::presets;
 use crate::simulation::Simulation;
@@ -69,6 +69,7 @@ struct Row {
     ms_step: f64,
     ms_fluid: f64,
     newton: Option<crate::coupling::CouplingSummary>,
+    solve: Option<crate::coupling::constraint_solve::SolveStats>,
 }
 
 impl Row {
@@ -128,6 +129,12 @@ fn time_run(name: &'static str, mut cfg: Config, ms: f64) -> Result<Row> {
         ms_step: wall * 1e3 / sim.state.steps as f64,
         ms_fluid: fl[2],
         newton: sim.cell_couplings().first().and_then(|c| c.summary()),
+        solve: sim
+            .particle_couplings()
+            .first()
+            .and_then(|k| k.constraint())
+            .filter(|c| c.solve_mode() == ConstraintSolve::Reused)
+            .map(|c| c.solve_stats()),
     })
 }
 
@@ -148,8 +155,14 @@ pub(super) fn bench_particle(ms: f64, threads: usize, reps: usize, json: bool) -
     let h = 1e-6 / base.channel.cells_per_um;
     projected.time.dt_ms =
         Some(16.0 * base.fluid.density_kg_m3 * h * h / base.fluid.viscosity_pa_s * 1e3);
-    let cases = [("constraint", base), ("projection K=16", projected)];
-    let mut runs: Vec<Vec<Row>> = vec![vec![], vec![]];
+    let mut reused = base.clone();
+    reused.particles[0].constraint_solve = ConstraintSolve::Reused;
+    let cases = [
+        ("constraint", base),
+        ("projection K=16", projected),
+        ("constraint, reused", reused),
+    ];
+    let mut runs: Vec<Vec<Row>> = vec![vec![], vec![], vec![]];
     for _ in 0..reps.max(1) {
         for (k, (name, cfg)) in cases.iter().enumerate() {
             runs[k].push(pool.install(|| time_run(name, cfg.clone(), ms))?);
@@ -164,7 +177,13 @@ pub(super) fn bench_particle(ms: f64, threads: usize, reps: usize, json: bool) -
     if json {
         let v: Vec<_> = rows
             .iter()
-            .map(|r| r.json("speedup_vs_projection", base))
+            .map(|r| {
+                let mut o = r.json("speedup_vs_projection", base);
+                if let Some(s) = r.solve {
+                    o["constraint_solve"] = serde_json::json!(s);
+                }
+                o
+            })
             .collect();
         outln!(
             "{}",
@@ -175,7 +194,14 @@ pub(super) fn bench_particle(ms: f64, threads: usize, reps: usize, json: bool) -
         );
     } else {
         for r in &rows {
-            outln!("{}", r.line(16, base, "the projection's"));
+            let solve = r.solve.map_or(String::new(), |s| {
+                format!(
+                    "; {:.2} refinements per step, {:.2} steps per factorisation",
+                    s.refinements_per_step(),
+                    s.steps_per_factorisation()
+                )
+            });
+            outln!("{}{solve}", r.line(18, base, "the projection's"));
         }
     }
     Ok(0)

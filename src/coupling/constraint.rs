@@ -75,153 +75,15 @@
 //! first order in dt (14-15 % above its dt -> 0 limit at the default 0.2
 //! h/u_max); the trapezoidal step removes that error.
 
-use super::green::AssemblyScratch;
+pub use super::constraint_parts::{ConstraintCarry, ConstraintResult, MarkerLayout, body_markers};
+use super::constraint_solve::{ReusedCarry, RigidPart, SaddleSolver, SolveStats};
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};
-use crate::config::{ConstraintStep, MARKER_SPACING_H_DEFAULT};
+use crate::config::{ConstraintSolve, ConstraintStep};
 use crate::fluid::FluidState;
 use crate::grid::Grid;
 use crate::ib::{KernelKind, interpolate, spread};
 use crate::rigid::{Motion, Particle, RigidError, Shape, WallLoad};
 use nalgebra::{DMatrix, DVector};
-
-/// Where the markers sit on a particle.
-///
-/// Boundary markers only (a shell): the fluid enclosed moves rigidly with
-/// it because its viscous time `rho R^2 / mu` (under 1 us for R = 1 um) is
-/// shorter than a step, and a neutrally buoyant body's inertia is that of
-/// the fluid it encloses.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MarkerLayout {
-    /// Arc-length spacing of the markers along the offset curve, in units of h.
-    pub spacing_h: f64,
-    /// Inward offset of the marker curve from the true boundary, in units of h:
-    /// the effective hydrodynamic surface of a marker shell lies part of a
-    /// kernel width outside it (calibrated, see `docs/issue10.md`).
-    pub offset_h: f64,
-}
-
-impl MarkerLayout {
-    /// The default, spacing [`MARKER_SPACING_H_DEFAULT`] (the config's
-    /// `particle.N.marker_spacing_h`, where the choice is measured) and no
-    /// offset: with no offset the 2:1 ellipse's Jeffery period matches the
-    /// grid-converged one at 6.4 cells/um to 0.1 h of offset (measured,
-    /// `docs/issue10.md`).
-    pub const DEFAULT: MarkerLayout = MarkerLayout {
-        spacing_h: MARKER_SPACING_H_DEFAULT,
-        offset_h: 0.0,
-    };
-}
-
-impl Default for MarkerLayout {
-    fn default() -> Self {
-        Self::DEFAULT
-    }
-}
-
-/// Body-frame marker positions (m) for `shape` on a grid of spacing `h` (m):
-/// the boundary offset inward by `offset_h h` along the normal, resampled at
-/// equal arc length with at most `spacing_h h` between markers.
-pub fn body_markers(shape: &Shape, h: f64, layout: MarkerLayout) -> Vec<[f64; 2]> {
-    // A fine counter-clockwise outline, its outward normals, the offset curve.
-    let fine = 2048;
-    let pts = shape.outline(fine);
-    let n = pts.len();
-    let off = layout.offset_h * h;
-    let q: Vec<[f64; 2]> = (0..n)
-        .map(|i| {
-            let a = pts[(i + n - 1) % n];
-            let b = pts[(i + 1) % n];
-            let (tx, ty) = (b[0] - a[0], b[1] - a[1]);
-            let l = tx.hypot(ty);
-            // Counter-clockwise: the outward normal is (t_y, -t_x).
-            let (nx, ny) = (ty / l, -tx / l);
-            [pts[i][0] - off * nx, pts[i][1] - off * ny]
-        })
-        .collect();
-    let seg: Vec<f64> = (0..n)
-        .map(|i| {
-            let b = q[(i + 1) % n];
-            (b[0] - q[i][0]).hypot(b[1] - q[i][1])
-        })
-        .collect();
-    let total: f64 = seg.iter().sum();
-    let count = ((total / (layout.spacing_h * h)).ceil() as usize).max(8);
-    let mut out = Vec::with_capacity(count);
-    let (mut edge, mut start) = (0usize, 0.0);
-    for k in 0..count {
-        let s = total * k as f64 / count as f64;
-        while edge + 1 < n && start + seg[edge] < s {
-            start += seg[edge];
-            edge += 1;
-        }
-        let t = ((s - start) / seg[edge]).clamp(0.0, 1.0);
-        let (a, b) = (q[edge], q[(edge + 1) % n]);
-        out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
-    }
-    out
-}
-
-/// What one constrained step found.
-#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub struct ConstraintResult {
-    /// `V^{n+1}` (m/s).
-    pub velocity: [f64; 2],
-    /// `omega^{n+1}` (rad/s).
-    pub omega: f64,
-    /// `sum lambda` (N/m): the wall force when free, plus the holding force
-    /// (y) in horizontal mode.
-    pub lambda_force: [f64; 2],
-    /// `sum (X_m - G) x lambda` (N).
-    pub lambda_torque: f64,
-    /// The external (wall) force of the balance (N/m).
-    pub wall_force: [f64; 2],
-    /// The external (wall) torque of the balance (N).
-    pub wall_torque: f64,
-}
-
-impl ConstraintResult {
-    /// The force and torque sums times `k` (the motion as it is).
-    fn scaled(self, k: f64) -> Self {
-        Self {
-            lambda_force: self.lambda_force.map(|f| k * f),
-            lambda_torque: k * self.lambda_torque,
-            wall_force: self.wall_force.map(|f| k * f),
-            wall_torque: k * self.wall_torque,
-            ..self
-        }
-    }
-
-    /// The sums' mean with `other`'s, at this one's motion.
-    fn mean_with(self, other: Self) -> Self {
-        let m = |a: f64, b: f64| 0.5 * (a + b);
-        Self {
-            lambda_force: [
-                m(self.lambda_force[0], other.lambda_force[0]),
-                m(self.lambda_force[1], other.lambda_force[1]),
-            ],
-            lambda_torque: m(self.lambda_torque, other.lambda_torque),
-            wall_force: [
-                m(self.wall_force[0], other.wall_force[0]),
-                m(self.wall_force[1], other.wall_force[1]),
-            ],
-            wall_torque: m(self.wall_torque, other.wall_torque),
-            ..self
-        }
-    }
-}
-
-/// What the trapezoidal constraint carries from one step to the next (and
-/// a checkpoint holds): the last step's markers (m), its multipliers
-/// `lambda^n` (N/m) and their sums.
-#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub struct ConstraintCarry {
-    /// World markers (m) of the last step.
-    pub markers: Vec<[f64; 2]>,
-    /// Their forces `lambda^n` (N/m, on the fluid).
-    pub lambda: Vec<[f64; 2]>,
-    /// Their sums and the motion found.
-    pub last: Option<ConstraintResult>,
-}
 
 /// The particle coupling by the rigid constraint (see the module docs).
 #[derive(Debug, Clone)]
@@ -235,8 +97,10 @@ pub struct ConstraintCoupling {
     world: Vec<[f64; 2]>,
     /// Offsets `X_m - G` (m) there.
     arm: Vec<[f64; 2]>,
-    m: Vec<f64>,
-    scratch: AssemblyScratch,
+    /// The saddle-point solve and its factorisation.
+    solver: SaddleSolver,
+    /// The step's system and solution while a reused solve may refine it.
+    pending: Option<Pending>,
     ju: Vec<[f64; 2]>,
     /// The step's multipliers: `lambda^{n+1}` once the step is solved.
     lambda: Vec<[f64; 2]>,
@@ -245,8 +109,25 @@ pub struct ConstraintCoupling {
     /// What the step applied: the mean of `lambda^n`'s and `lambda^{n+1}`'s
     /// sums (trapezoidal), for the particle's forces.
     applied: Option<ConstraintResult>,
-    /// `lambda^n / 2` (N/m), spread before the fluid step.
+    /// `lambda^n / 2` (N/m), spread before the fluid step; a refinement's
+    /// change of the multipliers.
     half: Vec<[f64; 2]>,
+}
+
+/// A step's system and its solution so far (see [`SaddleSolver`]).
+#[derive(Debug, Clone)]
+struct Pending {
+    kr: DMatrix<f64>,
+    c: DMatrix<f64>,
+    cols: &'static [usize],
+    wall: WallLoad,
+    lam: DVector<f64>,
+    w: DVector<f64>,
+    /// The markers' velocity scale (m/s): `max(|J u*|, |K_r W|)`.
+    scale: f64,
+    /// The unknown is `k lambda^{n+1}`.
+    k: f64,
+    carried: Option<ConstraintResult>,
 }
 
 impl ConstraintCoupling {
@@ -270,8 +151,8 @@ impl ConstraintCoupling {
             body: vec![],
             world: vec![],
             arm: vec![],
-            m: vec![],
-            scratch: AssemblyScratch::default(),
+            solver: SaddleSolver::new(),
+            pending: None,
             ju: vec![],
             lambda: vec![],
             last: None,
@@ -283,6 +164,33 @@ impl ConstraintCoupling {
     /// Its time step.
     pub fn step(&self) -> ConstraintStep {
         self.step
+    }
+
+    /// Solve the system `mode`-wise, a reused solve refined down to the
+    /// relative rigidity residual `tolerance` (`particle.N.constraint_solve`,
+    /// `particle.N.constraint_tolerance`).
+    pub fn set_solve(&mut self, mode: ConstraintSolve, tolerance: f64) {
+        self.solver.set_mode(mode, tolerance);
+    }
+
+    /// How the system is solved.
+    pub fn solve_mode(&self) -> ConstraintSolve {
+        self.solver.mode()
+    }
+
+    /// What the solves did since the run started or resumed.
+    pub fn solve_stats(&self) -> SolveStats {
+        self.solver.stats()
+    }
+
+    /// What a checkpoint keeps of a reused solve (none for a direct one).
+    pub fn reused_carried(&self) -> Option<ReusedCarry> {
+        self.solver.carried()
+    }
+
+    /// Continue a reused solve from a checkpoint's [`ReusedCarry`].
+    pub fn restore_reused(&mut self, c: &ReusedCarry) {
+        self.solver.restore(c);
     }
 
     /// What it carries to the next step (for a checkpoint).
@@ -382,20 +290,21 @@ impl ConstraintCoupling {
 
     /// Solve the saddle-point system for `lambda` and `W` given `J u*` in
     /// `self.ju`; `green` is the step's Green's table, `wall` the wall's
-    /// load, linear in `W` (`K_r^T lambda = L0 + C W`).
+    /// load, linear in `W` (`K_r^T lambda = L0 + C W`), the unknown `k
+    /// lambda^{n+1}` (`carried`: the last step's solution it is the mean
+    /// with).
     fn solve(
         &mut self,
         green: &GreenMobility,
         motion: Motion,
         wall: WallLoad,
+        k: f64,
+        carried: Option<ConstraintResult>,
     ) -> Result<ConstraintResult, RigidError> {
         let n = self.world.len();
         let n2 = 2 * n;
-        self.m.resize(n2 * n2, 0.0);
-        green.assemble_fast(&self.world, self.kernel, &mut self.scratch, &mut self.m);
-        let mm = DMatrix::from_row_slice(n2, n2, &self.m);
         // Columns of K_r: U_x, (U_y), omega.
-        let cols: &[usize] = match motion {
+        let cols: &'static [usize] = match motion {
             Motion::Free => &[0, 1, 2],
             Motion::Horizontal => &[0, 2],
         };
@@ -412,24 +321,45 @@ impl ConstraintCoupling {
                 kr[(2 * m + 1, k)] = y;
             }
         }
+        let c = DMatrix::from_fn(nw, nw, |i, j| wall.c[cols[i]][cols[j]]);
         let ju = DVector::from_iterator(n2, self.ju.iter().flat_map(|v| [v[0], v[1]]));
-        let lu = mm.lu();
-        let singular = RigidError::SingularConstraint { markers: n };
-        let a = lu.solve(&kr).ok_or(singular.clone())?;
-        let c = lu.solve(&ju).ok_or(singular.clone())?;
-        let mut schur = kr.transpose() * &a;
-        for (i, &ci) in cols.iter().enumerate() {
-            for (j, &cj) in cols.iter().enumerate() {
-                schur[(i, j)] -= wall.c[ci][cj];
-            }
-        }
-        let ext = DVector::from_iterator(nw, cols.iter().map(|&c| wall.l0[c]));
-        let rhs = ext + kr.transpose() * &c;
-        let w = schur.lu().solve(&rhs).ok_or(singular.clone())?;
-        let lam = a * &w - c;
-        if !(w.iter().chain(lam.iter()).all(|x| x.is_finite())) {
-            return Err(singular);
-        }
+        let e = DVector::from_iterator(nw, cols.iter().map(|&c| wall.l0[c]));
+        let (lam, w) = self
+            .solver
+            .first(
+                green,
+                self.kernel,
+                &self.world,
+                RigidPart { kr: &kr, c: &c },
+                &ju,
+                &e,
+            )
+            .ok_or(RigidError::SingularConstraint { markers: n })?;
+        let scale = ju.amax().max((&kr * &w).amax());
+        let res = self.take_solution(&lam, &w, cols, wall);
+        self.pending = Some(Pending {
+            kr,
+            c,
+            cols,
+            wall,
+            lam,
+            w,
+            scale,
+            k,
+            carried,
+        });
+        Ok(res)
+    }
+
+    /// Put the solution `lambda`, `W` (columns `cols` of `[U_x, U_y,
+    /// omega]`) into `self.lambda` and return its sums and motion.
+    fn take_solution(
+        &mut self,
+        lam: &DVector<f64>,
+        w: &DVector<f64>,
+        cols: &[usize],
+        wall: WallLoad,
+    ) -> ConstraintResult {
         self.lambda.clear();
         let (mut fx, mut fy, mut tq) = (0.0, 0.0, 0.0);
         for (m, arm) in self.arm.iter().enumerate() {
@@ -445,14 +375,27 @@ impl ConstraintCoupling {
         }
         // The wall's load at the solved motion (in horizontal mode W_y = 0).
         let load = wall.at(full);
-        Ok(ConstraintResult {
+        ConstraintResult {
             velocity: [full[0], full[1]],
             omega: full[2],
             lambda_force: [fx, fy],
             lambda_torque: tq,
             wall_force: [load[0], load[1]],
             wall_torque: load[2],
-        })
+        }
+    }
+
+    /// With `self.lambda` the solved unknown `k lambda^{n+1}` (spread):
+    /// keep `lambda^{n+1}`, its sums and what the step applies.
+    fn settle(&mut self, res: ConstraintResult, k: f64, carried: Option<ConstraintResult>) {
+        if carried.is_some() {
+            self.lambda
+                .iter_mut()
+                .for_each(|l| *l = [l[0] / k, l[1] / k]);
+        }
+        let full = res.scaled(1.0 / k);
+        self.last = Some(full);
+        self.applied = Some(carried.map_or(full, |prev| full.mean_with(prev)));
     }
 }
 
@@ -525,7 +468,8 @@ impl Coupling<Particle> for ConstraintCoupling {
         // Carrying lambda^n, the unknown is k lambda^{n+1} with k = 1/2, and
         // so is its balance.
         let k = if carried.is_some() { 0.5 } else { 1.0 };
-        let res = self.solve(green, p.motion, wall_load(p, cx.grid, cx.dt).scaled(k))?;
+        let wall = wall_load(p, cx.grid, cx.dt).scaled(k);
+        let res = self.solve(green, p.motion, wall, k, carried)?;
         spread(
             cx.grid,
             self.kernel,
@@ -535,14 +479,73 @@ impl Coupling<Particle> for ConstraintCoupling {
             &mut correction.v,
         )
         .map_err(bad)?;
-        if carried.is_some() {
-            self.lambda
-                .iter_mut()
-                .for_each(|l| *l = [l[0] / k, l[1] / k]);
+        self.settle(res, k, carried);
+        Ok(true)
+    }
+
+    /// A reused solve: while the rigidity residual of the corrected velocity
+    /// is above the tolerance, the force density of one more refinement.
+    fn refine(
+        &mut self,
+        _p: &mut Particle,
+        cx: &StepContext<'_>,
+        state: &FluidState,
+        correction: &mut ForceDensity,
+    ) -> Result<bool, CouplingError> {
+        if self.solver.mode() == ConstraintSolve::Direct {
+            return Ok(false);
         }
-        let full = res.scaled(1.0 / k);
-        self.last = Some(full);
-        self.applied = Some(carried.map_or(full, |prev| full.mean_with(prev)));
+        let Some(mut pd) = self.pending.take() else {
+            return Ok(false);
+        };
+        let n = self.world.len();
+        let bad = |_| RigidError::SingularConstraint { markers: n };
+        interpolate(
+            cx.grid,
+            self.kernel,
+            &state.u,
+            &state.v,
+            &self.world,
+            &mut self.ju,
+        )
+        .map_err(bad)?;
+        let ju = DVector::from_iterator(2 * n, self.ju.iter().flat_map(|v| [v[0], v[1]]));
+        let r = ju - &pd.kr * &pd.w;
+        if self.solver.converged(&r, pd.scale) {
+            return Ok(false);
+        }
+        let green = cx
+            .green
+            .ok_or(RigidError::SingularConstraint { markers: 0 })?;
+        let (dl, dw) = self
+            .solver
+            .refine(
+                green,
+                self.kernel,
+                &self.world,
+                RigidPart {
+                    kr: &pd.kr,
+                    c: &pd.c,
+                },
+                &r,
+            )
+            .ok_or(RigidError::SingularConstraint { markers: n })?;
+        pd.lam += &dl;
+        pd.w += &dw;
+        self.half.clear();
+        self.half.extend((0..n).map(|m| [dl[2 * m], dl[2 * m + 1]]));
+        spread(
+            cx.grid,
+            self.kernel,
+            &self.world,
+            &self.half,
+            &mut correction.u,
+            &mut correction.v,
+        )
+        .map_err(bad)?;
+        let res = self.take_solution(&pd.lam, &pd.w, pd.cols, pd.wall);
+        self.settle(res, pd.k, pd.carried);
+        self.pending = Some(pd);
         Ok(true)
     }
 
@@ -552,6 +555,7 @@ impl Coupling<Particle> for ConstraintCoupling {
         cx: &StepContext<'_>,
         _state: &mut FluidState,
     ) -> Result<(), CouplingError> {
+        self.pending = None;
         let r = self
             .applied
             .ok_or(RigidError::SingularConstraint { markers: 0 })?;

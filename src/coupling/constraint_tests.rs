@@ -2,6 +2,7 @@
 //! `constraint.rs` for length).
 
 use super::*;
+use crate::coupling::green::AssemblyScratch;
 
 #[test]
 fn markers_sit_inside_at_the_spacing() {

@@ -14,6 +14,9 @@
 //!    bodies and adds the response of one linear step from rest
 //!    ([`StepMobility::respond`]) — exact, since the fluid step is linear in
 //!    the force;
+//!    then, while any scheme asks for it ([`Coupling::refine`]: the reused
+//!    constraint solve, [`constraint_solve`]), one more correction and its
+//!    linear response;
 //! 4. [`Coupling::finish`]: read the end-of-step velocity back (constraining
 //!    it in place where a scheme works on the velocity itself: the rigid
 //!    projection) and move the body.
@@ -38,6 +41,8 @@
 //! fluid; this layer joins them to `fluid/` through `ib/`.
 
 pub mod constraint;
+mod constraint_parts;
+pub mod constraint_solve;
 pub mod green;
 pub mod membrane;
 pub mod mobility;
@@ -129,6 +134,21 @@ pub trait Coupling<B> {
     /// linear response completes the step to `correction`; true if anything
     /// was added. By default nothing (an explicit scheme).
     fn correct(
+        &mut self,
+        _body: &mut B,
+        _cx: &StepContext<'_>,
+        _state: &FluidState,
+        _correction: &mut ForceDensity,
+    ) -> Result<bool, CouplingError> {
+        Ok(false)
+    }
+
+    /// After the linear response to the corrections (and to earlier
+    /// refinements) has been added: the force density of one more
+    /// refinement, whose linear response the loop adds in turn; true if
+    /// anything was added (an iterative scheme not yet converged: the reused
+    /// constraint solve). By default nothing.
+    fn refine(
         &mut self,
         _body: &mut B,
         _cx: &StepContext<'_>,

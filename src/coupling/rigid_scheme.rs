@@ -89,6 +89,19 @@ impl Coupling<Particle> for ParticleScheme {
         }
     }
 
+    fn refine(
+        &mut self,
+        p: &mut Particle,
+        cx: &StepContext<'_>,
+        state: &FluidState,
+        correction: &mut ForceDensity,
+    ) -> Result<bool, CouplingError> {
+        match self {
+            Self::Projection(k) => k.refine(p, cx, state, correction),
+            Self::Constraint(k) => k.refine(p, cx, state, correction),
+        }
+    }
+
     fn finish(
         &mut self,
         p: &mut Particle,

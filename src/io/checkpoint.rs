@@ -26,7 +26,13 @@ use std::path::{Path, PathBuf};
 /// First bytes of a checkpoint file.
 pub const MAGIC: &[u8; 16] = b"rbcflow-ckpt\0\r\n\x1a";
 /// Version of the layout and of the payload's encoding.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
+/// The one older version read: format 5's payload is format 6's without its
+/// last field, a list (the simulation's `reused_solves`), which
+/// postcard writes as its length (a varint) and its items; [`decode`]
+/// appends an empty one (the byte 0). A payload type read from format 5
+/// must so end in a list it may find empty.
+pub const PREVIOUS_FORMAT_VERSION: u32 = 5;
 /// Name of the newest checkpoint in a run folder.
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Name of the one before it.
@@ -54,7 +60,8 @@ pub enum CheckpointError {
     Magic,
     /// Written in another format version.
     #[error(
-        "checkpoint format version {found}, this build reads version {FORMAT_VERSION} \
+        "checkpoint format version {found}, this build reads versions \
+         {PREVIOUS_FORMAT_VERSION} and {FORMAT_VERSION} \
          (written by another build of rbcflow: run the case again from the start)"
     )]
     Version {
@@ -178,9 +185,10 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<(CheckpointHeader, T)
     }
     r.take(MAGIC.len())?;
     let found = u32::from_le_bytes(r.array()?);
-    if found != FORMAT_VERSION {
+    if found != FORMAT_VERSION && found != PREVIOUS_FORMAT_VERSION {
         return Err(CheckpointError::Version { found });
     }
+    let format = found;
     let vlen = u16::from_le_bytes(r.array()?) as usize;
     let version = String::from_utf8_lossy(r.take(vlen)?).into_owned();
     let config_hash = u64::from_le_bytes(r.array()?);
@@ -199,6 +207,13 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8]) -> Result<(CheckpointHeader, T)
             bytes.len() - r.at
         )));
     }
+    let upgraded;
+    let body = if format == PREVIOUS_FORMAT_VERSION {
+        upgraded = [body, &[0u8]].concat();
+        &upgraded[..]
+    } else {
+        body
+    };
     let payload =
         postcard::from_bytes(body).map_err(|e| CheckpointError::Payload(e.to_string()))?;
     Ok((
@@ -344,6 +359,49 @@ mod tests {
         let nan = f64::from_bits(0x7ff8_0000_dead_beef);
         let (_, back): (_, f64) = decode(&encode(0, &nan)).unwrap();
         assert_eq!(back.to_bits(), nan.to_bits());
+    }
+
+    /// Format 5 is format 6 without the payload's last list: written as
+    /// format 5 (the list dropped, header and checksum its own), it reads
+    /// as the state with that list empty; format 4 is refused.
+    #[test]
+    fn a_format_5_checkpoint_reads_with_its_last_list_empty() {
+        #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+        struct V6 {
+            s: State,
+            added: Vec<Option<[f64; 2]>>,
+        }
+        let v6 = V6 {
+            s: state(),
+            added: vec![],
+        };
+        let old = |version: u32| {
+            let mut b = encode(9, &v6);
+            b.truncate(b.len() - 4);
+            // The empty list is the payload's last byte.
+            assert_eq!(b.pop(), Some(0));
+            let at = MAGIC.len();
+            b[at..at + 4].copy_from_slice(&version.to_le_bytes());
+            let vlen = u16::from_le_bytes([b[at + 4], b[at + 5]]) as usize;
+            let len_at = at + 6 + vlen + 8;
+            let plen = u64::from_le_bytes(b[len_at..len_at + 8].try_into().unwrap()) - 1;
+            b[len_at..len_at + 8].copy_from_slice(&plen.to_le_bytes());
+            let crc = crc32fast::hash(&b);
+            b.extend_from_slice(&crc.to_le_bytes());
+            b
+        };
+        let (h, back): (_, V6) = decode(&old(PREVIOUS_FORMAT_VERSION)).unwrap();
+        assert_eq!(h.config_hash, 9);
+        assert_eq!(back, v6);
+        let e = decode::<V6>(&old(4)).unwrap_err();
+        assert!(matches!(e, CheckpointError::Version { found: 4 }), "{e}");
+        // A list that is not empty stays: format 6 reads as written.
+        let full = V6 {
+            s: state(),
+            added: vec![Some([1.0, 2.0]), None],
+        };
+        let (_, back): (_, V6) = decode(&encode(9, &full)).unwrap();
+        assert_eq!(back, full);
     }
 
     #[test]

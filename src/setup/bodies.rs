@@ -3,9 +3,10 @@
 
 use super::bounds::*;
 use crate::config::{
-    CellConfig, ConfigError, InitialShape, KernelKind, LUBRICATION_CUTOFF_H_LIMITS,
-    LubricationModel, MARKER_SPACING_H_LIMITS, ParticleConfig, ShapeKind, WALL_RANGE_H_LIMITS,
-    WALL_STIFFNESS_LIMITS, config_error, finite, in_range, paper, positive,
+    CONSTRAINT_TOLERANCE_LIMITS, CellConfig, ConfigError, InitialShape, KernelKind,
+    LUBRICATION_CUTOFF_H_LIMITS, LubricationModel, MARKER_SPACING_H_LIMITS, ParticleConfig,
+    ShapeKind, WALL_RANGE_H_LIMITS, WALL_STIFFNESS_LIMITS, config_error, finite, in_range, paper,
+    positive,
 };
 use crate::grid::Grid;
 use crate::ib::min_wall_distance;
@@ -233,6 +234,8 @@ pub fn build_particle(
     in_range(&key("lubrication_cutoff_h"), p.lubrication_cutoff_h, lo, hi)?;
     let [lo, hi] = MARKER_SPACING_H_LIMITS;
     in_range(&key("marker_spacing_h"), p.marker_spacing_h, lo, hi)?;
+    let [lo, hi] = CONSTRAINT_TOLERANCE_LIMITS;
+    in_range(&key("constraint_tolerance"), p.constraint_tolerance, lo, hi)?;
     let lubrication = match p.lubrication {
         LubricationModel::Off => None,
         LubricationModel::Squeeze => Some(

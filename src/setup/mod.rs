@@ -168,11 +168,9 @@ pub fn build_with_dt(mut config: Config, exact_dt: Option<f64>) -> Result<Model,
                     spacing_h: p.marker_spacing_h,
                     ..MarkerLayout::DEFAULT
                 };
-                ParticleScheme::Constraint(Box::new(ConstraintCoupling::with_step(
-                    p.kernel,
-                    layout,
-                    p.constraint_step,
-                )))
+                let mut k = ConstraintCoupling::with_step(p.kernel, layout, p.constraint_step);
+                k.set_solve(p.constraint_solve, p.constraint_tolerance);
+                ParticleScheme::Constraint(Box::new(k))
             }
         })
         .collect();

@@ -378,3 +378,40 @@ fn constraint_step_key_is_checked() {
         "{e}"
     );
 }
+
+/// `particle.N.constraint_solve` and `particle.N.constraint_tolerance`:
+/// `direct` and 1e-8 by default and then not written to the resolved config
+/// (the runs from before the keys keep their checkpoint hash), written when
+/// set; a tolerance out of range refused before any work, naming the key.
+#[test]
+fn constraint_solve_keys_are_checked() {
+    use crate::config::ConstraintSolve;
+    let with = with_ellipse;
+    let solve = |m: &Model| match &m.particle_couplings[0] {
+        ParticleScheme::Constraint(c) => c.solve_mode(),
+        ParticleScheme::Projection(_) => panic!("the default coupling is the constraint"),
+    };
+    let m = build(with("").unwrap()).unwrap();
+    assert_eq!(solve(&m), ConstraintSolve::Direct);
+    let toml = m.config.to_toml();
+    assert!(!toml.contains("constraint_solve") && !toml.contains("constraint_tolerance"));
+    let m = build(with("constraint_solve = \"reused\"\nconstraint_tolerance = 1e-10\n").unwrap())
+        .unwrap();
+    assert_eq!(solve(&m), ConstraintSolve::Reused);
+    let toml = m.config.to_toml();
+    assert!(toml.contains("constraint_solve = \"reused\""), "{toml}");
+    assert!(
+        toml.contains("constraint_tolerance = 0.0000000001"),
+        "{toml}"
+    );
+    for bad in ["0.0", "1e-13", "1e-3", "nan"] {
+        let e = build(with(&format!("constraint_tolerance = {bad}\n")).unwrap())
+            .err()
+            .expect("refused");
+        assert_eq!(e.key, "particle.0.constraint_tolerance", "{bad}");
+    }
+    let e = with("constraint_solve = \"iterative\"\n")
+        .expect_err("refused")
+        .to_string();
+    assert!(e.contains("direct") && e.contains("reused"), "{e}");
+}

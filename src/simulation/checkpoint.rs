@@ -27,6 +27,7 @@
 
 use super::{SimError, Simulation, total_steps};
 use crate::config::{Config, ms_to_s, s_to_ms};
+use crate::coupling::constraint_solve::ReusedCarry;
 use crate::coupling::{CellCouplingState, ConstraintCarry};
 use crate::fluid::FluidSnapshot;
 use crate::io::Recorder;
@@ -106,6 +107,12 @@ pub struct SimSnapshot {
     /// Worker threads of the run that wrote it (one thread and two or more
     /// round differently: bit-identity needs the same kind of count).
     pub threads: usize,
+    /// Per particle, what a reused constraint solve carries
+    /// (`particle.N.constraint_solve = "reused"`: the markers of its
+    /// factorisation, its statistics; none otherwise). Last, so that a
+    /// format-5 checkpoint, which has none, reads as one with an empty list
+    /// ([`crate::io::checkpoint`]).
+    pub reused_solves: Vec<Option<ReusedCarry>>,
 }
 
 /// A [`DtLimit`] as plain data.
@@ -275,6 +282,11 @@ impl Simulation {
             dt_limits: self.dt_limits.iter().map(LimitRecord::of).collect(),
             final_row: None,
             threads: rayon::current_num_threads(),
+            reused_solves: self
+                .particle_couplings
+                .iter()
+                .map(|k| k.constraint().and_then(|c| c.reused_carried()))
+                .collect(),
         }
     }
 
@@ -325,6 +337,11 @@ impl Simulation {
             .zip(&s.particle_couplings)
         {
             k.restore(ks)?;
+        }
+        for (k, r) in self.particle_couplings.iter_mut().zip(&s.reused_solves) {
+            if let (Some(c), Some(r)) = (k.constraint_mut(), r) {
+                c.restore_reused(r);
+            }
         }
         if s.fields.is_some() != self.field_schedule.is_some() {
             return Err("the checkpoint's field outputs do not fit output.fields_every_ms".into());

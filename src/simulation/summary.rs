@@ -18,6 +18,10 @@ pub struct BodySummary {
     /// What the cell's implicit coupling did (trapezoidal: Newton iterations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub coupling: Option<crate::coupling::CouplingSummary>,
+    /// What a reused constraint solve did since the run started or resumed
+    /// (`particle.N.constraint_solve = "reused"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub constraint_solve: Option<crate::coupling::constraint_solve::SolveStats>,
 }
 
 /// Which code produced a run, how, and when.
@@ -144,18 +148,31 @@ impl Simulation {
                         ],
                         final_angle_deg: m.angle_deg,
                         coupling: k.summary(),
+                        constraint_solve: None,
                     }
                 })
-                .chain(self.particles.iter().enumerate().map(|(i, p)| BodySummary {
-                    body: format!("particle{i}"),
-                    capillary_number: None,
-                    final_center_um: [
-                        p.x_unwrapped * 1e6 + self.frame_shift() * 1e6,
-                        p.center[1] * 1e6,
-                    ],
-                    final_angle_deg: p.angle.to_degrees(),
-                    coupling: None,
-                }))
+                .chain(
+                    self.particles
+                        .iter()
+                        .zip(&self.particle_couplings)
+                        .enumerate()
+                        .map(|(i, (p, k))| BodySummary {
+                            body: format!("particle{i}"),
+                            constraint_solve: k
+                                .constraint()
+                                .filter(|c| {
+                                    c.solve_mode() == crate::config::ConstraintSolve::Reused
+                                })
+                                .map(|c| c.solve_stats()),
+                            capillary_number: None,
+                            final_center_um: [
+                                p.x_unwrapped * 1e6 + self.frame_shift() * 1e6,
+                                p.center[1] * 1e6,
+                            ],
+                            final_angle_deg: p.angle.to_degrees(),
+                            coupling: None,
+                        }),
+                )
                 .collect(),
             wall_note: self
                 .cell_couplings
