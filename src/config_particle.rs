@@ -124,6 +124,17 @@ pub const CONSTRAINT_TOLERANCE_LIMITS: [f64; 2] = [1e-12, 1e-4];
 /// A reused solve's factorisation is renewed at the next step once a step
 /// has needed more refinements than this.
 pub const CONSTRAINT_REUSE_REFINEMENTS: usize = 2;
+/// A reused factorisation whose first residual in a step is above this
+/// (relative to the markers' velocity scale) is dropped at once: the step
+/// goes on with a fresh one, and the next steps factor afresh, 1, 2, 4, ...
+/// up to [`CONSTRAINT_MAX_BACKOFF`] of them after each such miss in a row
+/// (`particle-offcenter-biconcave`: 7e-3 at one step of age, where
+/// `particle-center-elliptic` has 2e-6 to 1e-5, and 1.4e-3 at ten steps;
+/// at 1e-4 the centreline case's start missed too, 3.3 against 5.8 steps
+/// per factorisation; session 21).
+pub const CONSTRAINT_POOR_RESIDUAL: f64 = 1e-3;
+/// The longest run of direct steps after a miss of a reused factorisation.
+pub const CONSTRAINT_MAX_BACKOFF: u32 = 64;
 /// At most this many refinements in one step; the next one is made with a
 /// fresh factorisation, which is exact.
 pub const CONSTRAINT_MAX_REFINEMENTS: usize = 4;

@@ -259,7 +259,11 @@ fn bench_particle_times_both_couplings() {
     );
     assert_eq!(dt[2], dt[0]);
     assert_eq!(rows[2]["coupling"], "constraint, reused");
-    assert!(rows[2]["constraint_solve"]["steps"].as_u64() > Some(0), "{}", rows[2]);
+    assert!(
+        rows[2]["constraint_solve"]["steps"].as_u64() > Some(0),
+        "{}",
+        rows[2]
+    );
     for r in rows {
         let (per, fl) = (
             r["wall_s_per_ms"].as_f64().unwrap(),

@@ -93,3 +93,37 @@ fn in_the_particle_frame_a_factorisation_serves_several_steps() {
     assert!(s.steps_per_factorisation() > 2.5, "{s:?}");
     assert!(s.max_refinements <= 5, "{s:?}");
 }
+
+/// Where an old factorisation serves badly (`particle-offcenter-biconcave`:
+/// the first residual 7e-3 of the scale at one step of age, measured) a
+/// miss drops it for 1, 2, 4, ... 64 steps, so that the reused solve does
+/// about a direct one's work (before that rule: 569 factorisations and 1427
+/// refinements in 576 steps at 12.8 cells/um, 1.5x the direct cost):
+/// measured 239 factorisations and 18 refinements in 240 steps here; bounds
+/// 0.9 and 0.2 per step. It follows the direct run as closely as the
+/// centreline one.
+#[test]
+fn a_factorisation_that_serves_badly_is_dropped_for_a_while() {
+    let run = |solve| {
+        let mut cfg = presets::get("particle-offcenter-biconcave").expect("preset");
+        cfg.particles[0].constraint_solve = solve;
+        cfg.time.end_ms = 1.0;
+        let mut sim = Simulation::new(cfg).expect("builds");
+        for _ in 0..240 {
+            sim.step().expect("step");
+        }
+        sim
+    };
+    let (d, r) = (run(ConstraintSolve::Direct), run(ConstraintSolve::Reused));
+    let s = r.particle_couplings()[0]
+        .constraint()
+        .expect("constraint")
+        .solve_stats();
+    let (p, q) = (&d.particles[0], &r.particles[0]);
+    let dy = (p.center[1] - q.center[1]).abs();
+    let da = (p.angle - q.angle).abs();
+    eprintln!("{s:?}; centre height {dy:e} m, angle {da:e} rad");
+    assert!(s.factorisations as f64 >= 0.9 * s.steps as f64, "{s:?}");
+    assert!((s.refinements as f64) <= 0.2 * s.steps as f64, "{s:?}");
+    assert!(dy < 1e-12 && da < 1e-10, "{dy:e} m, {da:e} rad");
+}

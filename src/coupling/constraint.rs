@@ -528,6 +528,7 @@ impl Coupling<Particle> for ConstraintCoupling {
                     c: &pd.c,
                 },
                 &r,
+                pd.scale,
             )
             .ok_or(RigidError::SingularConstraint { markers: n })?;
         pd.lam += &dl;

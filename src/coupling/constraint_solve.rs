@@ -29,13 +29,21 @@
 //!   (`particle-center-elliptic`, 6.4 cells/um, session 21); `M` is factored
 //!   anew at the next step once a step needed more than
 //!   [`CONSTRAINT_REUSE_REFINEMENTS`], and within the step after
-//!   [`CONSTRAINT_MAX_REFINEMENTS`] (then the next refinement is exact). The
-//!   markers `X_0` go into a checkpoint, so that a resumed run factors the
-//!   same `M_0` and goes on bit for bit.
+//!   [`CONSTRAINT_MAX_REFINEMENTS`] (then the next refinement is exact).
+//!   Where an old factorisation serves badly (the step's first residual
+//!   above [`CONSTRAINT_POOR_RESIDUAL`]: `particle-offcenter-biconcave`,
+//!   7e-3 at one step of age) the step goes on with a fresh one and the
+//!   next 1, 2, 4, ... 64 steps factor afresh, so that such a case costs
+//!   about what a direct solve does. The markers `X_0` and that backoff go
+//!   into a checkpoint, so that a resumed run factors the same `M_0` and
+//!   goes on bit for bit.
 
 use super::GreenMobility;
 use super::green::AssemblyScratch;
-use crate::config::{CONSTRAINT_MAX_REFINEMENTS, CONSTRAINT_REUSE_REFINEMENTS, ConstraintSolve};
+use crate::config::{
+    CONSTRAINT_MAX_BACKOFF, CONSTRAINT_MAX_REFINEMENTS, CONSTRAINT_POOR_RESIDUAL,
+    CONSTRAINT_REUSE_REFINEMENTS, ConstraintSolve,
+};
 use crate::ib::KernelKind;
 use nalgebra::{DMatrix, DVector, Dyn, LU};
 
@@ -71,6 +79,9 @@ pub struct ReusedCarry {
     pub reference: Vec<[f64; 2]>,
     /// The statistics so far.
     pub stats: SolveStats,
+    /// Steps still to factor afresh after a miss, and the length of the
+    /// last such run.
+    pub direct: [u32; 2],
 }
 
 /// The factorisation of the markers' step mobility and when to renew it.
@@ -84,6 +95,10 @@ pub struct SaddleSolver {
     /// Markers (m) the factored `M` was assembled at (reused).
     reference: Vec<[f64; 2]>,
     renew: bool,
+    /// Steps still to factor afresh after a miss, and the length of the
+    /// last such run (doubled at each miss in a row).
+    direct_for: u32,
+    backoff: u32,
     /// Refinements in the current step.
     step_refinements: usize,
     stats: SolveStats,
@@ -113,6 +128,8 @@ impl SaddleSolver {
             lu: None,
             reference: vec![],
             renew: false,
+            direct_for: 0,
+            backoff: 0,
             step_refinements: 0,
             stats: SolveStats::default(),
         }
@@ -147,6 +164,7 @@ impl SaddleSolver {
                 self.reference.clone()
             },
             stats: self.stats,
+            direct: [self.direct_for, self.backoff],
         })
     }
 
@@ -155,6 +173,7 @@ impl SaddleSolver {
     pub fn restore(&mut self, c: &ReusedCarry) {
         self.reference = c.reference.clone();
         self.stats = c.stats;
+        [self.direct_for, self.backoff] = c.direct;
         self.renew = false;
         self.lu = None;
     }
@@ -185,6 +204,11 @@ impl SaddleSolver {
         self.step_refinements = 0;
         match self.mode {
             ConstraintSolve::Direct => self.factor(green, kind, world),
+            ConstraintSolve::Reused if self.direct_for > 0 => {
+                self.direct_for -= 1;
+                self.factor(green, kind, world);
+                self.renew = false;
+            }
             ConstraintSolve::Reused => {
                 let fits = self.reference.len() == world.len();
                 if self.lu.is_none() && fits && !self.renew {
@@ -213,8 +237,11 @@ impl SaddleSolver {
     }
 
     /// A refinement: the correction of the solution for the rigidity
-    /// `residual` (no change of the balance), with the factorisation held,
-    /// or with a fresh one at `world` after [`CONSTRAINT_MAX_REFINEMENTS`].
+    /// `residual` (no change of the balance; `scale` the markers' velocity
+    /// scale, m/s), with the factorisation held, or with a fresh one at
+    /// `world` after [`CONSTRAINT_MAX_REFINEMENTS`] or when the step's first
+    /// residual is above [`CONSTRAINT_POOR_RESIDUAL`] (a miss: the next
+    /// steps factor afresh, see there).
     pub fn refine(
         &mut self,
         green: &GreenMobility,
@@ -222,8 +249,17 @@ impl SaddleSolver {
         world: &[[f64; 2]],
         rigid: RigidPart<'_>,
         residual: &DVector<f64>,
+        scale: f64,
     ) -> Option<Solution> {
-        if self.step_refinements >= CONSTRAINT_MAX_REFINEMENTS {
+        if self.step_refinements == 0 {
+            if residual.amax() > CONSTRAINT_POOR_RESIDUAL * scale {
+                self.factor(green, kind, world);
+                self.backoff = (2 * self.backoff).clamp(1, CONSTRAINT_MAX_BACKOFF);
+                self.direct_for = self.backoff;
+            } else {
+                self.backoff = 0;
+            }
+        } else if self.step_refinements >= CONSTRAINT_MAX_REFINEMENTS {
             self.factor(green, kind, world);
         }
         self.step_refinements += 1;
