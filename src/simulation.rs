@@ -344,17 +344,23 @@ impl Simulation {
             }
             // Then refinements (a reused constraint solve) while any asks;
             // each scheme bounds its own, the loop bounds them all.
+            // Every force a scheme returns gets its response: the bound
+            // stops asking, never drops one (at most the stale refinements
+            // and the exact one after a fresh factorisation).
             let mut passes = 0;
-            while corrected && passes <= CONSTRAINT_MAX_REFINEMENTS + 1 {
+            while corrected {
                 let r = lin.respond(&self.force.u, &self.force.v);
                 add_into(&mut self.state.u.data, &r.u.data);
                 add_into(&mut self.state.v.data, &r.v.data);
                 for (p, q) in self.state.p_hat.iter_mut().zip(&r.p_hat) {
                     *p += q;
                 }
+                passes += 1;
+                if passes > CONSTRAINT_MAX_REFINEMENTS + 1 {
+                    break;
+                }
                 self.force.fill_zero();
                 corrected = false;
-                passes += 1;
                 for (i, (p, k)) in self
                     .particles
                     .iter_mut()
