@@ -8,7 +8,8 @@
 //! velocities and Newton statistics, the wall note), every particle (pose,
 //! unwrapped x, velocities, forces, the start-of-step velocities of its
 //! trapezoidal position update) and what its coupling carries (the
-//! trapezoidal constraint's last markers and multipliers), the time, the exact `dt`, the smallest
+//! trapezoidal constraint's last markers and multipliers; a reused
+//! constraint solve's factorisation markers, statistics and backoff), the time, the exact `dt`, the smallest
 //! particle-wall gap, the loop's counters ([`LoopState`]) and the byte
 //! lengths of `history.csv` and `shapes.csv` (at the end of a run whose
 //! last step is no output time, also the counters and lengths from before
