@@ -1,9 +1,9 @@
 //! The paper's cases (and a few validation flows) as built-in configs.
 
 use crate::config::{
-    CaseSection, CellConfig, Channel, Config, Fluid, Frame, IbSection, InitialShape, KernelKind,
-    LubricationModel, MembraneCoupling, Motion, OutputSection, ParticleConfig, ParticleCoupling,
-    ShapeKind, Time, paper,
+    CaseSection, CellConfig, Channel, Config, ConstraintSolve, Fluid, Frame, IbSection,
+    InitialShape, KernelKind, LubricationModel, MembraneCoupling, Motion, OutputSection,
+    ParticleConfig, ParticleCoupling, ShapeKind, Time, paper,
 };
 
 /// The paper's channel: 100 x `height_um` um, 64 points per 10 um, plasma.
@@ -192,7 +192,15 @@ pub fn all() -> Vec<(String, String, Config)> {
         for (kind, height, center, motion, what) in cases {
             let name = format!("particle-{kind}-{shape}");
             let mut c = paper_channel(&name, height, 1500.0, 0.5);
-            let p = paper_particle(center, 45.0, s, motion);
+            let mut p = paper_particle(center, 45.0, s, motion);
+            if motion == Motion::Horizontal {
+                // Held on the grid, a factorisation of the markers' mobility
+                // serves hundreds of steps: 6 in 720 (biconcave) and 3
+                // (elliptic), 14.3 -> 9.4 and 18.1 -> 8.7 wall s per
+                // simulated ms, the histories the same to the printed
+                // digits (README, "Exact rigid constraint", cost).
+                p.constraint_solve = ConstraintSolve::Reused;
+            }
             // The constraint's time error is 4x smaller with the body held
             // on the grid (docs/issue10.md, session 7).
             c.fluid.frame = Frame::Particle;
