@@ -133,8 +133,7 @@ fn time_run(name: &'static str, mut cfg: Config, ms: f64) -> Result<Row> {
             .particle_couplings()
             .first()
             .and_then(|k| k.constraint())
-            .filter(|c| c.solve_mode() == ConstraintSolve::Reused)
-            .map(|c| c.solve_stats()),
+            .and_then(|c| c.reused_stats()),
     })
 }
 

@@ -183,6 +183,12 @@ impl ConstraintCoupling {
         self.solver.stats()
     }
 
+    /// The statistics of a reused solve (none for a direct one), for
+    /// `summary.json` and the bench.
+    pub fn reused_stats(&self) -> Option<SolveStats> {
+        (self.solver.mode() == ConstraintSolve::Reused).then(|| self.solver.stats())
+    }
+
     /// What a checkpoint keeps of a reused solve (none for a direct one).
     pub fn reused_carried(&self) -> Option<ReusedCarry> {
         self.solver.carried()
@@ -288,8 +294,8 @@ impl ConstraintCoupling {
         }
     }
 
-    /// Solve the saddle-point system for `lambda` and `W` given `J u*` in
-    /// `self.ju`; `green` is the step's Green's table, `wall` the wall's
+    /// Solve the saddle-point system for `lambda` and `W` given `J u*` (`ju`,
+    /// m/s, x and y of each marker); `green` is the step's Green's table, `wall` the wall's
     /// load, linear in `W` (`K_r^T lambda = L0 + C W`), the unknown `k
     /// lambda^{n+1}` (`carried`: the last step's solution it is the mean
     /// with).
@@ -297,6 +303,7 @@ impl ConstraintCoupling {
         &mut self,
         green: &GreenMobility,
         motion: Motion,
+        ju: DVector<f64>,
         wall: WallLoad,
         k: f64,
         carried: Option<ConstraintResult>,
@@ -322,7 +329,6 @@ impl ConstraintCoupling {
             }
         }
         let c = DMatrix::from_fn(nw, nw, |i, j| wall.c[cols[i]][cols[j]]);
-        let ju = DVector::from_iterator(n2, self.ju.iter().flat_map(|v| [v[0], v[1]]));
         let e = DVector::from_iterator(nw, cols.iter().map(|&c| wall.l0[c]));
         let (lam, w) = self
             .solver
@@ -335,8 +341,11 @@ impl ConstraintCoupling {
                 &e,
             )
             .ok_or(RigidError::SingularConstraint { markers: n })?;
-        let scale = ju.amax().max((&kr * &w).amax());
         let res = self.take_solution(&lam, &w, cols, wall);
+        if self.solver.mode() == ConstraintSolve::Direct {
+            return Ok(res);
+        }
+        let scale = ju.amax().max((&kr * &w).amax());
         self.pending = Some(Pending {
             kr,
             c,
@@ -349,6 +358,44 @@ impl ConstraintCoupling {
             carried,
         });
         Ok(res)
+    }
+
+    /// The velocity `J u` (m/s) of `state` at the markers, into `self.ju`
+    /// and as one vector (x and y of each marker).
+    fn marker_velocity(
+        &mut self,
+        grid: &Grid,
+        state: &FluidState,
+    ) -> Result<DVector<f64>, RigidError> {
+        let n = self.world.len();
+        self.ju.resize(n, [0.0; 2]);
+        interpolate(
+            grid,
+            self.kernel,
+            &state.u,
+            &state.v,
+            &self.world,
+            &mut self.ju,
+        )
+        .map_err(|_| RigidError::SingularConstraint { markers: n })?;
+        Ok(DVector::from_iterator(
+            2 * n,
+            self.ju.iter().flat_map(|v| [v[0], v[1]]),
+        ))
+    }
+
+    /// Add the marker forces `f` (N/m) spread onto the grid to `out`.
+    fn spread_at_markers(
+        &self,
+        grid: &Grid,
+        f: &[[f64; 2]],
+        out: &mut ForceDensity,
+    ) -> Result<(), RigidError> {
+        spread(grid, self.kernel, &self.world, f, &mut out.u, &mut out.v).map_err(|_| {
+            RigidError::SingularConstraint {
+                markers: self.world.len(),
+            }
+        })
     }
 
     /// Put the solution `lambda`, `W` (columns `cols` of `[U_x, U_y,
@@ -424,16 +471,7 @@ impl Coupling<Particle> for ConstraintCoupling {
         self.half.clear();
         self.half
             .extend(self.lambda.iter().map(|l| [0.5 * l[0], 0.5 * l[1]]));
-        let n = self.world.len();
-        spread(
-            cx.grid,
-            self.kernel,
-            &self.world,
-            &self.half,
-            &mut force.u,
-            &mut force.v,
-        )
-        .map_err(|_| RigidError::SingularConstraint { markers: n })?;
+        self.spread_at_markers(cx.grid, &self.half, force)?;
         Ok(true)
     }
 
@@ -453,32 +491,13 @@ impl Coupling<Particle> for ConstraintCoupling {
             ConstraintStep::BackwardEuler => 0.5,
         };
         self.place(p, cx.grid, cx.dt, at);
-        let n = self.world.len();
-        self.ju.resize(n, [0.0; 2]);
-        let bad = |_| RigidError::SingularConstraint { markers: n };
-        interpolate(
-            cx.grid,
-            self.kernel,
-            &state.u,
-            &state.v,
-            &self.world,
-            &mut self.ju,
-        )
-        .map_err(bad)?;
+        let ju = self.marker_velocity(cx.grid, state)?;
         // Carrying lambda^n, the unknown is k lambda^{n+1} with k = 1/2, and
         // so is its balance.
         let k = if carried.is_some() { 0.5 } else { 1.0 };
         let wall = wall_load(p, cx.grid, cx.dt).scaled(k);
-        let res = self.solve(green, p.motion, wall, k, carried)?;
-        spread(
-            cx.grid,
-            self.kernel,
-            &self.world,
-            &self.lambda,
-            &mut correction.u,
-            &mut correction.v,
-        )
-        .map_err(bad)?;
+        let res = self.solve(green, p.motion, ju, wall, k, carried)?;
+        self.spread_at_markers(cx.grid, &self.lambda, correction)?;
         self.settle(res, k, carried);
         Ok(true)
     }
@@ -492,25 +511,12 @@ impl Coupling<Particle> for ConstraintCoupling {
         state: &FluidState,
         correction: &mut ForceDensity,
     ) -> Result<bool, CouplingError> {
-        if self.solver.mode() == ConstraintSolve::Direct {
-            return Ok(false);
-        }
+        // Only a reused solve keeps its system (`solve`).
         let Some(mut pd) = self.pending.take() else {
             return Ok(false);
         };
         let n = self.world.len();
-        let bad = |_| RigidError::SingularConstraint { markers: n };
-        interpolate(
-            cx.grid,
-            self.kernel,
-            &state.u,
-            &state.v,
-            &self.world,
-            &mut self.ju,
-        )
-        .map_err(bad)?;
-        let ju = DVector::from_iterator(2 * n, self.ju.iter().flat_map(|v| [v[0], v[1]]));
-        let r = ju - &pd.kr * &pd.w;
+        let r = self.marker_velocity(cx.grid, state)? - &pd.kr * &pd.w;
         if self.solver.converged(&r, pd.scale) {
             return Ok(false);
         }
@@ -535,15 +541,7 @@ impl Coupling<Particle> for ConstraintCoupling {
         pd.w += &dw;
         self.half.clear();
         self.half.extend((0..n).map(|m| [dl[2 * m], dl[2 * m + 1]]));
-        spread(
-            cx.grid,
-            self.kernel,
-            &self.world,
-            &self.half,
-            &mut correction.u,
-            &mut correction.v,
-        )
-        .map_err(bad)?;
+        self.spread_at_markers(cx.grid, &self.half, correction)?;
         let res = self.take_solution(&pd.lam, &pd.w, pd.cols, pd.wall);
         self.settle(res, pd.k, pd.carried);
         self.pending = Some(pd);

@@ -183,8 +183,10 @@ impl SaddleSolver {
         self.m.resize(n2 * n2, 0.0);
         green.assemble_fast(at, kind, &mut self.scratch, &mut self.m);
         self.lu = Some(DMatrix::from_row_slice(n2, n2, &self.m).lu());
-        self.reference.clear();
-        self.reference.extend_from_slice(at);
+        if self.mode == ConstraintSolve::Reused {
+            self.reference.clear();
+            self.reference.extend_from_slice(at);
+        }
         self.stats.factorisations += 1;
     }
 
