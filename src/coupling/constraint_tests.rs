@@ -146,4 +146,151 @@ mod conditioning {
             nodes.len()
         );
     }
+
+    /// Why an old factorisation serves the centreline ellipse and not an
+    /// off-centre one (`constraint_solve = "reused"`): the step mobility's
+    /// change over one step of motion, `E = I - M_1 M_0^{-1}`, for the
+    /// preset's ellipse (6.4 cells/um, the default step) rotated by one
+    /// step of tumbling (1.58 rad/ms, `particle-offcenter-elliptic`) or
+    /// moved across by one step (0.67 um/ms), at several heights and angles.
+    /// Prints the first residual of a stale solve of a rigid rotation, and
+    /// the norm and spectral radius of `E` (the Richardson contraction).
+    /// Ignored: an exploration tool (run by hand), asserts nothing.
+    #[test]
+    #[ignore]
+    fn explore_stale_factorisation() {
+        let h = 1e-6 / 6.4;
+        let dt = 1e-3 / 2400.0;
+        let grid = Grid::new(640, 64, h, false);
+        let mut mob = StepMobility::new(&grid, 1000.0, 1.2e-3, dt);
+        let shape = Shape::ellipse(3.41e-6, 1.2e-6).unwrap();
+        let green = GreenMobility::new(
+            &grid,
+            &mut mob,
+            ConstraintCoupling::table_half_width(&grid, &shape),
+        );
+        let base = body_markers(&shape, h, MarkerLayout::DEFAULT);
+        let place = |c: [f64; 2], a: f64| -> Vec<[f64; 2]> {
+            let (s, co) = a.sin_cos();
+            base.iter()
+                .map(|p| [c[0] + co * p[0] - s * p[1], c[1] + s * p[0] + co * p[1]])
+                .collect()
+        };
+        let mut sc = AssemblyScratch::default();
+        let mut mat = |nodes: &[[f64; 2]]| {
+            let n2 = 2 * nodes.len();
+            let mut m = vec![0.0; n2 * n2];
+            green.assemble_fast(nodes, KernelKind::Standard4, &mut sc, &mut m);
+            DMatrix::from_row_slice(n2, n2, &m)
+        };
+        let rot = 1.58e3 * dt;
+        let dy = 0.67e-3 * dt;
+        for (y_um, deg) in [
+            (5.0, 45.0),
+            (5.0, 0.0),
+            (3.8, 45.0),
+            (3.8, 0.0),
+            (3.8, 80.0),
+            (3.8, 90.0),
+        ] {
+            let c = [20.03e-6, y_um * 1e-6];
+            let a = deg * std::f64::consts::PI / 180.0;
+            let x0 = place(c, a);
+            let m0 = mat(&x0);
+            let lu = m0.clone().lu();
+            let gap = x0
+                .iter()
+                .map(|p| p[1].min(grid.ly() - p[1]))
+                .fold(f64::MAX, f64::min);
+            for (what, x1) in [
+                ("rotated", place(c, a + rot)),
+                ("moved across", place([c[0], c[1] + dy], a)),
+            ] {
+                let m1 = mat(&x1);
+                let n2 = m1.nrows();
+                // The velocity of a unit rotation at the markers.
+                let r = DVector::from_fn(n2, |k, _| {
+                    let p = x1[k / 2];
+                    if k % 2 == 0 {
+                        -(p[1] - c[1])
+                    } else {
+                        p[0] - c[0]
+                    }
+                });
+                let lam = lu.solve(&r).unwrap();
+                let first = (&m1 * &lam - &r).amax() / r.amax();
+                // The same with the factorisation turned with the body:
+                // M_1^{-1} ~ R M_0^{-1} R^T, R the turn of every 2-vector.
+                let turn = |v: &DVector<f64>, t: f64| {
+                    let (s, c) = t.sin_cos();
+                    DVector::from_fn(v.len(), |k, _| {
+                        let (a, b) = (v[k - k % 2], v[k - k % 2 + 1]);
+                        if k % 2 == 0 {
+                            c * a - s * b
+                        } else {
+                            s * a + c * b
+                        }
+                    })
+                };
+                let t = if what == "rotated" { rot } else { 0.0 };
+                let lam_t = turn(&lu.solve(&turn(&r, -t)).unwrap(), t);
+                let first_t = (&m1 * &lam_t - &r).amax() / r.amax();
+                let m0inv = lu.clone().try_inverse().unwrap();
+                let e = DMatrix::identity(n2, n2) - &m1 * &m0inv;
+                if what == "rotated" {
+                    // The turned factorisation at ages 1, 2, 4, 8 steps
+                    // (rotation and motion across together): first
+                    // residual and contraction.
+                    for age in [1.0, 2.0, 4.0, 8.0] {
+                        let ta = age * rot;
+                        let xa = place([c[0], c[1] + age * dy], a + ta);
+                        let ma = mat(&xa);
+                        let ra = DVector::from_fn(n2, |k, _| {
+                            let p = xa[k / 2];
+                            if k % 2 == 0 {
+                                -(p[1] - c[1])
+                            } else {
+                                p[0] - c[0]
+                            }
+                        });
+                        let la = turn(&lu.solve(&turn(&ra, -ta)).unwrap(), ta);
+                        let fa = (&ma * &la - &ra).amax() / ra.amax();
+                        // R M_0^{-1} R^T as a matrix.
+                        let (s, co) = ta.sin_cos();
+                        let rm = DMatrix::from_fn(n2, n2, |i, j| {
+                            if i / 2 != j / 2 {
+                                0.0
+                            } else {
+                                match (i % 2, j % 2) {
+                                    (0, 0) | (1, 1) => co,
+                                    (1, 0) => s,
+                                    _ => -s,
+                                }
+                            }
+                        });
+                        let et = DMatrix::identity(n2, n2) - &ma * &rm * &m0inv * rm.transpose();
+                        let rho_t = et
+                            .complex_eigenvalues()
+                            .iter()
+                            .map(|z| z.norm())
+                            .fold(0.0, f64::max);
+                        eprintln!(
+                            "    turned, age {age}: first residual {fa:.2e}, rho {rho_t:.2e}"
+                        );
+                    }
+                }
+                let norm = e.singular_values().max();
+                let rho = e
+                    .complex_eigenvalues()
+                    .iter()
+                    .map(|z| z.norm())
+                    .fold(0.0, f64::max);
+                eprintln!(
+                    "y {y_um} um, {deg} deg (gap {:.3} um = {:.2} h), {what}: first residual {first:.2e} (turned {first_t:.2e}), |E| {norm:.2e}, rho(E) {rho:.2e}",
+                    gap * 1e6,
+                    gap / h
+                );
+            }
+        }
+    }
 }
