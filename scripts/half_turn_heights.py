@@ -67,4 +67,9 @@ for d in sys.argv[3:]:
     o=htm(sub); n=min(len(o),len(ref))
     diffs=[o[i][1]-ref[i][1] for i in range(n)]
     late=[x for i,x in enumerate(diffs) if ref[i][0]>=10]
+    if not diffs:
+        # No whole half-turn in common (one run rocks or turns the other
+        # way): nothing to compare piece by piece.
+        print(d, len(o), "half-turns, none in common with the reference; late mean %.4f" % late_mean(o))
+        continue
     print(d, n, "max|diff| %.4f, after 10 ms mean diff %+.4f, last %+.4f" % (max(abs(x) for x in diffs), sum(late)/max(1,len(late)), diffs[-1]), "last", ["%.1f %.4f"%x for x in o[n-2:n]], "late mean %.4f" % late_mean(o))
