@@ -185,6 +185,45 @@ mod conditioning {
         };
         let rot = 1.58e3 * dt;
         let dy = 0.67e-3 * dt;
+        // The velocity of a unit rotation about `c` at the markers `x`.
+        let spin = |x: &[[f64; 2]], c: [f64; 2]| {
+            DVector::from_fn(2 * x.len(), |k, _| {
+                let p = x[k / 2];
+                if k % 2 == 0 {
+                    -(p[1] - c[1])
+                } else {
+                    p[0] - c[0]
+                }
+            })
+        };
+        // Every marker's 2-vector of `v` turned by `t`: `R v`.
+        let turn = |v: &DVector<f64>, t: f64| {
+            let (s, c) = t.sin_cos();
+            DVector::from_fn(v.len(), |k, _| {
+                let (a, b) = (v[k - k % 2], v[k - k % 2 + 1]);
+                if k % 2 == 0 {
+                    c * a - s * b
+                } else {
+                    s * a + c * b
+                }
+            })
+        };
+        // `R` as a block-diagonal matrix.
+        let turn_matrix = |n2: usize, t: f64| {
+            let (s, co) = t.sin_cos();
+            DMatrix::from_fn(n2, n2, |i, j| match (i / 2 == j / 2, i % 2, j % 2) {
+                (false, _, _) => 0.0,
+                (true, 0, 0) | (true, 1, 1) => co,
+                (true, 1, 0) => s,
+                _ => -s,
+            })
+        };
+        let radius = |e: &DMatrix<f64>| {
+            e.complex_eigenvalues()
+                .iter()
+                .map(|z| z.norm())
+                .fold(0.0, f64::max)
+        };
         for (y_um, deg) in [
             (5.0, 45.0),
             (5.0, 0.0),
@@ -196,99 +235,50 @@ mod conditioning {
             let c = [20.03e-6, y_um * 1e-6];
             let a = deg * std::f64::consts::PI / 180.0;
             let x0 = place(c, a);
-            let m0 = mat(&x0);
-            let lu = m0.clone().lu();
+            let lu = mat(&x0).lu();
+            let m0inv = lu.clone().try_inverse().unwrap();
             let gap = x0
                 .iter()
                 .map(|p| p[1].min(grid.ly() - p[1]))
                 .fold(f64::MAX, f64::min);
-            for (what, x1) in [
-                ("rotated", place(c, a + rot)),
-                ("moved across", place([c[0], c[1] + dy], a)),
+            // (label, markers one step on, the turn since `x0`).
+            for (what, x1, t) in [
+                ("rotated", place(c, a + rot), rot),
+                ("moved across", place([c[0], c[1] + dy], a), 0.0),
             ] {
                 let m1 = mat(&x1);
                 let n2 = m1.nrows();
-                // The velocity of a unit rotation at the markers.
-                let r = DVector::from_fn(n2, |k, _| {
-                    let p = x1[k / 2];
-                    if k % 2 == 0 {
-                        -(p[1] - c[1])
-                    } else {
-                        p[0] - c[0]
-                    }
-                });
+                let r = spin(&x1, c);
                 let lam = lu.solve(&r).unwrap();
                 let first = (&m1 * &lam - &r).amax() / r.amax();
                 // The same with the factorisation turned with the body:
-                // M_1^{-1} ~ R M_0^{-1} R^T, R the turn of every 2-vector.
-                let turn = |v: &DVector<f64>, t: f64| {
-                    let (s, c) = t.sin_cos();
-                    DVector::from_fn(v.len(), |k, _| {
-                        let (a, b) = (v[k - k % 2], v[k - k % 2 + 1]);
-                        if k % 2 == 0 {
-                            c * a - s * b
-                        } else {
-                            s * a + c * b
-                        }
-                    })
-                };
-                let t = if what == "rotated" { rot } else { 0.0 };
+                // M_1^{-1} ~ R M_0^{-1} R^T.
                 let lam_t = turn(&lu.solve(&turn(&r, -t)).unwrap(), t);
                 let first_t = (&m1 * &lam_t - &r).amax() / r.amax();
-                let m0inv = lu.clone().try_inverse().unwrap();
                 let e = DMatrix::identity(n2, n2) - &m1 * &m0inv;
-                if what == "rotated" {
-                    // The turned factorisation at ages 1, 2, 4, 8 steps
-                    // (rotation and motion across together): first
-                    // residual and contraction.
-                    for age in [1.0, 2.0, 4.0, 8.0] {
-                        let ta = age * rot;
-                        let xa = place([c[0], c[1] + age * dy], a + ta);
-                        let ma = mat(&xa);
-                        let ra = DVector::from_fn(n2, |k, _| {
-                            let p = xa[k / 2];
-                            if k % 2 == 0 {
-                                -(p[1] - c[1])
-                            } else {
-                                p[0] - c[0]
-                            }
-                        });
-                        let la = turn(&lu.solve(&turn(&ra, -ta)).unwrap(), ta);
-                        let fa = (&ma * &la - &ra).amax() / ra.amax();
-                        // R M_0^{-1} R^T as a matrix.
-                        let (s, co) = ta.sin_cos();
-                        let rm = DMatrix::from_fn(n2, n2, |i, j| {
-                            if i / 2 != j / 2 {
-                                0.0
-                            } else {
-                                match (i % 2, j % 2) {
-                                    (0, 0) | (1, 1) => co,
-                                    (1, 0) => s,
-                                    _ => -s,
-                                }
-                            }
-                        });
-                        let et = DMatrix::identity(n2, n2) - &ma * &rm * &m0inv * rm.transpose();
-                        let rho_t = et
-                            .complex_eigenvalues()
-                            .iter()
-                            .map(|z| z.norm())
-                            .fold(0.0, f64::max);
-                        eprintln!(
-                            "    turned, age {age}: first residual {fa:.2e}, rho {rho_t:.2e}"
-                        );
-                    }
-                }
                 let norm = e.singular_values().max();
-                let rho = e
-                    .complex_eigenvalues()
-                    .iter()
-                    .map(|z| z.norm())
-                    .fold(0.0, f64::max);
+                let rho = radius(&e);
                 eprintln!(
                     "y {y_um} um, {deg} deg (gap {:.3} um = {:.2} h), {what}: first residual {first:.2e} (turned {first_t:.2e}), |E| {norm:.2e}, rho(E) {rho:.2e}",
                     gap * 1e6,
                     gap / h
+                );
+            }
+            // The turned factorisation at ages 1, 2, 4, 8 steps (rotation
+            // and motion across together): first residual and contraction.
+            for age in [1.0, 2.0, 4.0, 8.0] {
+                let ta = age * rot;
+                let xa = place([c[0], c[1] + age * dy], a + ta);
+                let ma = mat(&xa);
+                let n2 = ma.nrows();
+                let ra = spin(&xa, c);
+                let la = turn(&lu.solve(&turn(&ra, -ta)).unwrap(), ta);
+                let fa = (&ma * &la - &ra).amax() / ra.amax();
+                let rm = turn_matrix(n2, ta);
+                let et = DMatrix::identity(n2, n2) - &ma * &rm * &m0inv * rm.transpose();
+                eprintln!(
+                    "    turned, age {age}: first residual {fa:.2e}, rho {:.2e}",
+                    radius(&et)
                 );
             }
         }
