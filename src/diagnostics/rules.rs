@@ -345,11 +345,37 @@ fn cell(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome, boo
     )
 }
 
+/// A particle's end window (ms): a fifth of the run, at least
+/// [`END_WINDOW_MS`] (at most the run); where the body tumbles (turns more
+/// than a half-turn over the run's second half), widened to hold
+/// `MIN_HALF_TURNS + 1` half-turns at the second half's rate, at most that
+/// second half. A slow orbit (0.051 turns/ms: a half-turn every 9.8 ms)
+/// otherwise turns less than a half-turn in an 8 ms window and is not seen
+/// to tumble at all.
+fn particle_window(s: &BodySeries) -> f64 {
+    let (t0, end) = (s.time_ms[0], s.end_ms());
+    let w = (0.2 * (end - t0)).max(END_WINDOW_MS).min(end - t0);
+    let mid = 0.5 * (t0 + end);
+    let late = s.window(mid, end);
+    let turned = match (
+        s.angle_deg.get(late.start),
+        s.angle_deg[late.clone()].last(),
+    ) {
+        (Some(a), Some(b)) => (b - a).abs(),
+        _ => 0.0,
+    };
+    if turned.is_nan() || turned <= HALF_TURN_DEG {
+        return w;
+    }
+    let half_turn_ms = HALF_TURN_DEG * (end - mid) / turned;
+    w.max(((MIN_HALF_TURNS + 1) as f64 * half_turn_ms).min(end - mid))
+}
+
 fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome, bool, String) {
     let t = &s.time_ms;
     let (t0, end) = (t[0], s.end_ms());
     let centre = 0.5 * ctx.channel_height_um;
-    let w = (0.2 * (end - t0)).max(END_WINDOW_MS).min(end - t0);
+    let w = particle_window(s);
     let win = s.window(end - w, end);
     let (ym, ylo, yhi) = mean_min_max(&s.y_um[win.clone()]);
     let a = &s.angle_deg[win.clone()];
@@ -450,11 +476,15 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
                 .iter()
                 .map(|p| p.mean)
                 .collect::<Vec<f64>>();
+        let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
         let (height, drift) = if means.len() >= MIN_HALF_TURNS {
             let k = means.len() / 3;
-            let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
             let d = avg(&means[means.len() - k..]) - avg(&means[..k]);
             (avg(&means), Some(d))
+        } else if !means.is_empty() {
+            // Too few half-turns to read a drift; their mean is still the
+            // height (the window's plain mean weighs a part of the swing).
+            (avg(&means), None)
         } else {
             (ym, None)
         };

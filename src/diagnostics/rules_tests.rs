@@ -408,3 +408,33 @@ fn a_tumbling_rate_counts_whole_half_turns() {
         old / want - 1.0
     );
 }
+
+/// A slow orbit (`i22-offc-biconcave-h2-y3.88`: 0.051 turns/ms, a half-turn
+/// every 9.8 ms) in a 40 ms run: a fixed 8 ms window sees 147 deg of
+/// turning, and the run was called unsettled. The window widens to the
+/// second half (20 ms, two whole half-turns): tumbling, too few half-turns
+/// to read a drift (not settled), the height the two half-turns' mean,
+/// 4.56 um to the interpolation of their ends between samples (1e-11;
+/// bound 1e-9 um: the sine swing of 0.3 um cancels over each), where the
+/// second half's plain mean weighs 0.04 half-turn of swing (0.0022 um off).
+#[test]
+fn a_slow_orbit_is_tumbling_with_its_half_turn_height() {
+    let rate = 0.051 * 360.0;
+    let a = move |t: f64| 30.0 - rate * t;
+    let y = move |t: f64| 4.56 + 0.3 * (2.0 * PI * (30.0 - a(t)) / 180.0).sin();
+    let s = series("particle0", 40.0, y, a, |_| 0.0);
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
+    assert!(!c.settled, "{c:?}");
+    assert!(!c.metrics.contains_key("height_drift_um"), "{c:?}");
+    assert!((c.metrics["window_ms"] - 20.0).abs() < 1e-9, "{c:?}");
+    let h = c.metrics["equilibrium_height_um"];
+    let plain = c.metrics["height_mean_um"];
+    eprintln!(
+        "half-turn height - 4.56 = {:e}, plain mean - 4.56 = {:e}",
+        h - 4.56,
+        plain - 4.56
+    );
+    assert!((h - 4.56).abs() < 1e-9, "{c:?}");
+    assert!((plain - 4.56).abs() > 1e-3, "{c:?}");
+}
