@@ -78,7 +78,7 @@ fn a_reused_solve_is_rigid_to_its_tolerance_and_follows_the_direct_one() {
 /// they are on the grid and a factorisation lasts longer: measured 5.8 steps
 /// per factorisation and 1.8 refinements per step over the first 300
 /// steps (about 7 at 12.8 cells/um, where `rbcflow run` measured 96 against
-/// 173 wall s per simulated ms direct; README, "Speed").
+/// 173 wall s per simulated ms direct; README, *Exact rigid constraint*, Cost).
 #[test]
 fn in_the_particle_frame_a_factorisation_serves_several_steps() {
     let mut sim = centre_elliptic(ConstraintSolve::Reused, Frame::Particle);
