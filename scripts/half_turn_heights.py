@@ -12,7 +12,9 @@ piece: the largest difference, the mean difference after 10 ms and the last;
 and each run's mean of the half-turn means centred in the last 40 % of
 END_MS (the settled height, where it has settled).
 
-Usage: scripts/half_turn_heights.py END_MS REF_DIR [DIR ...]
+With --all, every run's half-turn means are listed too (centre time, mean).
+
+Usage: scripts/half_turn_heights.py [--all] END_MS REF_DIR [DIR ...]
 """
 import bisect
 import csv
@@ -46,16 +48,25 @@ def htm(rows, period=180.0):
     return out
 
 
-if len(sys.argv) < 3 or sys.argv[1] in ('-h', '--help'):
+if len(sys.argv) > 1 and sys.argv[1] in ('-h', '--help'):
     print(__doc__)
-    sys.exit(0 if len(sys.argv) > 1 else 2)
+    sys.exit(0)
+show_all = '--all' in sys.argv[1:]
+sys.argv = [a for a in sys.argv if a != '--all']
+if len(sys.argv) < 3:
+    print(__doc__)
+    sys.exit(2)
 tmax=float(sys.argv[1]); refrows=load(sys.argv[2],tmax); ref=htm(refrows)
 rt=[r[0] for r in refrows]
 def late_mean(h):
     """Mean of the half-turn means centred in the last 40 % of END_MS."""
     v = [y for t, y in h if t >= 0.6 * tmax]
     return sum(v) / len(v) if v else float("nan")
+def listing(name, h):
+    if show_all:
+        print("  " + name + ":", " ".join("%.1f:%.4f" % x for x in h))
 print("ref", sys.argv[2], len(ref), "half-turns; last", ["%.1f ms %.4f"%x for x in ref[-2:]], "late mean %.4f" % late_mean(ref))
+listing(sys.argv[2], ref)
 for d in sys.argv[3:]:
     rows=load(d,tmax); ts=[r[0] for r in rows]
     sub=[]
@@ -65,6 +76,7 @@ for d in sys.argv[3:]:
             if 0<=j<len(ts) and abs(ts[j]-t)<0.02: best=rows[j]
         if best: sub.append(best)
     o=htm(sub); n=min(len(o),len(ref))
+    listing(d, o)
     diffs=[o[i][1]-ref[i][1] for i in range(n)]
     late=[x for i,x in enumerate(diffs) if ref[i][0]>=10]
     if not diffs:
