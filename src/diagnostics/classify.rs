@@ -14,6 +14,11 @@ pub struct ClassifyContext {
     pub channel_height_um: f64,
     /// Grid spacing (um).
     pub h_um: f64,
+    /// How near a wall the body's contact forces act (um): a particle's
+    /// wall repulsion range or lubrication cutoff, the larger (both 2h by
+    /// default); 2h for a cell (its kernel's reach). A gap below it means
+    /// those forces, not the resolved flow, decide there.
+    pub contact_reach_um: f64,
     /// The body is held at its height (`motion = "horizontal"`).
     pub horizontal: bool,
     /// Run-level health read from `summary.json`.

@@ -166,12 +166,13 @@ pub fn classify(s: &BodySeries, ctx: &ClassifyContext) -> Classification {
     let mut description = description;
     let mut health = ctx.health.clone();
     if let Some(g) = ctx.health.min_wall_gap_um
-        && g < 2.0 * ctx.h_um
+        && g < ctx.contact_reach_um
     {
         health.wall_contact = true;
         description.push_str(&format!(
-            "; came within {g:.2} um of a wall (< 2h = {:.2} um: wall forces decide there)",
-            2.0 * ctx.h_um
+            "; came within {g:.2} um of a wall (< the contact reach {:.2} um = {:.2}h: wall forces decide there)",
+            ctx.contact_reach_um,
+            ctx.contact_reach_um / ctx.h_um
         ));
     }
     Classification {

@@ -10,6 +10,7 @@ fn ctx(horizontal: bool) -> ClassifyContext {
     ClassifyContext {
         channel_height_um: 10.0,
         h_um: 0.15625,
+        contact_reach_um: 2.0 * 0.15625,
         horizontal,
         health: Health {
             status: "completed".into(),

@@ -8,6 +8,11 @@ use crate::diagnostics::series::{BodyKind, BodySeries, Snapshot};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// A cell's wall contact reach (grid spacings): its 4-point kernel's
+/// support reaches 2h, so nearer a wall the wall's no-slip rows take part
+/// of its spread force.
+const CELL_CONTACT_REACH_H: f64 = 2.0;
+
 /// Errors reading a run folder.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
@@ -95,9 +100,25 @@ impl RunData {
                 .config_str(&format!("particle.{kind_index}.motion"))
                 .as_deref()
                 == Some("horizontal");
+        let reach_h = if s.kind == BodyKind::Particle {
+            let key = |k: &str| format!("particle.{kind_index}.{k}");
+            let range = self
+                .config_f64(&key("wall_repulsion_range_h"))
+                .unwrap_or(crate::config::WALL_RANGE_H_DEFAULT);
+            // The lubrication is the constraint coupling's (the default).
+            let lubricated = self.config_str(&key("lubrication")).as_deref() != Some("off")
+                && self.config_str(&key("coupling")).as_deref() != Some("projection");
+            let cutoff = self
+                .config_f64(&key("lubrication_cutoff_h"))
+                .unwrap_or(crate::config::LUBRICATION_CUTOFF_H_DEFAULT);
+            if lubricated { range.max(cutoff) } else { range }
+        } else {
+            CELL_CONTACT_REACH_H
+        };
         ClassifyContext {
             channel_height_um: height,
             h_um: self.h_um(),
+            contact_reach_um: reach_h * self.h_um(),
             horizontal,
             health: Health {
                 status: self
@@ -275,4 +296,35 @@ pub fn classify_run(
         .map(|k| crate::diagnostics::classify::classify(&run.bodies[k], &run.context(k)))
         .collect();
     Ok((run, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The contact reach comes from the run's own contact keys: the
+    /// off-centre biconcave body passing 0.27–0.29 um from the wall is in
+    /// wall contact with the default reach (2h = 0.3125 um at 6.4
+    /// cells/um, `i22-offc-biconcave-cycle`) and not with range and
+    /// lubrication cutoff at 1h (0.156 um, `i23-offc-biconcave-contact128`),
+    /// where the old fixed 2h flagged both. Bounds: the reach exact to
+    /// rounding (1e-12 um).
+    #[test]
+    fn the_contact_reach_is_the_runs_own() {
+        let runs = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/runs");
+        for (name, reach_h, contact) in [
+            ("i22-offc-biconcave-cycle", 2.0, true),
+            ("i23-offc-biconcave-contact128", 1.0, false),
+        ] {
+            let (run, c) = classify_run(&runs.join(name)).expect("read docs/runs");
+            let ctx = run.context(0);
+            assert!(
+                (ctx.contact_reach_um - reach_h * ctx.h_um).abs() < 1e-12,
+                "{name}: {ctx:?}"
+            );
+            let gap = ctx.health.min_wall_gap_um.expect("a gap");
+            assert!(gap > 0.25 && gap < 0.30, "{name}: gap {gap}");
+            assert_eq!(c[0].health.wall_contact, contact, "{name}: {:?}", c[0]);
+        }
+    }
 }

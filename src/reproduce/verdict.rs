@@ -296,7 +296,7 @@ pub fn assess(case: &PaperCase, runs: &[LevelRun]) -> Assessment {
         }
         Verdict::NotConverged
     } else if wall && regime == Verdict::Agrees {
-        reason.push_str("; but a wall decides it (gap < 2h)");
+        reason.push_str("; but a wall decides it (gap < the contact reach)");
         Verdict::Partly
     } else {
         regime
