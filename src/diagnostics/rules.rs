@@ -72,6 +72,13 @@ const TUMBLING_DEG: f64 = 180.0;
 /// point-symmetric), with a swing of 0.3–1 um within it (`particle-offcenter-*`):
 /// its settled height is the mean over whole half-turns (deg).
 const HALF_TURN_DEG: f64 = 180.0;
+/// A tumbling body has settled only where its half-turn-mean height also
+/// drifts slower than this (um/ms; 0.1 um in 1000 ms): in a short window a
+/// steady drift stays under [`SETTLED_HEIGHT_UM`] (the 12.8 cells/um
+/// off-centre biconcave body, `i22-offc-biconcave-h2-cycle`: 7e-4 um/ms,
+/// 0.0097 um across a 24 ms window), while the settled runs drift 1e-5 to
+/// 4e-5 (`particle-offcenter-elliptic` over its last 300 ms).
+const SETTLED_DRIFT_UM_PER_MS: f64 = 1e-4;
 /// The drift of a tumbling body's half-turn-mean height is read from this
 /// many half-turns at least (thirds of the end window, 2 or more each).
 const MIN_HALF_TURNS: usize = 6;
@@ -472,15 +479,21 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
         // Settled: the half-turn-mean height stops drifting (last third of
         // the window's half-turns against the first). The swing within a
         // half-turn is the tumbling, not a drift.
-        let means =
-            oscillation::period_pieces(&t[win.clone()], a, &s.y_um[win.clone()], HALF_TURN_DEG)
-                .iter()
-                .map(|p| p.mean)
-                .collect::<Vec<f64>>();
+        let pieces =
+            oscillation::period_pieces(&t[win.clone()], a, &s.y_um[win.clone()], HALF_TURN_DEG);
+        let means = pieces.iter().map(|p| p.mean).collect::<Vec<f64>>();
+        let mids = pieces
+            .iter()
+            .map(|p| 0.5 * (p.t0 + p.t1))
+            .collect::<Vec<f64>>();
         let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let mut drift_rate = None;
         let (height, drift) = if means.len() >= MIN_HALF_TURNS {
             let k = means.len() / 3;
-            let d = avg(&means[means.len() - k..]) - avg(&means[..k]);
+            let n = means.len();
+            let d = avg(&means[n - k..]) - avg(&means[..k]);
+            let span = avg(&mids[n - k..]) - avg(&mids[..k]);
+            drift_rate = (span > 0.0).then(|| d / span);
             (avg(&means), Some(d))
         } else if !means.is_empty() {
             // Too few half-turns to read a drift; their mean is still the
@@ -491,15 +504,18 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
         };
         m.set("equilibrium_height_um", height);
         m.opt("height_drift_um", drift);
-        let settled = drift.is_some_and(|d| d.abs() < SETTLED_HEIGHT_UM);
+        m.opt("height_drift_um_per_ms", drift_rate);
+        let settled = drift.is_some_and(|d| d.abs() < SETTLED_HEIGHT_UM)
+            && drift_rate.is_some_and(|r| r.abs() < SETTLED_DRIFT_UM_PER_MS);
         let drift_note = match drift {
             Some(d) if settled => format!(
                 "; settled: half-turn-mean height within {:.3} um across the last {w:.0} ms",
                 d.abs()
             ),
-            Some(d) => {
-                format!("; half-turn-mean height drifting {d:+.3} um across the last {w:.0} ms")
-            }
+            Some(d) => format!(
+                "; half-turn-mean height drifting {d:+.3} um across the last {w:.0} ms ({:+.1e} um/ms)",
+                drift_rate.unwrap_or(f64::NAN)
+            ),
             None => String::new(),
         };
         return (

@@ -439,3 +439,29 @@ fn a_slow_orbit_is_tumbling_with_its_half_turn_height() {
     assert!((h - 4.56).abs() < 1e-9, "{c:?}");
     assert!((plain - 4.56).abs() > 1e-3, "{c:?}");
 }
+
+/// A steady slow drift in a short window is not settled: 0.14 turns/ms
+/// (a half-turn every 3.57 ms) in a 70 ms run, the height falling 5e-4
+/// um/ms under a 0.3 um swing. The window (25 ms, 7 half-turns) sees a
+/// drift of 0.008 um between its thirds, under the 0.01 um of the height
+/// criterion alone, but a rate of 5e-4 um/ms, above the 1e-4 a settled
+/// height allows: tumbling, not settled, the rate the drift's (bound 1e-9
+/// um/ms: the trapezoidal means are exact for the linear part and the
+/// swing cancels over each whole half-turn to the interpolated ends).
+#[test]
+fn a_slow_steady_drift_is_not_settled() {
+    let rate = 0.14 * 360.0;
+    let a = move |t: f64| 10.0 - rate * t;
+    let y = move |t: f64| 3.89 - 5e-4 * t + 0.3 * (2.0 * PI * (10.0 - a(t)) / 180.0).sin();
+    let s = series("particle0", 70.0, y, a, |_| 0.0);
+    let c = classify(&s, &ctx(false));
+    assert_eq!(c.outcome, Outcome::Tumbling, "{c:?}");
+    let (d, r) = (
+        c.metrics["height_drift_um"],
+        c.metrics["height_drift_um_per_ms"],
+    );
+    eprintln!("drift {d}, rate {r} (rate + 5e-4 = {:e})", r + 5e-4);
+    assert!(d.abs() < 0.01, "{c:?}");
+    assert!((r + 5e-4).abs() < 1e-9, "{c:?}");
+    assert!(!c.settled, "{c:?}");
+}
