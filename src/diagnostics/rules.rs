@@ -364,11 +364,8 @@ fn particle_window(s: &BodySeries) -> f64 {
     let (t0, end) = (s.time_ms[0], s.end_ms());
     let w = (0.2 * (end - t0)).max(END_WINDOW_MS).min(end - t0);
     let mid = 0.5 * (t0 + end);
-    let late = s.window(mid, end);
-    let turned = match (
-        s.angle_deg.get(late.start),
-        s.angle_deg[late.clone()].last(),
-    ) {
+    let late = &s.angle_deg[s.window(mid, end)];
+    let turned = match (late.first(), late.last()) {
         (Some(a), Some(b)) => (b - a).abs(),
         _ => 0.0,
     };
@@ -482,25 +479,23 @@ fn particle(s: &BodySeries, ctx: &ClassifyContext, m: &mut Metrics) -> (Outcome,
         let pieces =
             oscillation::period_pieces(&t[win.clone()], a, &s.y_um[win.clone()], HALF_TURN_DEG);
         let means = pieces.iter().map(|p| p.mean).collect::<Vec<f64>>();
-        let mids = pieces
-            .iter()
-            .map(|p| 0.5 * (p.t0 + p.t1))
-            .collect::<Vec<f64>>();
         let avg = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-        let mut drift_rate = None;
-        let (height, drift) = if means.len() >= MIN_HALF_TURNS {
-            let k = means.len() / 3;
-            let n = means.len();
+        let centre_ms = |p: &[oscillation::Piece]| {
+            p.iter().map(|p| 0.5 * (p.t0 + p.t1)).sum::<f64>() / p.len() as f64
+        };
+        // The drift between the first and last thirds, and its rate over
+        // the time between their centres.
+        let (height, drift, drift_rate) = if means.len() >= MIN_HALF_TURNS {
+            let (n, k) = (means.len(), means.len() / 3);
             let d = avg(&means[n - k..]) - avg(&means[..k]);
-            let span = avg(&mids[n - k..]) - avg(&mids[..k]);
-            drift_rate = (span > 0.0).then(|| d / span);
-            (avg(&means), Some(d))
+            let span = centre_ms(&pieces[n - k..]) - centre_ms(&pieces[..k]);
+            (avg(&means), Some(d), (span > 0.0).then(|| d / span))
         } else if !means.is_empty() {
             // Too few half-turns to read a drift; their mean is still the
             // height (the window's plain mean weighs a part of the swing).
-            (avg(&means), None)
+            (avg(&means), None, None)
         } else {
-            (ym, None)
+            (ym, None, None)
         };
         m.set("equilibrium_height_um", height);
         m.opt("height_drift_um", drift);
