@@ -204,7 +204,7 @@ impl Simulation {
             .zip(&self.particle_couplings)
             .filter_map(|(p, k)| {
                 let c = k.constraint()?;
-                Some(crate::coupling::body_markers(&p.shape, self.grid.h, c.layout()).len())
+                Some(c.body_markers_of(&p.shape, self.grid.h).len())
             })
             .collect();
         let projected = self.particles.len() - markers.len();
@@ -271,9 +271,19 @@ impl Simulation {
                 self.capillary_number(c)
             ));
         }
-        for (i, p) in self.particles.iter().enumerate() {
+        for (i, (p, k)) in self
+            .particles
+            .iter()
+            .zip(&self.particle_couplings)
+            .enumerate()
+        {
+            // The constraint's marker shell: its count and spacing bound.
+            let markers = k.constraint().map_or(String::new(), |c| {
+                let n = c.body_markers_of(&p.shape, self.grid.h).len();
+                format!(", {n} markers at <= {} h", c.layout().spacing_h)
+            });
             v.push(format!(
-                "particle{i}: area {:.4} um^2, long axis {:.3} um, {:?} motion",
+                "particle{i}: area {:.4} um^2, long axis {:.3} um, {:?} motion{markers}",
                 p.shape.area() * 1e12,
                 p.shape.long_axis() * 1e6,
                 p.motion

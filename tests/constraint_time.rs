@@ -53,49 +53,62 @@ constraint_step = "{step}"
     (p.angle.to_degrees(), p.x_unwrapped * 1e6)
 }
 
-/// Differences between successive levels and their ratio.
-fn study(step: &str) -> ([f64; 3], [f64; 3]) {
-    let r: Vec<(f64, f64)> = [400, 800, 1600]
-        .into_iter()
-        .map(|n| held_ellipse(step, n))
-        .collect();
-    ([r[0].0, r[1].0, r[2].0], [r[0].1, r[1].1, r[2].1])
+/// Angle (deg) and x (um) at the levels `ns` (dt = 1/n ms).
+fn study(step: &str, ns: &[u32]) -> (Vec<f64>, Vec<f64>) {
+    ns.iter().map(|&n| held_ellipse(step, n)).unzip()
 }
 
-/// Measured (this VM, session 15): trapezoidal angle 44.6604 / 44.7260 /
-/// 44.7359 deg (differences 0.0656, 0.0099: ratio 6.6, order 2.7), x
-/// 40.193404 / 40.193340 / 40.193400 um; backward Euler 43.9987 / 44.3897
-/// / 44.5580 deg (0.391, 0.168: ratio 2.3, order 1.2), x 40.2308 / 40.2109
-/// / 40.2022 um. Bounds: trapezoidal ratio > 3.5 (order 1.8), backward
-/// Euler's < 2.8 (order 1.5); the trapezoidal error at dt (against dt/4)
-/// under 0.3x backward Euler's in the angle (0.135 measured) and under 0.1x
-/// in x (0.002).
+/// Measured (this VM, session 24, 58 markers): trapezoidal angle 44.778455
+/// / 44.789699 / 44.795456 deg at dt, dt/2, dt/4 and 44.793709 at dt/16
+/// (dt/8: 44.793718): errors against dt/16 0.01525, 0.00401 (ratio 3.80,
+/// order 1.93), -0.00175; x 40.190741 / 40.193018 / 40.193308 against
+/// 40.193505 um (errors 0.00276, 0.00049: ratio 5.7). The error changes
+/// sign between dt/2 and dt/4 (the markers slide 0.15-0.9 h a step over
+/// the grid), so successive differences (0.0112, 0.0058: ratio 1.95) do
+/// not show the order; the errors against a finer level do. (Session 15's
+/// odd 57-marker shell: 44.6604 / 44.7260 / 44.7359, successive ratio 6.6,
+/// order 2.7.) Backward Euler 44.0539 / 44.4520 / 44.6333 deg (0.398,
+/// 0.181: ratio 2.2, order 1.1), x 40.2303 / 40.2105 / 40.2014 um.
+/// Bounds: the trapezoidal error ratio dt : dt/2 > 3.5 (order 1.8) and its
+/// error at dt/4 below that at dt/2; backward Euler's successive ratio in
+/// (1.5, 2.8); the trapezoidal error at dt under 0.3x backward Euler's
+/// (each against its finest level) in the angle (0.026 measured) and under
+/// 0.1x in x (0.095; session 15: 0.002).
 #[test]
 fn trapezoidal_constraint_converges_at_second_order_backward_euler_at_first() {
-    let (ta, tx) = study("trapezoidal");
-    let (ba, bx) = study("backward-euler");
+    let (ta, tx) = study("trapezoidal", &[400, 800, 1600, 6400]);
+    let (ba, bx) = study("backward-euler", &[400, 800, 1600]);
     eprintln!("trapezoidal: angle {ta:?} deg, x {tx:?} um");
     eprintln!("backward Euler: angle {ba:?} deg, x {bx:?} um");
-    let ratio = |a: [f64; 3]| (a[1] - a[0]) / (a[2] - a[1]);
-    let (rt, rb) = (ratio(ta), ratio(ba));
-    eprintln!("ratios: trapezoidal {rt:.2}, backward Euler {rb:.2}");
+    let e = |a: &[f64], k: usize| (a[k] - a[a.len() - 1]).abs();
+    let rt = e(&ta, 0) / e(&ta, 1);
+    let rb = (ba[1] - ba[0]) / (ba[2] - ba[1]);
+    eprintln!(
+        "trapezoidal error ratio {rt:.2} (x {:.2}), backward Euler successive ratio {rb:.2}",
+        e(&tx, 0) / e(&tx, 1)
+    );
     assert!(rt > 3.5, "trapezoidal ratio {rt} (order {:.2})", rt.log2());
+    assert!(
+        e(&ta, 2) < e(&ta, 1),
+        "trapezoidal error at dt/4 {:e} not below dt/2's {:e}",
+        e(&ta, 2),
+        e(&ta, 1)
+    );
     assert!(
         rb > 1.5 && rb < 2.8,
         "backward Euler ratio {rb} (order {:.2})",
         rb.log2()
     );
-    let err = |a: [f64; 3]| (a[0] - a[2]).abs();
     assert!(
-        err(ta) < 0.3 * err(ba),
+        e(&ta, 0) < 0.3 * e(&ba, 0),
         "angle error at dt: trapezoidal {:e}, backward Euler {:e}",
-        err(ta),
-        err(ba)
+        e(&ta, 0),
+        e(&ba, 0)
     );
     assert!(
-        err(tx) < 0.1 * err(bx),
+        e(&tx, 0) < 0.1 * e(&bx, 0),
         "x error at dt: trapezoidal {:e}, backward Euler {:e} um",
-        err(tx),
-        err(bx)
+        e(&tx, 0),
+        e(&bx, 0)
     );
 }

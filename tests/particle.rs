@@ -388,3 +388,69 @@ fn explore_disk_layout() {
         disk_rotation_at(16.0, 5.0, Some(lay), None);
     }
 }
+
+/// The markers keep the body's symmetries at 6.4, 7, 10 and 12.8 cells/um:
+/// the count is even; every marker's half-turn image about the centroid is
+/// a marker (the presets' bodies are centrally symmetric), to rounding; and
+/// for an ellipse, whose outline starts on its long axis, so are its mirror
+/// images about both axes. (At 12.8 cells/um the plain
+/// `ceil(length / spacing)` gave the presets' bodies 151 markers: one tip
+/// without one.) The presets' outlines start at the resting membrane's
+/// first node, off the axes, so their mirror images miss by up to a
+/// fraction of the spacing (0.044 um at 6.4 cells/um).
+#[test]
+fn markers_keep_the_bodys_symmetries() {
+    use rbcflow::coupling::body_markers;
+    use rbcflow::setup::particle_shape;
+    let mut worst = 0.0_f64;
+    for (name, shape) in [
+        ("particle-offcenter-elliptic", None),
+        ("particle-offcenter-biconcave", None),
+        (
+            "ellipse 1.5 x 0.75 um",
+            Some(rbcflow::rigid::Shape::ellipse(1.5e-6, 0.75e-6).unwrap()),
+        ),
+    ] {
+        let mirrors: &[[f64; 2]] = if shape.is_some() {
+            &[[-1.0, -1.0], [-1.0, 1.0], [1.0, -1.0]]
+        } else {
+            &[[-1.0, -1.0]]
+        };
+        let shape = shape.unwrap_or_else(|| {
+            let cfg = rbcflow::presets::get(name).expect("preset");
+            particle_shape(0, &cfg.particles[0]).expect("shape")
+        });
+        let c = shape.centroid();
+        let size = shape.long_axis();
+        for cells_per_um in [6.4, 12.8, 10.0, 7.0] {
+            let h = 1e-6 / cells_per_um;
+            let m = body_markers(&shape, h, MarkerLayout::DEFAULT);
+            assert_eq!(
+                m.len() % 2,
+                0,
+                "{name} at {cells_per_um}: {} markers",
+                m.len()
+            );
+            for sign in mirrors {
+                for p in &m {
+                    let q = [
+                        c[0] + sign[0] * (p[0] - c[0]),
+                        c[1] + sign[1] * (p[1] - c[1]),
+                    ];
+                    let d = m
+                        .iter()
+                        .map(|r| (r[0] - q[0]).hypot(r[1] - q[1]))
+                        .fold(f64::MAX, f64::min);
+                    worst = worst.max(d / size);
+                }
+            }
+        }
+    }
+    eprintln!("worst image mismatch {worst:e} of the long axis");
+    // Measured 2.7e-10, the biconcave resting shape's own symmetry (its
+    // solver's tolerance; the elliptic one 5.5e-12).
+    assert!(
+        worst < 3e-9,
+        "a marker's image is {worst:e} long axes from any marker"
+    );
+}

@@ -75,7 +75,10 @@
 //! first order in dt (14-15 % above its dt -> 0 limit at the default 0.2
 //! h/u_max); the trapezoidal step removes that error.
 
-pub use super::constraint_parts::{ConstraintCarry, ConstraintResult, MarkerLayout, body_markers};
+pub use super::constraint_parts::{
+    ConstraintCarry, ConstraintResult, MarkerLayout, body_markers, body_markers_counted,
+    marker_count,
+};
 use super::constraint_solve::{ReusedCarry, RigidPart, SaddleSolver, SolveStats};
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};
 use crate::config::{ConstraintSolve, ConstraintStep};
@@ -93,6 +96,9 @@ pub struct ConstraintCoupling {
     step: ConstraintStep,
     /// Body-frame markers (m); built at the first step.
     body: Vec<[f64; 2]>,
+    /// Their count where a checkpoint fixed it (a resumed run keeps its
+    /// shell); `None`: [`marker_count`]'s.
+    count: Option<usize>,
     /// World markers (m) at the step's pose (end or mid-step).
     world: Vec<[f64; 2]>,
     /// Offsets `X_m - G` (m) there.
@@ -149,6 +155,7 @@ impl ConstraintCoupling {
             kernel,
             step,
             body: vec![],
+            count: None,
             world: vec![],
             arm: vec![],
             solver: SaddleSolver::new(),
@@ -210,6 +217,10 @@ impl ConstraintCoupling {
 
     /// Continue from `c` (a checkpoint's [`ConstraintCarry`]).
     pub fn restore(&mut self, c: &ConstraintCarry) {
+        if !c.markers.is_empty() {
+            self.count = Some(c.markers.len());
+            self.body.clear();
+        }
         self.world = c.markers.clone();
         self.lambda = c.lambda.clone();
         self.last = c.last;
@@ -226,7 +237,14 @@ impl ConstraintCoupling {
     /// Change the marker layout (the markers are rebuilt at the next step).
     pub fn set_layout(&mut self, layout: MarkerLayout) {
         self.layout = layout;
+        self.count = None;
         self.body.clear();
+    }
+
+    /// Body-frame markers (m) of `shape` on a grid of spacing `h` (m), as
+    /// this coupling places them (its layout, and a checkpoint's count).
+    pub fn body_markers_of(&self, shape: &Shape, h: f64) -> Vec<[f64; 2]> {
+        body_markers_counted(shape, h, self.layout, self.count)
     }
 
     /// The marker layout.
@@ -277,7 +295,7 @@ impl ConstraintCoupling {
     /// a step of `dt` (s): 1 the end, 1/2 the middle.
     fn place(&mut self, p: &Particle, grid: &Grid, dt: f64, at: f64) {
         if self.body.is_empty() {
-            self.body = body_markers(&p.shape, grid.h, self.layout);
+            self.body = self.body_markers_of(&p.shape, grid.h);
         }
         let g = [
             p.center[0] + at * dt * p.velocity[0],

@@ -42,8 +42,36 @@ impl Default for MarkerLayout {
 
 /// Body-frame marker positions (m) for `shape` on a grid of spacing `h` (m):
 /// the boundary offset inward by `offset_h h` along the normal, resampled at
-/// equal arc length with at most `spacing_h h` between markers.
+/// equal arc length with at most `spacing_h h` between markers, an even
+/// count of them ([`marker_count`]).
 pub fn body_markers(shape: &Shape, h: f64, layout: MarkerLayout) -> Vec<[f64; 2]> {
+    body_markers_counted(shape, h, layout, None)
+}
+
+/// How many markers a shell of arc length `length` (m) takes at spacing at
+/// most `spacing` (m): `ceil(length / spacing)`, at least 8, rounded up to
+/// an even number. The markers sit at equal arc length from the outline's
+/// first point, so an even count maps the shell of a centrally symmetric
+/// body onto itself under a half-turn (marker `k` onto `k + N/2`), and, for
+/// an outline that starts on an axis of mirror symmetry (the ellipse's and
+/// the disk's), under both mirrors. An odd count (151 for the presets'
+/// 7.7 um bodies at 12.8 cells/um) left the shell's two halves different:
+/// the elliptic body's half-turn mean heights alternated by 0.0027 um there,
+/// and not with the even 76 of 6.4 cells/um.
+pub fn marker_count(length: f64, spacing: f64) -> usize {
+    let n = ((length / spacing).ceil() as usize).max(8);
+    n + n % 2
+}
+
+/// [`body_markers`] with the count given (a resumed run keeps the count its
+/// checkpoint's markers have, whatever rule made it) or, for `None`, from
+/// [`marker_count`].
+pub fn body_markers_counted(
+    shape: &Shape,
+    h: f64,
+    layout: MarkerLayout,
+    count: Option<usize>,
+) -> Vec<[f64; 2]> {
     // A fine counter-clockwise outline, its outward normals, the offset curve.
     let fine = 2048;
     let pts = shape.outline(fine);
@@ -67,7 +95,7 @@ pub fn body_markers(shape: &Shape, h: f64, layout: MarkerLayout) -> Vec<[f64; 2]
         })
         .collect();
     let total: f64 = seg.iter().sum();
-    let count = ((total / (layout.spacing_h * h)).ceil() as usize).max(8);
+    let count = count.unwrap_or_else(|| marker_count(total, layout.spacing_h * h));
     let mut out = Vec::with_capacity(count);
     let (mut edge, mut start) = (0usize, 0.0);
     for k in 0..count {

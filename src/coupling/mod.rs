@@ -51,7 +51,10 @@ pub mod rigid_scheme;
 pub mod semi_implicit;
 pub mod trapezoidal;
 
-pub use constraint::{ConstraintCarry, ConstraintCoupling, MarkerLayout, body_markers};
+pub use constraint::{
+    ConstraintCarry, ConstraintCoupling, MarkerLayout, body_markers, body_markers_counted,
+    marker_count,
+};
 pub use green::GreenMobility;
 pub use membrane::{CellCoupling, CellCouplingState, SchemeState};
 pub use mobility::{StepMobility, explicit_stable_dt};
