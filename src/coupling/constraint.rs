@@ -75,9 +75,9 @@
 //! first order in dt (14-15 % above its dt -> 0 limit at the default 0.2
 //! h/u_max); the trapezoidal step removes that error.
 
+use super::constraint_parts::body_markers_counted;
 pub use super::constraint_parts::{
-    ConstraintCarry, ConstraintResult, MarkerLayout, body_markers, body_markers_counted,
-    marker_count,
+    ConstraintCarry, ConstraintResult, MarkerLayout, body_markers, marker_count,
 };
 use super::constraint_solve::{ReusedCarry, RigidPart, SaddleSolver, SolveStats};
 use super::{Coupling, CouplingError, ForceDensity, GreenMobility, StepContext};

@@ -52,8 +52,7 @@ pub mod semi_implicit;
 pub mod trapezoidal;
 
 pub use constraint::{
-    ConstraintCarry, ConstraintCoupling, MarkerLayout, body_markers, body_markers_counted,
-    marker_count,
+    ConstraintCarry, ConstraintCoupling, MarkerLayout, body_markers, marker_count,
 };
 pub use green::GreenMobility;
 pub use membrane::{CellCoupling, CellCouplingState, SchemeState};
