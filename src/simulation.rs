@@ -255,7 +255,8 @@ impl Simulation {
         )
     }
 
-    /// One line per body for the run log.
+    /// One line per body, and the size of the Green's table if any, for the
+    /// run log.
     pub fn describe_bodies(&self) -> Vec<String> {
         let mut v = vec![];
         for c in &self.cells {
@@ -287,6 +288,12 @@ impl Simulation {
                 p.shape.area() * 1e12,
                 p.shape.long_axis() * 1e6,
                 p.motion
+            ));
+        }
+        if let Some(g) = &self.green {
+            v.push(format!(
+                "Green's-function table of the implicit couplings: {:.1} MB",
+                g.bytes() as f64 / 1e6
             ));
         }
         v

@@ -148,32 +148,39 @@ fn green_matrix(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell) -> Vec<f64
 }
 
 /// The Green's-function assembly of the step mobility equals M computed by
-/// 2N direct fluid solves, node by node.
+/// 2N direct fluid solves, node by node: a cell across the periodic seam and
+/// the centreline, and one whose kernel rows meet the top wall (top node 0.26 um from it; the table
+/// keeps only the lower half's source rows and offsets `>= -3`: the others
+/// are read through the channel's two mirrors).
 #[test]
 fn green_mobility_equals_direct_solves() {
     let grid = Grid::new(64, 32, 10e-6 / 32.0, false);
     let (rho, mu, dt) = (1000.0, 1.2e-3, 2e-6);
-    // Straddling the periodic seam.
-    let cell = paper_cell([1.0e-6, 4.3e-6]);
-    let n2 = 2 * cell.nodes.len();
-    let m = green_matrix(&grid, rho, mu, dt, &cell);
-    let mut direct = StepMobility::new(&grid, rho, mu, dt);
-    let mut f = vec![[0.0; 2]; n2 / 2];
-    let mut out = vec![[0.0; 2]; n2 / 2];
-    let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-    let mut err = 0.0_f64;
-    for col in (0..n2).step_by(7) {
-        f.iter_mut().for_each(|p| *p = [0.0; 2]);
-        f[col / 2][col % 2] = 1.0;
-        direct.apply(&cell.nodes, cell.kernel, &f, &mut out);
-        for r in 0..n2 {
-            err = err.max((m[r * n2 + col] - out[r / 2][r % 2]).abs());
+    for center in [[1.0e-6, 4.3e-6], [6.0e-6, 7.2e-6]] {
+        let cell = paper_cell(center);
+        let n2 = 2 * cell.nodes.len();
+        let m = green_matrix(&grid, rho, mu, dt, &cell);
+        let mut direct = StepMobility::new(&grid, rho, mu, dt);
+        let mut f = vec![[0.0; 2]; n2 / 2];
+        let mut out = vec![[0.0; 2]; n2 / 2];
+        let scale = m.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let mut err = 0.0_f64;
+        for col in (0..n2).step_by(7) {
+            f.iter_mut().for_each(|p| *p = [0.0; 2]);
+            f[col / 2][col % 2] = 1.0;
+            direct.apply(&cell.nodes, cell.kernel, &f, &mut out);
+            for r in 0..n2 {
+                err = err.max((m[r * n2 + col] - out[r / 2][r % 2]).abs());
+            }
         }
+        eprintln!(
+            "green vs direct at {center:?}: {:.2e} of the largest entry",
+            err / scale
+        );
+        // Measured 4.7e-16 and 5.0e-16 of the largest entry (rounding of
+        // the FFT solves); bound about 3x.
+        assert!(err < 1.5e-15 * scale, "max difference {err:e} of {scale:e}");
     }
-    eprintln!("green vs direct: {:.2e} of the largest entry", err / scale);
-    // Measured 4.6e-16 of the largest entry (rounding of the FFT solves);
-    // bound about 3x.
-    assert!(err < 1.5e-15 * scale, "max difference {err:e} of {scale:e}");
 }
 
 /// In a periodic box the step mobility is symmetric to rounding; walls make

@@ -12,31 +12,66 @@
 //! M_{(i,a),(j,b)} = sum_s (w_s / h^2) sum_d w_d G_{b, row(s)}[a](col(d) - col(s), row(d))
 //! ```
 //!
-//! `2 ny` fluid solves build the table once per run; each assembly then
-//! costs about `(2N)^2 x (16 + 16 x 8)` multiply-adds (3.3e6 for N = 76: the
-//! x weights of a source and a destination are correlated into 7 first), in
-//! parallel over the columns of `M`, with no allocation after the first.
+//! The step is also symmetric under the two mirrors of the channel, so only
+//! a quarter of the responses is stored:
+//!
+//! * `x -> -x` about the source point (`u` changes sign): `G_b[a](di) =
+//!   s G_b[a](k_ab - di)`, `s = -1` for `a != b`, and the shift `k_ab` from
+//!   the staggering (`u` at `(i h, (j + 1/2) h)`, `v` at `((i + 1/2) h, j h)`):
+//!   0 for `a = b`, -1 for a `v` response to a `u` force, +1 for a `u`
+//!   response to a `v` force. Only offsets `di >= -3` are kept.
+//! * between walls, `y -> L_y - y` (`v` changes sign): `G_{b,r}[a](di, row) =
+//!   s G_{b,r'}[a](di, row')` with `r' = ny - 1 - r` for `u` rows and `ny - r`
+//!   for `v` rows, and the same for `row`. Only source rows in the lower half
+//!   are kept (the fluid solves that fill the table are halved too).
+//!
+//! A mirrored read takes the same contiguous pieces, its weights reversed.
+//! The mirrors hold to rounding (the solves' FFTs and sweeps round
+//! differently on each side): against direct solves the entries differ by
+//! 4.7e-16 of the largest (9.2e-16 with the kernel rows at the top wall,
+//! read through the mirror; 3.1e-16 from a full table),
+//! `green_mobility_equals_direct_solves` in `tests/cell.rs`. The full
+//! table, kept twice (rows and columns swapped for the vectorised read),
+//! took 32 MB for `particle-center-biconcave`, 114 MB for
+//! `particle-wide-elliptic` and 227 MB at 12.8 cells/um; the quarter takes
+//! 4.2, 15.5 and 29.7 MB (the run log prints it). Measured (this 2-core VM
+//! with two runs on it, 3 alternations, medians of the whole command):
+//! `particle-wide-biconcave` over 0.4 ms 1.3x faster (12.2 against 9.1 s),
+//! `particle-center-biconcave` the same (5.42 against 5.47 s), the
+//! off-centre biconcave at 12.8 cells/um over 0.06 ms the same per step
+//! (11.2 s for 288 steps, both; 14.8 against 12.8 s with the table's
+//! building, half the fluid solves): where the full table's reads were
+//! mostly cached, the quarter's are too.
+//!
+//! `ny` fluid solves build the table once per run (`2 ny` without walls);
+//! each assembly then costs about `(2N)^2 x 16 x 7` multiply-adds (2.6e6 for
+//! N = 76: the x weights of a source and a destination are correlated into
+//! 7 first), in parallel over the columns of `M`, with no allocation after
+//! the first.
 
 use super::mobility::StepMobility;
 use crate::grid::{Field, Grid};
 use crate::ib::{Comp, KernelKind, Stencil, row_of, stencil};
 use rayon::prelude::*;
 
-/// Tabulated Green's functions of the linear fluid step.
+/// Tabulated Green's functions of the linear fluid step (a quarter of them:
+/// see the module's documentation).
 pub struct GreenMobility {
     grid: Grid,
-    /// Half width of the column offsets that may occur (table has PAD more each side).
-    w: usize,
+    /// Largest column offset `|col(d) - col(s)|` of two stencils the table
+    /// serves (cells); pairs farther apart get no entry.
+    reach: i64,
     /// Rows of each destination component (u: ny, v: v_rows).
     rows: [usize; 2],
-    /// `table[b][r]`: offset of the response block to a unit force of
-    /// component `b` in row `r`; each block holds `[a][row][di + w]`.
-    offsets: [Vec<Option<usize>>; 2],
+    /// Stored columns: offsets `di` in `-LEFT ..= reach + 3 + 1`.
+    width: usize,
+    /// `source[b][r]`: the block holding the response to a unit force of
+    /// component `b` in row `r`, and whether it is the mirror image (about
+    /// the centreline) of the stored row's; none for wall rows.
+    source: [Vec<Option<(usize, bool)>>; 2],
+    /// The blocks, each `[a][column][row]` (the 4 destination rows of a
+    /// stencil contiguous), in huge pages where the kernel gives them.
     data: HugeTable,
-    /// The same blocks with rows and columns swapped (`[a][di + w][row]`):
-    /// the 4 destination rows of a stencil are contiguous there, for the
-    /// vectorised [`GreenMobility::assemble_fast`].
-    data_t: HugeTable,
 }
 
 /// Reused buffers of one caller's assemblies (no allocation per step).
@@ -44,12 +79,249 @@ pub struct GreenMobility {
 pub struct AssemblyScratch {
     /// Node stencils of the current assembly, `[2 node + component]`.
     stencils: Vec<Stencil>,
-    /// Their destination rows in the table (or none).
-    drows: Vec<[Option<usize>; 4]>,
-    /// For the vectorised assembly: offset of the component block and first
-    /// row of the 4 destination rows when they are all in the table (in
-    /// order), else none.
-    dfast: Vec<Option<(usize, usize, usize)>>,
+    /// Per stencil, its destination rows, as read directly and as read
+    /// mirrored: see [`DestRows`].
+    dest: Vec<[DestRows; 2]>,
+}
+
+/// How one destination stencil's 4 rows are read from a block: the stored
+/// rows in ascending order with the kernel weights that go with them
+/// (reversed for a mirrored read), and the first row when all 4 are in the
+/// table and consecutive (the vectorised read).
+#[derive(Debug, Clone, Copy, Default)]
+struct DestRows {
+    rows: [Option<usize>; 4],
+    wy: [f64; 4],
+    first: Option<usize>,
+}
+
+/// Columns kept left of offset 0: a 7-column read about an offset `o >= 0`
+/// (or a mirrored read about `k - o >= 0`) starts at `o - 3 >= -3`.
+const LEFT: usize = 3;
+
+/// The mirror image of row `r` of component `c` about the channel's
+/// centreline (`u` rows `0..ny`, `v` rows `0..=ny`).
+#[inline]
+fn mirror_row(ny: usize, r: usize, c: usize) -> usize {
+    if c == 0 { ny - 1 - r } else { ny - r }
+}
+
+/// The shift `k_ab` of the x mirror (module documentation): the `u` and `v`
+/// points sit half a cell apart.
+#[inline]
+fn mirror_shift(a: usize, b: usize) -> i64 {
+    match (a, b) {
+        (1, 0) => -1,
+        (0, 1) => 1,
+        _ => 0,
+    }
+}
+
+/// The x weights of source stencil `s` and destination `d` correlated into 7
+/// (`sum_sx sum_dx wxs wxd G(o + dx - sx) = sum_m c_m G(o + m - 3)`, `o` the
+/// minimum-image column offset), with the first stored column they apply to
+/// and the sign of the x mirror, for destination component `a` and source
+/// `b`; `None` when the offset is beyond the table's reach.
+#[inline(always)]
+fn x_weights(
+    s: &Stencil,
+    d: &Stencil,
+    nx: i64,
+    reach: i64,
+    a: usize,
+    b: usize,
+) -> Option<([f64; 7], usize, f64)> {
+    let half = nx / 2;
+    let mut o = d.i0 - s.i0;
+    if o > half {
+        o -= nx;
+    } else if o < -half {
+        o += nx;
+    }
+    if o.abs() > reach {
+        return None;
+    }
+    let mut c = [0.0; 7];
+    for (sx, wxs) in s.wx.iter().enumerate() {
+        for (dx, wxd) in d.wx.iter().enumerate() {
+            c[dx + 3 - sx] += wxd * wxs;
+        }
+    }
+    if o >= 0 {
+        return Some((c, (o - 3 + LEFT as i64) as usize, 1.0));
+    }
+    // Mirrored: offset o + m - 3 reads k - o - m + 3, ascending in 6 - m.
+    c.reverse();
+    let sign = if a == b { 1.0 } else { -1.0 };
+    Some((c, (mirror_shift(a, b) - o - 3 + LEFT as i64) as usize, sign))
+}
+
+fn comp(c: usize) -> Comp {
+    if c == 0 { Comp::U } else { Comp::V }
+}
+
+impl GreenMobility {
+    /// Tabulate the responses of the linear step `mob` (the one the coupling
+    /// uses) over column offsets `|di| <= half_width` (cells).
+    pub fn new(grid: &Grid, mob: &mut StepMobility, half_width: usize) -> Self {
+        let w = half_width.min(grid.nx / 2);
+        // The full table's coverage (stencil offsets up to w + 1).
+        let reach = w as i64 + 1;
+        let rows = [grid.ny, grid.v_rows()];
+        let width = LEFT + reach as usize + 3 + 1 + 1;
+        let block = (rows[0] + rows[1]) * width;
+        let mirror = !grid.periodic_y;
+        // A source row is stored unless its mirror image is (lower half).
+        let stored = |b: usize, r: usize| {
+            row_of(grid, r as i64, comp(b)).is_some() && (!mirror || r <= mirror_row(grid.ny, r, b))
+        };
+        let blocks = (0..2)
+            .map(|b| (0..rows[b]).filter(|&r| stored(b, r)).count())
+            .sum::<usize>();
+        // The table is filled in place (no heap copy of its MB).
+        let mut data = HugeTable::zeroed(blocks * block);
+        let mut fu = grid.new_u();
+        let mut fv = grid.new_v();
+        let mut source: [Vec<Option<(usize, bool)>>; 2] =
+            [vec![None; rows[0]], vec![None; rows[1]]];
+        let mut len = 0;
+        for b in 0..2 {
+            for r in 0..rows[b] {
+                if !stored(b, r) {
+                    continue;
+                }
+                fu.fill_zero();
+                fv.fill_zero();
+                let f: &mut Field = if b == 0 { &mut fu } else { &mut fv };
+                *f.at_mut(0, r) = 1.0;
+                let st = mob.respond(&fu, &fv);
+                source[b][r] = Some((len, false));
+                if mirror {
+                    let rm = mirror_row(grid.ny, r, b);
+                    if rm != r {
+                        source[b][rm] = Some((len, true));
+                    }
+                }
+                for (a, field) in [&st.u, &st.v].into_iter().enumerate() {
+                    for col in 0..width {
+                        let di = col as i64 - LEFT as i64;
+                        let i = di.rem_euclid(grid.nx as i64) as usize;
+                        for row in 0..rows[a] {
+                            data[len + col * rows[a] + row] = field.at(i, row);
+                        }
+                    }
+                    len += rows[a] * width;
+                }
+            }
+        }
+        debug_assert_eq!(len, data.len());
+        Self {
+            grid: grid.clone(),
+            reach,
+            rows,
+            width,
+            source,
+            data,
+        }
+    }
+
+    /// The grid the table was made on.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// Bytes the table holds.
+    pub fn bytes(&self) -> usize {
+        self.data.len() * std::mem::size_of::<f64>()
+    }
+
+    /// Half width (cells) needed for a cell of perimeter `perimeter` (m): its
+    /// diameter is at most half the perimeter, plus the kernel supports.
+    pub fn half_width_for(grid: &Grid, perimeter: f64) -> usize {
+        (0.5 * perimeter / grid.h).ceil() as usize + 6
+    }
+
+    /// Fill `m` (row-major `2N x 2N`, `m[(2i+a) * 2N + (2j+b)]`) with the step
+    /// mobility between the points `nodes` (m) for the delta kernel `kind`,
+    /// one table row at a time (the reference for
+    /// [`GreenMobility::assemble_fast`]).
+    pub fn assemble(
+        &self,
+        nodes: &[[f64; 2]],
+        kind: KernelKind,
+        scratch: &mut AssemblyScratch,
+        m: &mut [f64],
+    ) {
+        self.assemble_with(nodes, kind, scratch, m, false);
+    }
+
+    /// [`GreenMobility::assemble`] vectorised: the 7 correlated x weights
+    /// are applied to the 4 destination rows at once (contiguous in the
+    /// table), 4 lanes wide with AVX2 where the CPU has it. The same
+    /// entries bit for bit (the sums are taken in the same order, see the
+    /// test in `tests/cell.rs`); rows that meet a wall take the scalar path.
+    pub fn assemble_fast(
+        &self,
+        nodes: &[[f64; 2]],
+        kind: KernelKind,
+        scratch: &mut AssemblyScratch,
+        m: &mut [f64],
+    ) {
+        self.assemble_with(nodes, kind, scratch, m, true);
+    }
+
+    fn assemble_with(
+        &self,
+        nodes: &[[f64; 2]],
+        kind: KernelKind,
+        scratch: &mut AssemblyScratch,
+        m: &mut [f64],
+        fast: bool,
+    ) {
+        let n2 = 2 * nodes.len();
+        assert_eq!(m.len(), n2 * n2);
+        let g = &self.grid;
+        scratch.fill_stencils(g, kind, nodes);
+        scratch.dest.clear();
+        for (k, d) in scratch.stencils.iter().enumerate() {
+            let a = k % 2;
+            let direct: [Option<usize>; 4] =
+                std::array::from_fn(|q| row_of(g, d.j0 + q as i64, comp(a)));
+            let mut mirrored = DestRows::default();
+            if !g.periodic_y {
+                // Ascending stored rows: the mirrors of rows 3, 2, 1, 0.
+                for q in 0..4 {
+                    mirrored.rows[q] = direct[3 - q].map(|r| mirror_row(g.ny, r, a));
+                    mirrored.wy[q] = d.wy[3 - q];
+                }
+            }
+            let direct = DestRows {
+                rows: direct,
+                wy: d.wy,
+                first: None,
+            };
+            let mut both = [direct, mirrored];
+            for x in &mut both {
+                x.first = x.rows[0].filter(|&r0| fast && (1..4).all(|q| x.rows[q] == Some(r0 + q)));
+            }
+            scratch.dest.push(both);
+        }
+        let kernel = ColumnKernel {
+            green: self,
+            sts: &scratch.stencils,
+            dest: &scratch.dest,
+        };
+        // Fill M^T row by row (= M column by column) in parallel, then
+        // transpose in place.
+        m.par_chunks_mut(n2)
+            .enumerate()
+            .for_each(|(col, out)| kernel.column(col, out));
+        for r in 0..n2 {
+            for c in r + 1..n2 {
+                m.swap(r * n2 + c, c * n2 + r);
+            }
+        }
+    }
 }
 
 impl AssemblyScratch {
@@ -65,267 +337,16 @@ impl AssemblyScratch {
     }
 }
 
-/// Extra tabulated columns on each side, so that the 4 kernel columns of a
-/// stencil never leave the table (values are stored periodically wrapped).
-const PAD: usize = 4;
-
-/// The x weights of source stencil `s` and destination `d` correlated into 7
-/// (`sum_sx sum_dx wxs wxd G(o + dx - sx) = sum_m c_m G(o + m)`, `o` the
-/// minimum-image column offset), with the first table column `c0` they
-/// apply to; `None` when the offset is beyond the table's half width `w`.
-#[inline(always)]
-fn x_weights(s: &Stencil, d: &Stencil, nx: i64, w: i64) -> Option<([f64; 7], usize)> {
-    let half = nx / 2;
-    let mut o = d.i0 - s.i0;
-    if o > half {
-        o -= nx;
-    } else if o < -half {
-        o += nx;
-    }
-    if o.abs() > w + PAD as i64 - 3 {
-        return None;
-    }
-    let mut c = [0.0; 7];
-    for (sx, wxs) in s.wx.iter().enumerate() {
-        for (dx, wxd) in d.wx.iter().enumerate() {
-            c[dx + 3 - sx] += wxd * wxs;
-        }
-    }
-    Some((c, (o + w - 3) as usize + PAD))
-}
-
-fn comp(c: usize) -> Comp {
-    if c == 0 { Comp::U } else { Comp::V }
-}
-
-impl GreenMobility {
-    /// Tabulate the responses of the linear step `mob` (the one the coupling
-    /// uses) over column offsets `|di| <= half_width` (cells).
-    #[allow(clippy::needless_range_loop)] // rows index two parallel tables
-    pub fn new(grid: &Grid, mob: &mut StepMobility, half_width: usize) -> Self {
-        let w = half_width.min(grid.nx / 2);
-        let rows = [grid.ny, grid.v_rows()];
-        let block = (rows[0] + rows[1]) * (2 * w + 1 + 2 * PAD);
-        let mut fu = grid.new_u();
-        let mut fv = grid.new_v();
-        let mut offsets: [Vec<Option<usize>>; 2] = [vec![None; rows[0]], vec![None; rows[1]]];
-        // The table is filled in place (no heap copy of its tens of MB).
-        let blocks = (0..2)
-            .map(|b| {
-                (0..rows[b])
-                    .filter(|&r| row_of(grid, r as i64, comp(b)).is_some())
-                    .count()
-            })
-            .sum::<usize>();
-        let mut data = HugeTable::zeroed(blocks * block);
-        let mut len = 0;
-        for b in 0..2 {
-            for r in 0..rows[b] {
-                if row_of(grid, r as i64, comp(b)).is_none() {
-                    continue;
-                }
-                fu.fill_zero();
-                fv.fill_zero();
-                let f: &mut Field = if b == 0 { &mut fu } else { &mut fv };
-                *f.at_mut(0, r) = 1.0;
-                let st = mob.respond(&fu, &fv);
-                offsets[b][r] = Some(len);
-                for (a, field) in [&st.u, &st.v].into_iter().enumerate() {
-                    for row in 0..rows[a] {
-                        for di in -((w + PAD) as i64)..=((w + PAD) as i64) {
-                            let i = di.rem_euclid(grid.nx as i64) as usize;
-                            data[len] = field.at(i, row);
-                            len += 1;
-                        }
-                    }
-                }
-            }
-        }
-        debug_assert_eq!(len, data.len());
-        let width = 2 * w + 1 + 2 * PAD;
-        let mut data_t = HugeTable::zeroed(data.len());
-        for start in (0..data.len()).step_by(block) {
-            let mut a_off = start;
-            for &nr in &rows {
-                for row in 0..nr {
-                    for col in 0..width {
-                        data_t[a_off + col * nr + row] = data[a_off + row * width + col];
-                    }
-                }
-                a_off += nr * width;
-            }
-        }
-        Self {
-            grid: grid.clone(),
-            w,
-            rows,
-            offsets,
-            data,
-            data_t,
-        }
-    }
-
-    /// The grid the table was made on.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
-    }
-
-    /// Half width (cells) needed for a cell of perimeter `perimeter` (m): its
-    /// diameter is at most half the perimeter, plus the kernel supports.
-    pub fn half_width_for(grid: &Grid, perimeter: f64) -> usize {
-        (0.5 * perimeter / grid.h).ceil() as usize + 6
-    }
-
-    /// Fill `m` (row-major `2N x 2N`, `m[(2i+a) * 2N + (2j+b)]`) with the step
-    /// mobility between the points `nodes` (m) for the delta kernel `kind`.
-    pub fn assemble(
-        &self,
-        nodes: &[[f64; 2]],
-        kind: KernelKind,
-        scratch: &mut AssemblyScratch,
-        m: &mut [f64],
-    ) {
-        let n = nodes.len();
-        let n2 = 2 * n;
-        assert_eq!(m.len(), n2 * n2);
-        let g = &self.grid;
-        let inv_h2 = 1.0 / (g.h * g.h);
-        let nx = g.nx as i64;
-        scratch.fill_stencils(g, kind, nodes);
-        let sts = &scratch.stencils;
-        let (offsets, rows, data) = (&self.offsets, self.rows, &self.data);
-        let width = 2 * self.w + 1 + 2 * PAD;
-        let w = self.w as i64;
-        // Destination rows (table row index or None) per stencil, computed once.
-        scratch.drows.clear();
-        scratch.drows.extend(sts.iter().enumerate().map(|(k, d)| {
-            let a = k % 2;
-            let mut r = [None; 4];
-            for (dy, slot) in r.iter_mut().enumerate() {
-                *slot = row_of(g, d.j0 + dy as i64, comp(a))
-                    .map(|rd| (if a == 0 { 0 } else { rows[0] }) + rd);
-            }
-            r
-        }));
-        let drows = &scratch.drows;
-        // Fill M^T row by row (= M column by column) in parallel, then
-        // transpose in place. Along x the source and destination weights
-        // meet only through the column offset, so they are first correlated
-        // into 7 weights: sum_sx sum_dx wxs wxd G(o + dx - sx) = sum_m c_m G(o + m).
-        m.par_chunks_mut(n2).enumerate().for_each(|(col, out)| {
-            let (j, b) = (col / 2, col % 2);
-            out.iter_mut().for_each(|x| *x = 0.0);
-            let s = sts[2 * j + b];
-            // Table blocks and weights of the source rows.
-            let mut src = [(0usize, 0.0f64); 4];
-            let mut n_src = 0;
-            for (sy, wys) in s.wy.iter().enumerate() {
-                let Some(rs) = row_of(g, s.j0 + sy as i64, comp(b)) else {
-                    continue;
-                };
-                let Some(base) = offsets[b][rs] else {
-                    continue;
-                };
-                src[n_src] = (base, wys * inv_h2);
-                n_src += 1;
-            }
-            let src = &src[..n_src];
-            for (k, (d, dr)) in sts.iter().zip(drows).enumerate() {
-                let Some((c, c0)) = x_weights(&s, d, nx, w) else {
-                    continue;
-                };
-                let mut acc = 0.0;
-                for &(base, ws) in src {
-                    let mut row_acc = 0.0;
-                    for (wyd, r) in d.wy.iter().zip(dr) {
-                        if let Some(r) = r {
-                            let t = &data[base + r * width + c0..base + r * width + c0 + 7];
-                            let dot = c[0] * t[0]
-                                + c[1] * t[1]
-                                + c[2] * t[2]
-                                + c[3] * t[3]
-                                + c[4] * t[4]
-                                + c[5] * t[5]
-                                + c[6] * t[6];
-                            row_acc += wyd * dot;
-                        }
-                    }
-                    acc += ws * row_acc;
-                }
-                out[k] = acc;
-            }
-        });
-        // In-place transpose: the chunks were columns.
-        for r in 0..n2 {
-            for c in r + 1..n2 {
-                m.swap(r * n2 + c, c * n2 + r);
-            }
-        }
-    }
-
-    /// [`GreenMobility::assemble`] vectorised: the 7 correlated x weights
-    /// are applied to the 4 destination rows at once (contiguous in the
-    /// transposed table), 4 lanes wide with AVX2 where the CPU has it. Same
-    /// entries to rounding (the sums are grouped differently: about 1e-16
-    /// relative, see the test in `tests/cell.rs`); rows that meet a wall
-    /// take the scalar path of `assemble`.
-    pub fn assemble_fast(
-        &self,
-        nodes: &[[f64; 2]],
-        kind: KernelKind,
-        scratch: &mut AssemblyScratch,
-        m: &mut [f64],
-    ) {
-        let n = nodes.len();
-        let n2 = 2 * n;
-        assert_eq!(m.len(), n2 * n2);
-        let g = &self.grid;
-        let rows = self.rows;
-        let width = 2 * self.w + 1 + 2 * PAD;
-        scratch.fill_stencils(g, kind, nodes);
-        scratch.drows.clear();
-        scratch.dfast.clear();
-        for (k, d) in scratch.stencils.iter().enumerate() {
-            let a = k % 2;
-            let mut r = [None; 4];
-            for (dy, slot) in r.iter_mut().enumerate() {
-                *slot = row_of(g, d.j0 + dy as i64, comp(a))
-                    .map(|rd| (if a == 0 { 0 } else { rows[0] }) + rd);
-            }
-            scratch.drows.push(r);
-            let first = row_of(g, d.j0, comp(a));
-            let fast = first
-                .filter(|&r0| (1..4).all(|q| row_of(g, d.j0 + q as i64, comp(a)) == Some(r0 + q)));
-            scratch
-                .dfast
-                .push(fast.map(|r0| (if a == 0 { 0 } else { rows[0] * width }, rows[a], r0)));
-        }
-        let kernel = ColumnKernel {
-            green: self,
-            sts: &scratch.stencils,
-            drows: &scratch.drows,
-            dfast: &scratch.dfast,
-        };
-        m.par_chunks_mut(n2)
-            .enumerate()
-            .for_each(|(col, out)| kernel.column(col, out));
-        for r in 0..n2 {
-            for c in r + 1..n2 {
-                m.swap(r * n2 + c, c * n2 + r);
-            }
-        }
-    }
-}
-
 /// A zeroed table of `f64` that the kernel may back with transparent huge
-/// pages. The assembly reads scattered 4-row pieces of a table of tens of MB
-/// (22 MB for `particle-center-elliptic`), so with 4 KB pages nearly every
-/// piece costs a TLB miss. On Linux the table is its own anonymous mapping,
+/// pages. The assembly reads scattered 4-row pieces of a table of MB to
+/// tens of MB (4.2 MB for `particle-center-biconcave`, 29.7 MB at 12.8
+/// cells/um), so with 4 KB pages nearly every piece costs a TLB miss. On Linux the table is its own anonymous mapping,
 /// advised `MADV_HUGEPAGE` before its first touch (a heap block may come back
 /// already touched, in 4 KB pages); elsewhere, or if the mapping fails, a
 /// `Vec`. Measured (`rbcflow bench --particle-ms 0.1 --reps 3`, 4
-/// alternations, this 2-core VM with two runs on it): 12.9 against 14.4 ms
-/// per constrained step (medians), the same bits.
+/// alternations, this 2-core VM with two runs on it, the full 22 MB table
+/// of session 17): 12.9 against 14.4 ms per constrained step (medians), the
+/// same bits.
 enum HugeTable {
     Mapped(memmap2::MmapMut),
     Heap(Vec<f64>),
@@ -365,12 +386,11 @@ impl std::ops::DerefMut for HugeTable {
     }
 }
 
-/// One column of `M` (a row of `M^T`) for [`GreenMobility::assemble_fast`].
+/// One column of `M` (a row of `M^T`) for [`GreenMobility::assemble_with`].
 struct ColumnKernel<'a> {
     green: &'a GreenMobility,
     sts: &'a [Stencil],
-    drows: &'a [[Option<usize>; 4]],
-    dfast: &'a [Option<(usize, usize, usize)>],
+    dest: &'a [[DestRows; 2]],
 }
 
 impl ColumnKernel<'_> {
@@ -395,59 +415,65 @@ impl ColumnKernel<'_> {
         let g = &gm.grid;
         let inv_h2 = 1.0 / (g.h * g.h);
         let nx = g.nx as i64;
-        let w = gm.w as i64;
-        let width = 2 * gm.w + 1 + 2 * PAD;
-        let (data, data_t) = (&gm.data[..], &gm.data_t[..]);
+        let data = &gm.data[..];
         let (j, b) = (col / 2, col % 2);
-        out.iter_mut().for_each(|x| *x = 0.0);
         let s = self.sts[2 * j + b];
-        let mut src = [(0usize, 0.0f64); 4];
+        // Blocks, weights and mirroring of the source rows.
+        let mut src = [(0usize, 0.0f64, false); 4];
         let mut n_src = 0;
         for (sy, wys) in s.wy.iter().enumerate() {
             let Some(rs) = row_of(g, s.j0 + sy as i64, comp(b)) else {
                 continue;
             };
-            let Some(base) = gm.offsets[b][rs] else {
+            let Some((base, mirrored)) = gm.source[b][rs] else {
                 continue;
             };
-            src[n_src] = (base, wys * inv_h2);
+            src[n_src] = (base, wys * inv_h2, mirrored);
             n_src += 1;
         }
         let src = &src[..n_src];
-        for (k, ((d, dr), df)) in self.sts.iter().zip(self.drows).zip(self.dfast).enumerate() {
-            let Some((c, c0)) = x_weights(&s, d, nx, w) else {
+        for (k, (d, dest)) in self.sts.iter().zip(self.dest).enumerate() {
+            let a = k % 2;
+            let Some((c, c0, sign_x)) = x_weights(&s, d, nx, gm.reach, a, b) else {
+                out[k] = 0.0;
                 continue;
             };
+            let nr = gm.rows[a];
+            let a_off = if a == 0 { 0 } else { gm.rows[0] * gm.width };
             let mut acc = 0.0;
-            match *df {
-                Some((a_off, nr, r0)) => {
-                    for &(base, ws) in src {
-                        let t0 = base + a_off + c0 * nr + r0;
+            for &(base, ws, mirrored) in src {
+                let dr = &dest[usize::from(mirrored)];
+                // The y mirror flips the sign of mixed components too.
+                let sign = if mirrored && a != b { -sign_x } else { sign_x };
+                let blk = base + a_off + c0 * nr;
+                let row_acc = match dr.first {
+                    Some(r0) => {
+                        let t0 = blk + r0;
                         let mut v = [0.0; 4];
                         for (mm, cm) in c.iter().enumerate() {
-                            let t = &data_t[t0 + mm * nr..t0 + mm * nr + 4];
+                            let t = &data[t0 + mm * nr..t0 + mm * nr + 4];
                             for q in 0..4 {
                                 v[q] += cm * t[q];
                             }
                         }
-                        let row_acc =
-                            d.wy[0] * v[0] + d.wy[1] * v[1] + d.wy[2] * v[2] + d.wy[3] * v[3];
-                        acc += ws * row_acc;
+                        dr.wy[0] * v[0] + dr.wy[1] * v[1] + dr.wy[2] * v[2] + dr.wy[3] * v[3]
                     }
-                }
-                None => {
-                    for &(base, ws) in src {
+                    None => {
                         let mut row_acc = 0.0;
-                        for (wyd, r) in d.wy.iter().zip(dr) {
+                        for (wyd, r) in dr.wy.iter().zip(&dr.rows) {
                             if let Some(r) = r {
-                                let t = &data[base + r * width + c0..base + r * width + c0 + 7];
-                                let dot: f64 = c.iter().zip(t).map(|(x, y)| x * y).sum();
+                                let dot: f64 = c
+                                    .iter()
+                                    .enumerate()
+                                    .map(|(mm, cm)| cm * data[blk + mm * nr + r])
+                                    .sum();
                                 row_acc += wyd * dot;
                             }
                         }
-                        acc += ws * row_acc;
+                        row_acc
                     }
-                }
+                };
+                acc += sign * ws * row_acc;
             }
             out[k] = acc;
         }
@@ -456,7 +482,34 @@ impl ColumnKernel<'_> {
 
 #[cfg(test)]
 mod tests {
-    use super::HugeTable;
+    use super::{GreenMobility, HugeTable};
+    use crate::coupling::StepMobility;
+    use crate::grid::Grid;
+
+    /// Between walls the table keeps the lower half's source rows (`ny` of
+    /// the `2 ny - 1` that hold a force) and offsets `-3 ..= w + 5`; without
+    /// walls every source row. `setup::green_bytes` bounds both (it is what
+    /// a run plans for before allocating).
+    #[test]
+    fn the_table_keeps_a_quarter_and_its_bound_holds() {
+        let (nx, ny, w) = (64, 32, 20);
+        for periodic in [false, true] {
+            let grid = Grid::new(nx, ny, 1e-7, periodic);
+            let mut mob = StepMobility::new(&grid, 1000.0, 1e-3, 1e-6);
+            let green = GreenMobility::new(&grid, &mut mob, w);
+            let (sources, rows) = if periodic {
+                (2 * ny, 2 * ny)
+            } else {
+                (ny, 2 * ny + 1)
+            };
+            assert_eq!(
+                green.bytes(),
+                8 * sources * rows * (w + 9),
+                "periodic {periodic}"
+            );
+            assert!(green.bytes() as f64 <= crate::setup::green_bytes(ny, w));
+        }
+    }
 
     #[test]
     fn huge_table_starts_zeroed_and_holds_what_is_written() {

@@ -54,11 +54,12 @@ pub fn fluid_bytes(nx: usize, ny: usize) -> f64 {
     20.0 * 8.0 * nx as f64 * ny as f64
 }
 
-/// Bytes of the Green's-function table of the step mobility: `2 ny + 1`
-/// responses, each `(2 ny + 1) (2 w + 9)` doubles.
+/// Bytes of the Green's-function table of the step mobility (at most: the
+/// periodic-y case): `2 ny` responses, each `(2 ny + 1) (w + 9)` doubles
+/// (walls halve the responses: [`crate::coupling::GreenMobility`]).
 pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
     let rows = (2 * ny + 1) as f64;
-    8.0 * rows * rows * (2 * half_width + 9) as f64
+    8.0 * (2 * ny) as f64 * rows * (half_width + 9) as f64
 }
 
 /// A rough wall-time estimate (s) of a run on one thread of this project's
@@ -85,7 +86,9 @@ pub fn green_bytes(ny: usize, half_width: usize) -> f64 {
 /// table of a 6.4 cells/um particle) a constrained step of
 /// `particle-offcenter-*` took 3.8–3.9 ms with two runs at a time, so this
 /// law is 2.5–3x pessimistic there, while at 12.8 cells/um (an 88 MB table)
-/// it stays about right. For planning, not a promise.
+/// it stays about right. (Those tables were full; since session 25 a
+/// quarter is kept, `coupling::green`: the 20 um channel's runs 1.3x
+/// faster, the others the same.) For planning, not a promise.
 pub fn estimate_wall_seconds(
     grid_cells: usize,
     semi_implicit_nodes: &[usize],
