@@ -9,7 +9,14 @@
 //! fluid kernels dispatch on AVX2 at run time; the reference holds for that
 //! path, so on a CPU without AVX2 the test says so and compares nothing.
 //! A change that is meant to change numbers regenerates the files (and says
-//! so in its commit message).
+//! so in its commit message). Regenerated so far: the semi-implicit run's
+//! final state in `summary.json` (session 25): the Green's table read
+//! through the channel's mirrors and the assembly's new order of sums move
+//! the step mobility's entries at rounding (at most 9e-16 of the largest),
+//! which this stiff implicit solve carries to 2e-10 of the final angle over
+//! 100 steps (44.72870522148375 -> 44.72870523061336 deg; each of the two
+//! changes alone moves it by about as much); its history's printed columns
+//! are unchanged, and the other two runs use no table.
 
 use std::path::Path;
 use std::process::Command;

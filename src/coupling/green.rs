@@ -85,13 +85,12 @@ pub struct AssemblyScratch {
 }
 
 /// How one destination stencil's 4 rows are read from a block: the stored
-/// rows in ascending order with the kernel weights that go with them
-/// (reversed for a mirrored read), and the first row when all 4 are in the
+/// rows in ascending order (for a mirrored read the mirrors of the
+/// stencil's rows 3, 2, 1, 0), and the first row when all 4 are in the
 /// table and consecutive (the vectorised read).
 #[derive(Debug, Clone, Copy, Default)]
 struct DestRows {
     rows: [Option<usize>; 4],
-    wy: [f64; 4],
     first: Option<usize>,
 }
 
@@ -292,12 +291,10 @@ impl GreenMobility {
                 // Ascending stored rows: the mirrors of rows 3, 2, 1, 0.
                 for q in 0..4 {
                     mirrored.rows[q] = direct[3 - q].map(|r| mirror_row(g.ny, r, a));
-                    mirrored.wy[q] = d.wy[3 - q];
                 }
             }
             let direct = DestRows {
                 rows: direct,
-                wy: d.wy,
                 first: None,
             };
             let mut both = [direct, mirrored];
@@ -312,7 +309,9 @@ impl GreenMobility {
             dest: &scratch.dest,
         };
         // Fill M^T row by row (= M column by column) in parallel, then
-        // transpose in place.
+        // transpose in place. (Computing the columns sorted by their source
+        // rows, so that each table block would be fetched once, was tried in
+        // session 25: 6.67 against 6.64 s per simulated ms, no faster.)
         m.par_chunks_mut(n2)
             .enumerate()
             .for_each(|(col, out)| kernel.column(col, out));
@@ -399,18 +398,20 @@ impl ColumnKernel<'_> {
         {
             #[target_feature(enable = "avx2")]
             fn avx2(k: &ColumnKernel<'_>, col: usize, out: &mut [f64]) {
-                k.column_impl(col, out)
+                k.column_impl::<true>(col, out)
             }
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU supports AVX2 (checked just above).
                 return unsafe { avx2(self, col, out) };
             }
         }
-        self.column_impl(col, out)
+        self.column_impl::<false>(col, out)
     }
 
+    /// With `AVX2` the 4-row windows are read with AVX2 intrinsics (only
+    /// the instance [`ColumnKernel::column`] calls on an AVX2 CPU).
     #[inline(always)]
-    fn column_impl(&self, col: usize, out: &mut [f64]) {
+    fn column_impl<const AVX2: bool>(&self, col: usize, out: &mut [f64]) {
         let gm = self.green;
         let g = &gm.grid;
         let inv_h2 = 1.0 / (g.h * g.h);
@@ -440,43 +441,104 @@ impl ColumnKernel<'_> {
             };
             let nr = gm.rows[a];
             let a_off = if a == 0 { 0 } else { gm.rows[0] * gm.width };
-            let mut acc = 0.0;
+            // Per destination row (in the stencil's order): the sum over the
+            // source rows, weighted by the rows' kernel weights last.
+            let mut acc = [0.0; 4];
             for &(base, ws, mirrored) in src {
                 let dr = &dest[usize::from(mirrored)];
                 // The y mirror flips the sign of mixed components too.
-                let sign = if mirrored && a != b { -sign_x } else { sign_x };
+                let sw = if mirrored && a != b {
+                    -sign_x * ws
+                } else {
+                    sign_x * ws
+                };
                 let blk = base + a_off + c0 * nr;
-                let row_acc = match dr.first {
+                match dr.first {
                     Some(r0) => {
-                        let t0 = blk + r0;
-                        let mut v = [0.0; 4];
-                        for (mm, cm) in c.iter().enumerate() {
-                            let t = &data[t0 + mm * nr..t0 + mm * nr + 4];
-                            for q in 0..4 {
-                                v[q] += cm * t[q];
-                            }
+                        let t = &data[blk + r0..blk + r0 + 6 * nr + 4];
+                        #[cfg(target_arch = "x86_64")]
+                        if AVX2 {
+                            // SAFETY: only the AVX2 instance (`column`) has AVX2 = true.
+                            unsafe { window_avx2(t, nr, &c, sw, mirrored, &mut acc) }
+                        } else {
+                            window(t, nr, &c, sw, mirrored, &mut acc)
                         }
-                        dr.wy[0] * v[0] + dr.wy[1] * v[1] + dr.wy[2] * v[2] + dr.wy[3] * v[3]
+                        #[cfg(not(target_arch = "x86_64"))]
+                        window(t, nr, &c, sw, mirrored, &mut acc)
                     }
                     None => {
-                        let mut row_acc = 0.0;
-                        for (wyd, r) in dr.wy.iter().zip(&dr.rows) {
+                        for (q, r) in dr.rows.iter().enumerate() {
                             if let Some(r) = r {
                                 let dot: f64 = c
                                     .iter()
                                     .enumerate()
                                     .map(|(mm, cm)| cm * data[blk + mm * nr + r])
                                     .sum();
-                                row_acc += wyd * dot;
+                                acc[if mirrored { 3 - q } else { q }] += sw * dot;
                             }
                         }
-                        row_acc
                     }
-                };
-                acc += sign * ws * row_acc;
+                }
             }
-            out[k] = acc;
+            out[k] = d.wy[0] * acc[0] + d.wy[1] * acc[1] + d.wy[2] * acc[2] + d.wy[3] * acc[3];
         }
+    }
+}
+
+/// One source row's contribution, weighted `sw` (its kernel weight over
+/// h^2 and the mirrors' sign), to the 4 consecutive destination rows of an
+/// entry: `acc_q += sw sum_m c_m t[m nr + q]` (`t` the window from the first
+/// row of the first column, columns `nr` apart; a `mirrored` read's rows in
+/// reverse), the sums in the order of the scalar path (`m`, then the source
+/// rows), so both give the same bits.
+#[inline(always)]
+fn window(t: &[f64], nr: usize, c: &[f64; 7], sw: f64, mirrored: bool, acc: &mut [f64; 4]) {
+    let mut v = [0.0; 4];
+    for (mm, cm) in c.iter().enumerate() {
+        let tm = &t[mm * nr..mm * nr + 4];
+        for q in 0..4 {
+            v[q] += cm * tm[q];
+        }
+    }
+    for (q, vq) in v.iter().enumerate() {
+        acc[if mirrored { 3 - q } else { q }] += sw * vq;
+    }
+}
+
+/// [`window`] with AVX2: the 4 rows in one register, multiplies and adds
+/// kept apart (no FMA), so the bits are [`window`]'s. The compiler had
+/// vectorised [`window`] only 2 wide, with a bounds check per column.
+///
+/// # Safety
+/// The CPU must support AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn window_avx2(
+    t: &[f64],
+    nr: usize,
+    c: &[f64; 7],
+    sw: f64,
+    mirrored: bool,
+    acc: &mut [f64; 4],
+) {
+    use std::arch::x86_64::*;
+    assert!(t.len() >= 6 * nr + 4);
+    let p = t.as_ptr();
+    let mut v = _mm256_setzero_pd();
+    for (mm, cm) in c.iter().enumerate() {
+        // SAFETY: mm * nr + 4 <= 6 nr + 4 <= t.len() (asserted above).
+        let tm = unsafe { _mm256_loadu_pd(p.add(mm * nr)) };
+        v = _mm256_add_pd(v, _mm256_mul_pd(_mm256_set1_pd(*cm), tm));
+    }
+    if mirrored {
+        v = _mm256_permute4x64_pd::<0b00_01_10_11>(v);
+    }
+    // SAFETY: acc holds 4 doubles.
+    unsafe {
+        let a = _mm256_loadu_pd(acc.as_ptr());
+        let a = _mm256_add_pd(a, _mm256_mul_pd(_mm256_set1_pd(sw), v));
+        _mm256_storeu_pd(acc.as_mut_ptr(), a);
     }
 }
 
