@@ -149,9 +149,9 @@ fn green_matrix(grid: &Grid, rho: f64, mu: f64, dt: f64, cell: &Cell) -> Vec<f64
 
 /// The Green's-function assembly of the step mobility equals M computed by
 /// 2N direct fluid solves, node by node: a cell across the periodic seam and
-/// the centreline, and one whose kernel rows meet the top wall (top node 0.26 um from it; the table
-/// keeps only the lower half's source rows and offsets `>= -3`: the others
-/// are read through the channel's two mirrors).
+/// the centreline, and one whose kernel rows meet the top wall (its top node
+/// 0.26 um from it; the table keeps only the lower half's source rows and
+/// offsets `>= -3`: the others are read through the channel's two mirrors).
 #[test]
 fn green_mobility_equals_direct_solves() {
     let grid = Grid::new(64, 32, 10e-6 / 32.0, false);
@@ -177,8 +177,9 @@ fn green_mobility_equals_direct_solves() {
             "green vs direct at {center:?}: {:.2e} of the largest entry",
             err / scale
         );
-        // Measured 4.7e-16 and 5.0e-16 of the largest entry (rounding of
-        // the FFT solves); bound about 3x.
+        // Measured 4.7e-16 and 9.2e-16 of the largest entry (rounding of
+        // the FFT solves; the full table of before session 25 gave 4.6e-16
+        // and 3.1e-16): bound 3x and 1.6x.
         assert!(err < 1.5e-15 * scale, "max difference {err:e} of {scale:e}");
     }
 }

@@ -116,6 +116,13 @@ fn mirror_shift(a: usize, b: usize) -> i64 {
     }
 }
 
+/// The sign either mirror gives the response of component `a` to a force of
+/// component `b`: each flips one component, so a mixed pair changes sign.
+#[inline]
+fn mirror_sign(a: usize, b: usize) -> f64 {
+    if a == b { 1.0 } else { -1.0 }
+}
+
 /// The x weights of source stencil `s` and destination `d` correlated into 7
 /// (`sum_sx sum_dx wxs wxd G(o + dx - sx) = sum_m c_m G(o + m - 3)`, `o` the
 /// minimum-image column offset), with the first stored column they apply to
@@ -151,8 +158,8 @@ fn x_weights(
     }
     // Mirrored: offset o + m - 3 reads k - o - m + 3, ascending in 6 - m.
     c.reverse();
-    let sign = if a == b { 1.0 } else { -1.0 };
-    Some((c, (mirror_shift(a, b) - o - 3 + LEFT as i64) as usize, sign))
+    let first = (mirror_shift(a, b) - o - 3 + LEFT as i64) as usize;
+    Some((c, first, mirror_sign(a, b)))
 }
 
 fn comp(c: usize) -> Comp {
@@ -339,8 +346,8 @@ impl AssemblyScratch {
 /// A zeroed table of `f64` that the kernel may back with transparent huge
 /// pages. The assembly reads scattered 4-row pieces of a table of MB to
 /// tens of MB (4.2 MB for `particle-center-biconcave`, 29.7 MB at 12.8
-/// cells/um), so with 4 KB pages nearly every piece costs a TLB miss. On Linux the table is its own anonymous mapping,
-/// advised `MADV_HUGEPAGE` before its first touch (a heap block may come back
+/// cells/um), so with 4 KB pages nearly every piece costs a TLB miss. On
+/// Linux the table is its own anonymous mapping, advised `MADV_HUGEPAGE` before its first touch (a heap block may come back
 /// already touched, in 4 KB pages); elsewhere, or if the mapping fails, a
 /// `Vec`. Measured (`rbcflow bench --particle-ms 0.1 --reps 3`, 4
 /// alternations, this 2-core VM with two runs on it, the full 22 MB table
@@ -446,9 +453,9 @@ impl ColumnKernel<'_> {
             let mut acc = [0.0; 4];
             for &(base, ws, mirrored) in src {
                 let dr = &dest[usize::from(mirrored)];
-                // The y mirror flips the sign of mixed components too.
-                let sw = if mirrored && a != b {
-                    -sign_x * ws
+                // The y mirror's sign, on top of the x mirror's.
+                let sw = if mirrored {
+                    mirror_sign(a, b) * sign_x * ws
                 } else {
                     sign_x * ws
                 };
